@@ -1,0 +1,485 @@
+//! Scenario files: one RON file fully describes a grasping problem.
+//!
+//! A scenario names the robot, the object, the physics, the control law, the reward
+//! table, the state features, the test region, the training start states and the
+//! learner. Every numeric field is documented with its unit and default in
+//! `scenarios/README.md`; geometry (robot and object) is required, the rest falls back
+//! to the defaults of the reference problem.
+//!
+//! [`Scenario::load`] parses and validates; nothing runs on a scenario that did not pass
+//! [`Scenario::validate`].
+
+mod validate;
+
+use std::f32::consts::PI;
+use std::path::{Path, PathBuf};
+
+use serde::{Deserialize, Serialize};
+
+pub use crate::learner::{Epsilon, FeatureKind, TraceKind};
+pub use validate::ScenarioError;
+
+/// A whole grasping problem, as read from a `.ron` file.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Scenario {
+    /// Short name, used for default output folders. Required.
+    pub name: String,
+    /// Torso, shoulders, links, motors and which arms move. Required.
+    pub robot: RobotSpec,
+    /// The object to grasp. Required.
+    pub object: ObjectSpec,
+    /// Physics engine parameters.
+    #[serde(default)]
+    pub physics: PhysicsSpec,
+    /// Action semantics and episode limits.
+    #[serde(default)]
+    pub control: ControlSpec,
+    /// The reward table.
+    #[serde(default)]
+    pub rewards: RewardSpec,
+    /// Bounds of the state features.
+    #[serde(default)]
+    pub features: FeatureSpec,
+    /// The 10 × 10 evaluation grid. Required.
+    pub test_region: TestRegion,
+    /// Training start states. Required.
+    pub training: TrainingSpec,
+    /// Learner parameters (SARSA(λ)).
+    #[serde(default)]
+    pub learner: LearnerSpec,
+}
+
+/// Which arms the policy moves.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub enum ActiveArms {
+    /// The right arm moves; the left arm holds its zero pose.
+    Right,
+    /// Both arms move.
+    Both,
+}
+
+/// The robot: a static torso and two serial arms of capsule links.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RobotSpec {
+    /// Torso box centre in the torso frame, m. Reference: (0, -0.10).
+    pub torso_center: [f32; 2],
+    /// Torso box half-extents, m. Reference: (0.20, 0.10).
+    pub torso_half_extents: [f32; 2],
+    /// Right shoulder joint position, m; the left shoulder is its mirror in x = 0.
+    /// Reference: (0.188, 0).
+    pub shoulder: [f32; 2],
+    /// Links from shoulder to fingertip, identical for both arms (the left arm is the
+    /// mirror image of the right). Reference: three links.
+    pub links: Vec<LinkSpec>,
+    /// Which arms the policy moves.
+    pub active_arms: ActiveArms,
+    /// With both arms active: one triple of deltas drives both arms (mirrored), so the
+    /// action count stays 3^links. Ignored with `Right`.
+    #[serde(default = "yes")]
+    pub mirrored: bool,
+}
+
+fn yes() -> bool {
+    true
+}
+
+/// One capsule link and the motorised revolute joint at its proximal end.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LinkSpec {
+    /// Joint-to-joint length, m (the capsule's segment; radius added around it).
+    pub length: f32,
+    /// Capsule radius, m.
+    pub radius: f32,
+    /// Mass, kg.
+    pub mass: f32,
+    /// Joint limits [lower, upper], rad, in the "hugging positive" convention.
+    pub limits: [f32; 2],
+    /// Motor stiffness Kp, N·m/rad.
+    pub kp: f32,
+    /// Motor damping Kd, N·m·s/rad.
+    pub kd: f32,
+    /// Motor torque limit τ_max, N·m.
+    pub torque_max: f32,
+}
+
+/// The object on the table.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ObjectSpec {
+    /// Its outline.
+    pub shape: Shape,
+    /// Mass, kg.
+    pub mass: f32,
+}
+
+/// An object outline, in the object's own frame (origin = the pose the state reports).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub enum Shape {
+    /// Axis-aligned box, half-extents in m.
+    Box {
+        /// Half-extents (hx, hy), m.
+        half_extents: [f32; 2],
+    },
+    /// Disc of the given radius, m.
+    Circle {
+        /// Radius, m.
+        radius: f32,
+    },
+    /// Convex polygon, vertices counter-clockwise, m.
+    Polygon {
+        /// Vertices in counter-clockwise order, m.
+        vertices: Vec<[f32; 2]>,
+    },
+    /// A (possibly non-convex) outline made of convex parts.
+    Compound {
+        /// The convex parts; they may overlap.
+        parts: Vec<ConvexPart>,
+    },
+}
+
+/// A convex piece of a compound object.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub enum ConvexPart {
+    /// A box of the given half-extents centred at `center`, m.
+    Box {
+        /// Centre in the object frame, m.
+        center: [f32; 2],
+        /// Half-extents, m.
+        half_extents: [f32; 2],
+    },
+    /// A convex polygon, vertices counter-clockwise, m.
+    Polygon {
+        /// Vertices in counter-clockwise order, m.
+        vertices: Vec<[f32; 2]>,
+    },
+}
+
+/// Physics engine parameters.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct PhysicsSpec {
+    /// Physics time step, s. Default 1/60.
+    pub dt: f32,
+    /// Solver iterations per step. Default 4.
+    pub solver_iterations: usize,
+    /// Table–object Coulomb friction coefficient. Default 0.5.
+    pub mu_table: f32,
+    /// Robot–object friction coefficient (physics and closure test). Default 0.3.
+    pub mu_robot: f32,
+    /// Gravity for the top-down table friction, m/s². Default 9.81.
+    pub gravity: f32,
+    /// Two shapes are in contact when their distance is at most this, m. Default 0.005.
+    pub contact_tolerance: f32,
+    /// Distance between packed environments in one physics world, m. Default 10.
+    pub env_spacing: f32,
+}
+
+impl Default for PhysicsSpec {
+    fn default() -> Self {
+        Self {
+            dt: 1.0 / 60.0,
+            solver_iterations: 4,
+            mu_table: 0.5,
+            mu_robot: 0.3,
+            gravity: 9.81,
+            contact_tolerance: 0.005,
+            env_spacing: 10.0,
+        }
+    }
+}
+
+/// Action semantics and episode limits.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ControlSpec {
+    /// Joint increment Δ per action, rad. Default 0.1.
+    pub delta: f32,
+    /// An action ends when every active joint is this close to its target, rad.
+    /// Default 0.033.
+    pub joint_tolerance: f32,
+    /// An action ends after at most this many physics steps. Default 60.
+    pub step_cap: u32,
+    /// An episode is truncated after this many actions. Default 35.
+    pub action_cap: u32,
+}
+
+impl Default for ControlSpec {
+    fn default() -> Self {
+        Self {
+            delta: 0.1,
+            joint_tolerance: 0.033,
+            step_cap: 60,
+            action_cap: 35,
+        }
+    }
+}
+
+/// The reward table.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct RewardSpec {
+    /// Force closure reached (terminal). Default 10.0.
+    pub goal: f32,
+    /// Object centre farther from the origin than the arm's reach (terminal). Default -100.
+    pub too_far: f32,
+    /// A right-arm link touches a left-arm link (terminal). Default -100.
+    pub arms_touch: f32,
+    /// Two or more robot–object contact points, no closure. Default -0.25.
+    pub multi_contact: f32,
+    /// Exactly one robot–object contact point. Default -0.5.
+    pub one_contact: f32,
+    /// No contact. Default -1.0.
+    pub no_contact: f32,
+}
+
+impl Default for RewardSpec {
+    fn default() -> Self {
+        Self {
+            goal: 10.0,
+            too_far: -100.0,
+            arms_touch: -100.0,
+            multi_contact: -0.25,
+            one_contact: -0.5,
+            no_contact: -1.0,
+        }
+    }
+}
+
+/// Bounds of the state features (tile coding and RBF centres).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct FeatureSpec {
+    /// Object x bounds [lo, hi], m. Default [-0.45, 0.45].
+    pub x: [f32; 2],
+    /// Object y bounds [lo, hi], m. Default [0.0, 0.9].
+    pub y: [f32; 2],
+    /// Orientation period, rad: θ is wrapped into [0, period). `None` drops the
+    /// orientation feature (a circle). Default 2π.
+    pub theta_period: Option<f32>,
+}
+
+impl Default for FeatureSpec {
+    fn default() -> Self {
+        Self {
+            x: [-0.45, 0.45],
+            y: [0.0, 0.9],
+            theta_period: Some(2.0 * PI),
+        }
+    }
+}
+
+/// The evaluation grid: `grid × grid` points evenly spaced over a square, corners included.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TestRegion {
+    /// Centre of the square, m.
+    pub center: [f32; 2],
+    /// Side of the square, m. Default 0.254.
+    #[serde(default = "default_region_size")]
+    pub size: f32,
+    /// Points per side. Default 10.
+    #[serde(default = "default_region_grid")]
+    pub grid: usize,
+    /// Object orientation at every start, rad. Default 0.
+    #[serde(default)]
+    pub rotation: f32,
+}
+
+fn default_region_size() -> f32 {
+    0.254
+}
+fn default_region_grid() -> usize {
+    10
+}
+
+impl TestRegion {
+    /// The test points, row by row (y outer, x inner), m.
+    pub fn points(&self) -> Vec<[f32; 2]> {
+        let n = self.grid;
+        let step = if n > 1 {
+            self.size / (n - 1) as f32
+        } else {
+            0.0
+        };
+        let x0 = self.center[0] - 0.5 * self.size * (n > 1) as u8 as f32;
+        let y0 = self.center[1] - 0.5 * self.size * (n > 1) as u8 as f32;
+        let mut out = Vec::with_capacity(n * n);
+        for j in 0..n {
+            for i in 0..n {
+                out.push([x0 + step * i as f32, y0 + step * j as f32]);
+            }
+        }
+        out
+    }
+}
+
+/// Training start states: object positions (orientation = the test region's rotation).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TrainingSpec {
+    /// The single training case (the region centre in the thesis), m.
+    pub single: Vec<[f32; 2]>,
+    /// The multiple training case (six points in the thesis), m.
+    pub multiple: Vec<[f32; 2]>,
+}
+
+/// Which training case `train` uses by default.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub enum TrainingCase {
+    /// Train from `training.single`.
+    Single,
+    /// Train from `training.multiple`.
+    Multiple,
+}
+
+/// Learner parameters.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct LearnerSpec {
+    /// Feature kind. Default `Tiles`.
+    pub features: FeatureKind,
+    /// Grid divisions per state dimension, n. Default 4.
+    pub tiles: usize,
+    /// Number of offset tilings (1 = the thesis's single grid). Default 1.
+    pub tilings: usize,
+    /// Hash the tile indices into a table of this many weights per action. Default none.
+    pub hash_size: Option<usize>,
+    /// Discount γ. Default 0.99.
+    pub gamma: f32,
+    /// Trace decay λ. Default 0.9.
+    pub lambda: f32,
+    /// Initial step size α (bounded by the Dabney–Barto rule). Default 1.0.
+    pub alpha: f32,
+    /// Apply the Dabney–Barto (2012) adaptive step-size bound. Default true.
+    pub adaptive_step: bool,
+    /// Eligibility traces. Default `Accumulating`.
+    pub traces: TraceKind,
+    /// Exploration. Default `InverseT`.
+    pub epsilon: Epsilon,
+    /// Training passes over the start states. Default 1.
+    pub episodes: usize,
+    /// Default training case. Default `Multiple`.
+    pub case: TrainingCase,
+}
+
+impl Default for LearnerSpec {
+    fn default() -> Self {
+        Self {
+            features: FeatureKind::Tiles,
+            tiles: 4,
+            tilings: 1,
+            hash_size: None,
+            gamma: 0.99,
+            lambda: 0.9,
+            alpha: 1.0,
+            adaptive_step: true,
+            traces: TraceKind::Accumulating,
+            epsilon: Epsilon::InverseT,
+            episodes: 1,
+            case: TrainingCase::Multiple,
+        }
+    }
+}
+
+impl Scenario {
+    /// Reads, parses and validates a scenario file.
+    pub fn load(path: impl AsRef<Path>) -> Result<Scenario, ScenarioError> {
+        let path = path.as_ref();
+        let text = std::fs::read_to_string(path).map_err(|e| ScenarioError::Io {
+            file: path.to_path_buf(),
+            source: e,
+        })?;
+        Self::from_ron_str(&text, path)
+    }
+
+    /// Parses and validates scenario text; `file` names it in errors.
+    pub fn from_ron_str(text: &str, file: &Path) -> Result<Scenario, ScenarioError> {
+        let scenario: Scenario = ron::from_str(text).map_err(|e| ScenarioError::Syntax {
+            file: file.to_path_buf(),
+            line: e.span.start.line,
+            column: e.span.start.col,
+            reason: e.code.to_string(),
+        })?;
+        scenario
+            .validate()
+            .map_err(|(field, reason)| ScenarioError::Invalid {
+                file: file.to_path_buf(),
+                field,
+                reason,
+            })?;
+        Ok(scenario)
+    }
+
+    /// The scenario as RON text (what `train` writes as the resolved configuration).
+    pub fn to_ron_string(&self) -> String {
+        ron::ser::to_string_pretty(self, ron::ser::PrettyConfig::default())
+            .expect("a validated scenario always serialises")
+    }
+
+    /// Arm reach: the sum of the link lengths, m.
+    pub fn reach(&self) -> f32 {
+        self.robot.links.iter().map(|l| l.length).sum()
+    }
+
+    /// Number of joints the policy drives independently (3 for both reference problems).
+    pub fn driven_joints(&self) -> usize {
+        let n = self.robot.links.len();
+        match (self.robot.active_arms, self.robot.mirrored) {
+            (ActiveArms::Both, false) => 2 * n,
+            _ => n,
+        }
+    }
+
+    /// Number of actions: 3^driven joints.
+    pub fn action_count(&self) -> usize {
+        3usize.pow(self.driven_joints() as u32)
+    }
+
+    /// Dimension of the state vector: active joint angles, then x, y and (unless the
+    /// period is `None`) θ.
+    pub fn state_dim(&self) -> usize {
+        let arms = match self.robot.active_arms {
+            ActiveArms::Right => 1,
+            ActiveArms::Both => 2,
+        };
+        arms * self.robot.links.len() + 2 + self.features.theta_period.is_some() as usize
+    }
+
+    /// Lower and upper bound of every state dimension, in state order.
+    pub fn state_bounds(&self) -> Vec<[f32; 2]> {
+        let arms = match self.robot.active_arms {
+            ActiveArms::Right => 1,
+            ActiveArms::Both => 2,
+        };
+        let mut b = Vec::with_capacity(self.state_dim());
+        for _ in 0..arms {
+            for l in &self.robot.links {
+                b.push(l.limits);
+            }
+        }
+        b.push(self.features.x);
+        b.push(self.features.y);
+        if let Some(p) = self.features.theta_period {
+            b.push([0.0, p]);
+        }
+        b
+    }
+
+    /// Start positions of a training case.
+    pub fn training_starts(&self, case: TrainingCase) -> &[[f32; 2]] {
+        match case {
+            TrainingCase::Single => &self.training.single,
+            TrainingCase::Multiple => &self.training.multiple,
+        }
+    }
+}
+
+/// Where a scenario came from, for error messages and output folders.
+pub fn scenario_stem(path: &Path) -> String {
+    path.file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "scenario".into())
+}
