@@ -1,1 +1,45 @@
-fn main() {}
+//! The `wholearm` command line: a thin layer over the library.
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand};
+
+mod cli;
+
+/// Learn whole-arm grasping strategies in a batched planar simulator.
+#[derive(Parser, Debug)]
+#[command(name = "wholearm", version, about)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand, Debug)]
+enum Command {
+    /// Run a policy once from every test point and report success, failures and return.
+    Eval(cli::EvalArgs),
+    /// Run a large batch of episodes headless and report throughput.
+    Run(cli::RunArgs),
+    /// Check a scenario file and print what it describes.
+    Check {
+        /// Scenario file (.ron).
+        scenario: PathBuf,
+    },
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Eval(a) => cli::eval(a),
+        Command::Run(a) => cli::run(a),
+        Command::Check { scenario } => cli::check(&scenario),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            ExitCode::FAILURE
+        }
+    }
+}

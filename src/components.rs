@@ -1,0 +1,268 @@
+//! Components and resources of the grasping world.
+//!
+//! Entities, and the components that make them:
+//!
+//! | entity | components | one per |
+//! |---|---|---|
+//! | shard | [`Shard`], [`ShardPhysics`] | rapier world of K envs |
+//! | env | [`EnvState`], [`EnvRng`] | environment |
+//! | torso | [`Torso`], [`InEnv`] | environment |
+//! | arm | [`Arm`], [`InEnv`] | arm (2 per env) |
+//! | link | [`Link`], [`InEnv`], [`OfArm`] | link (2 × links per env) |
+//! | object | [`Object`], [`InEnv`] | environment |
+//! | contact | [`Contact`], [`InEnv`] | contact slot (a fixed pool per env) |
+//!
+//! Every kind of entity is spawned in environment order and never changes archetype, so
+//! each kind lives in one table whose rows are in env order: the systems take those
+//! tables as slices and split them by shard (`chunks(K × per-env count)`), which is how
+//! they run shards in parallel with rayon without collecting or allocating.
+
+use bevy_ecs::prelude::*;
+use glam::Vec2;
+use rand_chacha::ChaCha8Rng;
+use rapier2d::prelude::{ColliderHandle, ImpulseJointHandle, RigidBodyHandle};
+
+use crate::closure::ContactPoint;
+
+/// Longest state vector: two arms of at most 4 links, x, y, θ.
+pub const MAX_STATE: usize = 11;
+
+/// A fixed-size state vector (only the first `state_dim` entries are used).
+pub type StateVec = [f32; MAX_STATE];
+
+/// Where an environment is in its cycle.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Phase {
+    /// At a decision point: the next `act` stage gives it an action.
+    Decide,
+    /// Settling an action: stepped until its joints reach their targets.
+    Acting,
+    /// Its episode ended and it waits to be reset (batch API, next-step auto-reset).
+    Ended,
+    /// Reached a decision point and waits for the batch API's next `step`.
+    Waiting,
+    /// Ran out of start states: no longer stepped or decided.
+    Idle,
+}
+
+/// How an episode ended.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
+pub enum Outcome {
+    /// The contacts hold the object in force closure.
+    Goal,
+    /// The object's centre left the arm's reach.
+    TooFar,
+    /// A right-arm link touched a left-arm link.
+    ArmsTouch,
+    /// The action cap ran out (a truncation, not a terminal state).
+    Timeout,
+    /// The simulation produced a non-finite state; the env was reset.
+    NonFinite,
+}
+
+impl Outcome {
+    /// Name used in CSV and JSON output.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Outcome::Goal => "goal",
+            Outcome::TooFar => "too_far",
+            Outcome::ArmsTouch => "arms_touch",
+            Outcome::Timeout => "timeout",
+            Outcome::NonFinite => "non_finite",
+        }
+    }
+
+    /// True for a terminal state of the MDP (time-out is a truncation).
+    pub fn is_terminal(self) -> bool {
+        !matches!(self, Outcome::Timeout)
+    }
+}
+
+/// Per-environment episode state.
+#[derive(Component, Debug, Clone)]
+pub struct EnvState {
+    /// Global environment index.
+    pub index: u32,
+    /// Cycle phase.
+    pub phase: Phase,
+    /// Its action ended this tick: the decision stages (contacts … reset) process it.
+    pub deciding: bool,
+    /// Reset it at this tick's reset stage.
+    pub reset_pending: bool,
+    /// Origin of this env's cell in its shard's world, m.
+    pub offset: Vec2,
+    /// Action being executed.
+    pub action: u16,
+    /// Action already chosen for the next decision (by the learner), if any.
+    pub next_action: Option<u16>,
+    /// Physics steps spent on the current action.
+    pub steps_in_action: u32,
+    /// Actions taken in this episode.
+    pub actions_taken: u32,
+    /// Discounted return so far.
+    pub ret: f32,
+    /// γ^actions_taken.
+    pub discount: f32,
+    /// Reward of the last transition.
+    pub reward: f32,
+    /// A right-arm link touched a left-arm link during the current action.
+    pub arms_touched: bool,
+    /// The state became non-finite during the current action.
+    pub non_finite: bool,
+    /// Robot–object contact points at the last decision.
+    pub contact_count: u16,
+    /// Force closure at the last decision.
+    pub closure: bool,
+    /// How the episode ended, once it has.
+    pub outcome: Option<Outcome>,
+    /// Episodes finished by this env.
+    pub episodes_done: u32,
+    /// Start pose of the current episode (x, y, θ in the torso frame).
+    pub start: [f32; 3],
+    /// Which start of the env's start list comes next.
+    pub start_cursor: u32,
+    /// Episodes this env still has to start (u32::MAX: unbounded).
+    pub episodes_left: u32,
+    /// State at the last decision point.
+    pub obs: StateVec,
+    /// State at the decision before (the `s` of the last transition).
+    pub prev_obs: StateVec,
+    /// Which learner drives this env, if any.
+    pub learner: Option<u16>,
+}
+
+/// Per-environment random stream, derived from (seed, env index).
+#[derive(Component)]
+pub struct EnvRng(pub ChaCha8Rng);
+
+/// Links a member entity to its environment.
+#[derive(Component, Debug, Clone, Copy)]
+pub struct InEnv(pub Entity);
+
+/// Links a link to its arm.
+#[derive(Component, Debug, Clone, Copy)]
+pub struct OfArm(pub Entity);
+
+/// The static torso.
+#[derive(Component, Debug, Clone)]
+pub struct Torso {
+    /// Rapier body.
+    pub body: RigidBodyHandle,
+    /// Rapier collider.
+    pub collider: ColliderHandle,
+}
+
+/// Which side an arm is on.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Side {
+    /// The right arm (+x), counter-clockwise hugging.
+    Right,
+    /// The left arm (-x), the mirror image.
+    Left,
+}
+
+impl Side {
+    /// +1 for the right arm, -1 for the left: rapier angle = sign × joint angle.
+    pub fn sign(self) -> f32 {
+        match self {
+            Side::Right => 1.0,
+            Side::Left => -1.0,
+        }
+    }
+}
+
+/// An arm.
+#[derive(Component, Debug, Clone)]
+pub struct Arm {
+    /// Its side.
+    pub side: Side,
+    /// Whether the policy moves it.
+    pub active: bool,
+}
+
+/// A link and the motorised joint at its proximal end.
+#[derive(Component, Debug, Clone)]
+pub struct Link {
+    /// Side of its arm.
+    pub side: Side,
+    /// Index along the arm, 0 = upper arm.
+    pub index: u8,
+    /// Whether the policy moves it.
+    pub active: bool,
+    /// Rapier body.
+    pub body: RigidBodyHandle,
+    /// Rapier collider.
+    pub collider: ColliderHandle,
+    /// Rapier joint to the parent (torso or previous link).
+    pub joint: ImpulseJointHandle,
+    /// Joint limits, rad (hugging positive).
+    pub limits: [f32; 2],
+    /// Motor stiffness, N·m/rad.
+    pub kp: f32,
+    /// Motor damping, N·m·s/rad.
+    pub kd: f32,
+    /// Measured joint angle, rad (hugging positive).
+    pub angle: f32,
+    /// Measured joint velocity, rad/s.
+    pub velocity: f32,
+    /// Desired angle, rad.
+    pub target: f32,
+    /// The target changed and the motor has not been told yet.
+    pub target_dirty: bool,
+}
+
+/// The object on the table.
+#[derive(Component, Debug, Clone)]
+pub struct Object {
+    /// Rapier body.
+    pub body: RigidBodyHandle,
+    /// Number of convex parts (their colliders are in the shard's env handles).
+    pub parts: u8,
+    /// Pose in the torso frame: x, y (the body origin), θ.
+    pub pose: [f32; 3],
+    /// Centre of mass in the torso frame.
+    pub com: Vec2,
+    /// Linear speed, m/s.
+    pub speed: f32,
+}
+
+/// Which robot part touches the object at a contact.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Toucher {
+    /// The torso.
+    #[default]
+    Torso,
+    /// Link `index` of the arm on `side`.
+    Link {
+        /// The arm.
+        side: Side,
+        /// The link index.
+        index: u8,
+    },
+}
+
+/// One slot of an environment's contact pool, refilled in place at each decision.
+#[derive(Component, Debug, Clone, Default)]
+pub struct Contact {
+    /// Whether the slot holds a contact of the last decision.
+    pub active: bool,
+    /// Point and inward normal, in the torso frame.
+    pub point: ContactPoint,
+    /// What touches the object.
+    pub toucher: Toucher,
+    /// Normal impulse of the last step, N·s.
+    pub impulse: f32,
+    /// Signed distance, m (negative: penetration).
+    pub dist: f32,
+}
+
+/// A shard: K environments sharing one rapier world.
+#[derive(Component, Debug, Clone)]
+pub struct Shard {
+    /// Shard index.
+    pub index: u32,
+    /// Index of its first environment.
+    pub first_env: u32,
+    /// Number of environments in it.
+    pub len: u32,
+}

@@ -1,0 +1,514 @@
+//! The engine: an ECS world of many grasping environments and the tick schedule that
+//! advances them.
+//!
+//! Data flow: start plan → envs spawned in shards of K → each tick the schedule of
+//! [`crate::systems`] runs once (one physics step for every acting env; the decision
+//! stages for the envs whose action just ended) → episode records and run statistics.
+//!
+//! Results depend on (scenario, seed, K, number of envs, start plan) and never on the
+//! number of threads: every env has its own random stream derived from (seed, env
+//! index), shards are independent worlds, and everything order-dependent (learner
+//! updates, episode logging) runs serially in env order.
+
+use std::time::{Duration, Instant};
+
+use bevy_ecs::prelude::*;
+use bevy_ecs::schedule::Schedule;
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+
+use crate::components::*;
+use crate::scenario::{ActiveArms, Scenario};
+use crate::shard::{env_offset, object_props, ObjectProps, ShardPhysics};
+use crate::systems::{build_schedule, Stage, STAGE_COUNT};
+
+/// A fixed policy, or who chooses actions.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum PolicyKind {
+    /// Action 0 always: every joint +Δ (the thesis's base policy).
+    Base,
+    /// Uniformly random actions from each env's own stream.
+    Random,
+    /// Actions come from the caller through [`ActionBuffer`] (the batch API).
+    External,
+    /// A learner chooses: ε-greedy while training, greedy otherwise.
+    Learner {
+        /// Explore (ε-greedy) and update; `false`: greedy and frozen.
+        train: bool,
+    },
+}
+
+/// Where every env's episodes start.
+#[derive(Debug, Clone)]
+pub struct StartPlan {
+    /// Start poses (x, y, θ) in the torso frame.
+    pub starts: Vec<[f32; 3]>,
+    /// Env i's first episode starts at `starts[first[i] % len]`, then cycles.
+    pub first: Vec<u32>,
+    /// Episodes each env runs before going idle (`None`: unbounded).
+    pub episodes_per_env: Option<u32>,
+}
+
+impl StartPlan {
+    /// One episode from each start: env i runs start i once (evaluation).
+    pub fn each_once(starts: Vec<[f32; 3]>) -> StartPlan {
+        let first = (0..starts.len() as u32).collect();
+        StartPlan {
+            starts,
+            first,
+            episodes_per_env: Some(1),
+        }
+    }
+
+    /// `envs` envs cycling forever through `starts`, env i beginning at start i.
+    pub fn cycle(starts: Vec<[f32; 3]>, envs: usize) -> StartPlan {
+        let n = starts.len().max(1) as u32;
+        StartPlan {
+            starts,
+            first: (0..envs as u32).map(|i| i % n).collect(),
+            episodes_per_env: None,
+        }
+    }
+
+    /// Start pose of env `env`'s episode number `k`.
+    pub fn start(&self, env: usize, k: u32) -> [f32; 3] {
+        let n = self.starts.len() as u32;
+        self.starts[((self.first[env] + k) % n) as usize]
+    }
+}
+
+/// Engine configuration.
+#[derive(Debug, Clone)]
+pub struct EngineConfig {
+    /// Environments per rapier world (K).
+    pub envs_per_world: usize,
+    /// Seed of every random stream.
+    pub seed: u64,
+    /// Rayon threads (0: all cores).
+    pub threads: usize,
+    /// Who chooses actions.
+    pub policy: PolicyKind,
+    /// Start states; its `first.len()` is the number of envs.
+    pub plan: StartPlan,
+    /// Keep a record of every finished episode in [`EpisodeLog`].
+    pub record_episodes: bool,
+}
+
+/// Everything the systems need to know about the problem, derived once.
+#[derive(Resource, Debug, Clone)]
+pub struct SimConfig {
+    /// The scenario.
+    pub scenario: Scenario,
+    /// Envs per world.
+    pub k: usize,
+    /// Number of envs.
+    pub envs: usize,
+    /// Links per arm.
+    pub links_per_arm: usize,
+    /// Links per env (both arms).
+    pub links_per_env: usize,
+    /// Contact slots per env.
+    pub contact_slots: usize,
+    /// Number of actions.
+    pub actions: usize,
+    /// Length of the state vector.
+    pub state_dim: usize,
+    /// Arm reach, m.
+    pub reach: f32,
+    /// Object properties.
+    pub object: ObjectProps,
+    /// Discount of the reported return.
+    pub gamma: f32,
+    /// Who chooses actions.
+    pub policy: PolicyKind,
+    /// Batch-API mode: envs wait at decision points and reset on the next step.
+    pub batch: bool,
+}
+
+/// Actions for the next decision of each env (batch API).
+#[derive(Resource, Debug, Clone, Default)]
+pub struct ActionBuffer(pub Vec<u16>);
+
+/// The start plan as a resource.
+#[derive(Resource, Debug, Clone)]
+pub struct Starts(pub StartPlan);
+
+/// One finished episode.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct EpisodeRecord {
+    /// Env index.
+    pub env: u32,
+    /// Episode number of that env (0-based).
+    pub episode: u32,
+    /// Start pose (x, y, θ).
+    pub start: [f32; 3],
+    /// How it ended.
+    pub outcome: Outcome,
+    /// Discounted return.
+    pub ret: f32,
+    /// Actions taken.
+    pub steps: u32,
+    /// Final object pose (x, y, θ).
+    pub final_pose: [f32; 3],
+}
+
+/// Finished episodes, in (tick, env) order; the capacity is reserved up front and the
+/// driver drains it between ticks.
+#[derive(Resource, Debug, Default)]
+pub struct EpisodeLog {
+    /// Whether to record.
+    pub enabled: bool,
+    /// The records.
+    pub records: Vec<EpisodeRecord>,
+}
+
+/// Counters of a run.
+#[derive(Resource, Debug, Clone, Default, serde::Serialize)]
+pub struct RunStats {
+    /// Ticks run.
+    pub ticks: u64,
+    /// Env physics steps (acting envs stepped).
+    pub env_steps: u64,
+    /// Decisions (actions completed).
+    pub decisions: u64,
+    /// Episodes finished.
+    pub episodes: u64,
+    /// Episodes ending in each way: goal, too far, arms touch, time out, non-finite.
+    pub goal: u64,
+    /// Too-far failures.
+    pub too_far: u64,
+    /// Arms-touch failures.
+    pub arms_touch: u64,
+    /// Time-outs.
+    pub timeout: u64,
+    /// Envs reset because their state became non-finite.
+    pub non_finite: u64,
+}
+
+impl RunStats {
+    /// Counts one finished episode.
+    pub fn count(&mut self, o: Outcome) {
+        self.episodes += 1;
+        match o {
+            Outcome::Goal => self.goal += 1,
+            Outcome::TooFar => self.too_far += 1,
+            Outcome::ArmsTouch => self.arms_touch += 1,
+            Outcome::Timeout => self.timeout += 1,
+            Outcome::NonFinite => self.non_finite += 1,
+        }
+    }
+}
+
+/// Accumulated wall time of each stage.
+#[derive(Resource, Debug, Clone, Default)]
+pub struct StageTimes(pub [Duration; STAGE_COUNT]);
+
+impl StageTimes {
+    /// Adds the time since `t0` to `stage`.
+    pub fn add(&mut self, stage: Stage, t0: Instant) {
+        self.0[stage as usize] += t0.elapsed();
+    }
+}
+
+/// Number of envs not idle.
+#[derive(Resource, Debug, Clone, Default)]
+pub struct Live(pub usize);
+
+/// The engine.
+pub struct Engine {
+    /// The ECS world.
+    pub world: World,
+    schedule: Schedule,
+    pool: rayon::ThreadPool,
+}
+
+/// The per-env random stream: ChaCha8 seeded with `seed`, stream = env index.
+pub fn env_rng(seed: u64, env: u64) -> ChaCha8Rng {
+    let mut r = ChaCha8Rng::seed_from_u64(seed);
+    r.set_stream(env);
+    r
+}
+
+/// The state vector of an env at its zero pose with the object at `start`.
+pub fn start_state(sc: &Scenario, start: [f32; 3]) -> StateVec {
+    let mut s = [0.0; MAX_STATE];
+    let arms = if sc.robot.active_arms == ActiveArms::Both {
+        2
+    } else {
+        1
+    };
+    let j = arms * sc.robot.links.len();
+    s[j] = start[0];
+    s[j + 1] = start[1];
+    if let Some(p) = sc.features.theta_period {
+        s[j + 2] = start[2].rem_euclid(p);
+    }
+    s
+}
+
+impl Engine {
+    /// Builds the world: shards of K envs at their first start, nothing stepped yet.
+    pub fn new(scenario: &Scenario, cfg: EngineConfig) -> anyhow::Result<Engine> {
+        let envs = cfg.plan.first.len();
+        anyhow::ensure!(envs > 0, "no environments to run");
+        anyhow::ensure!(!cfg.plan.starts.is_empty(), "no start states");
+        anyhow::ensure!(
+            cfg.envs_per_world > 0,
+            "--envs-per-world must be at least 1"
+        );
+        let k = cfg.envs_per_world.min(envs);
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(cfg.threads)
+            .build()?;
+        let n_links = scenario.robot.links.len();
+        let parts = crate::shard::object_parts(&scenario.object.shape).len();
+        let sim = SimConfig {
+            scenario: scenario.clone(),
+            k,
+            envs,
+            links_per_arm: n_links,
+            links_per_env: 2 * n_links,
+            contact_slots: ((2 * n_links + 1) * parts * 2)
+                .min(crate::closure::MAX_CLOSURE_CONTACTS),
+            actions: scenario.action_count(),
+            state_dim: scenario.state_dim(),
+            reach: scenario.reach(),
+            object: object_props(scenario),
+            gamma: scenario.learner.gamma,
+            policy: cfg.policy,
+            batch: cfg.policy == PolicyKind::External,
+        };
+        let mut world = World::new();
+        let first_phase = if sim.batch {
+            Phase::Waiting
+        } else {
+            Phase::Decide
+        };
+        let shards = envs.div_ceil(k);
+        for s in 0..shards {
+            let first = s * k;
+            let count = k.min(envs - first);
+            let starts: Vec<[f32; 3]> = (first..first + count)
+                .map(|e| cfg.plan.start(e, 0))
+                .collect();
+            let phys = ShardPhysics::build(scenario, count, &starts);
+            world.spawn((
+                Shard {
+                    index: s as u32,
+                    first_env: first as u32,
+                    len: count as u32,
+                },
+                phys,
+            ));
+        }
+        // Spawn every kind in env order so each table's rows are in env order.
+        let mut env_entities = Vec::with_capacity(envs);
+        for e in 0..envs {
+            let start = cfg.plan.start(e, 0);
+            let id = world
+                .spawn((
+                    EnvState {
+                        index: e as u32,
+                        phase: first_phase,
+                        deciding: false,
+                        reset_pending: false,
+                        offset: env_offset(scenario, e % k),
+                        action: 0,
+                        next_action: None,
+                        steps_in_action: 0,
+                        actions_taken: 0,
+                        ret: 0.0,
+                        discount: 1.0,
+                        reward: 0.0,
+                        arms_touched: false,
+                        non_finite: false,
+                        contact_count: 0,
+                        closure: false,
+                        outcome: None,
+                        episodes_done: 0,
+                        start,
+                        start_cursor: 1,
+                        episodes_left: cfg
+                            .plan
+                            .episodes_per_env
+                            .map_or(u32::MAX, |n| n.saturating_sub(1)),
+                        obs: start_state(scenario, start),
+                        prev_obs: start_state(scenario, start),
+                        learner: None,
+                    },
+                    EnvRng(env_rng(cfg.seed, e as u64)),
+                ))
+                .id();
+            env_entities.push(id);
+        }
+        spawn_members(&mut world, &sim, &env_entities);
+        let log_capacity = if cfg.record_episodes {
+            envs.max(1024)
+        } else {
+            0
+        };
+        world.insert_resource(sim);
+        world.insert_resource(Starts(cfg.plan));
+        world.insert_resource(ActionBuffer(vec![0; envs]));
+        world.insert_resource(EpisodeLog {
+            enabled: cfg.record_episodes,
+            records: Vec::with_capacity(log_capacity),
+        });
+        world.insert_resource(RunStats::default());
+        world.insert_resource(StageTimes::default());
+        world.insert_resource(Live(envs));
+        let mut schedule = build_schedule();
+        if let Err(e) = schedule.initialize(&mut world) {
+            anyhow::bail!("schedule: {}", e.to_string(schedule.graph(), &world));
+        }
+        Ok(Engine {
+            world,
+            schedule,
+            pool,
+        })
+    }
+
+    /// Runs one tick of the schedule inside the engine's thread pool.
+    pub fn tick(&mut self) {
+        let Engine {
+            world, schedule, ..
+        } = self;
+        if let Some(c) = world.check_change_ticks() {
+            schedule.check_change_ticks(c);
+        }
+        self.pool.install(|| schedule.run(world));
+    }
+
+    /// Runs `n` ticks inside the pool.
+    pub fn run_ticks(&mut self, n: u64) {
+        let Engine {
+            world,
+            schedule,
+            pool,
+        } = self;
+        pool.install(|| {
+            for _ in 0..n {
+                if let Some(c) = world.check_change_ticks() {
+                    schedule.check_change_ticks(c);
+                }
+                schedule.run(world);
+            }
+        });
+    }
+
+    /// Ticks until every env is idle; `progress` is called every `every` ticks.
+    pub fn run_until_idle(&mut self, every: u64, mut progress: impl FnMut(&World)) {
+        while self.live() > 0 {
+            self.run_ticks(every.max(1));
+            progress(&self.world);
+        }
+    }
+
+    /// Envs not idle.
+    pub fn live(&self) -> usize {
+        self.world.resource::<Live>().0
+    }
+
+    /// Run counters.
+    pub fn stats(&self) -> &RunStats {
+        self.world.resource::<RunStats>()
+    }
+
+    /// Per-stage wall time.
+    pub fn stage_times(&self) -> &StageTimes {
+        self.world.resource::<StageTimes>()
+    }
+
+    /// The configuration derived from the scenario.
+    pub fn config(&self) -> &SimConfig {
+        self.world.resource::<SimConfig>()
+    }
+
+    /// Takes the finished episodes recorded so far.
+    pub fn drain_episodes(&mut self) -> Vec<EpisodeRecord> {
+        let mut log = self.world.resource_mut::<EpisodeLog>();
+        let cap = log.records.capacity();
+        std::mem::replace(&mut log.records, Vec::with_capacity(cap))
+    }
+
+    /// Runs `f` inside the engine's thread pool.
+    pub fn install<R: Send>(&self, f: impl FnOnce() -> R + Send) -> R {
+        self.pool.install(f)
+    }
+}
+
+/// Spawns torso, arms, links, object and contact slots of every env, kind by kind, in
+/// env order (so that each kind's table is in env order).
+fn spawn_members(world: &mut World, sim: &SimConfig, envs: &[Entity]) {
+    let sc = &sim.scenario;
+    let k = sim.k;
+    let handles: Vec<Vec<crate::shard::EnvHandles>> = {
+        let mut q = world.query::<&ShardPhysics>();
+        q.iter(world).map(|s| s.envs.clone()).collect()
+    };
+    let h = |e: usize| &handles[e / k][e % k];
+    for (e, &env) in envs.iter().enumerate() {
+        world.spawn((
+            Torso {
+                body: h(e).torso.0,
+                collider: h(e).torso.1,
+            },
+            InEnv(env),
+        ));
+    }
+    let left_active = sc.robot.active_arms == ActiveArms::Both;
+    let mut arms = Vec::with_capacity(2 * envs.len());
+    for &env in envs {
+        for side in [Side::Right, Side::Left] {
+            let active = side == Side::Right || left_active;
+            arms.push(world.spawn((Arm { side, active }, InEnv(env))).id());
+        }
+    }
+    let n = sim.links_per_arm;
+    for (e, &env) in envs.iter().enumerate() {
+        for (k2, &(body, collider, joint)) in h(e).links.iter().enumerate() {
+            let side = if k2 < n { Side::Right } else { Side::Left };
+            let spec = &sc.robot.links[k2 % n];
+            world.spawn((
+                Link {
+                    side,
+                    index: (k2 % n) as u8,
+                    active: side == Side::Right || left_active,
+                    body,
+                    collider,
+                    joint,
+                    limits: spec.limits,
+                    kp: spec.kp,
+                    kd: spec.kd,
+                    angle: 0.0,
+                    velocity: 0.0,
+                    target: 0.0,
+                    target_dirty: false,
+                },
+                InEnv(env),
+                OfArm(arms[2 * e + (k2 / n)]),
+            ));
+        }
+    }
+    for (e, &env) in envs.iter().enumerate() {
+        let start = world
+            .get::<EnvState>(env)
+            .map(|s| s.start)
+            .unwrap_or_default();
+        world.spawn((
+            Object {
+                body: h(e).object,
+                parts: h(e).object_colliders.len() as u8,
+                pose: start,
+                com: glam::Vec2::new(start[0], start[1]),
+                speed: 0.0,
+            },
+            InEnv(env),
+        ));
+    }
+    for &env in envs {
+        for _ in 0..sim.contact_slots {
+            world.spawn((Contact::default(), InEnv(env)));
+        }
+    }
+}

@@ -1,0 +1,202 @@
+//! Evaluation: one greedy episode from every test point, as parallel envs, and the
+//! files that report it (`summary.json`, `episodes.csv`).
+
+use std::io::Write;
+use std::path::Path;
+
+use anyhow::Context;
+use serde::Serialize;
+
+use crate::components::Outcome;
+use crate::engine::{Engine, EngineConfig, EpisodeRecord, PolicyKind, StartPlan};
+use crate::scenario::Scenario;
+
+/// Failure counts by mode.
+#[derive(Debug, Clone, Default, PartialEq, Serialize)]
+pub struct Failures {
+    /// Episodes that ran out of actions.
+    pub timeout: u32,
+    /// Episodes that ended with the arms touching.
+    pub arms_touch: u32,
+    /// Episodes that pushed the object out of reach.
+    pub too_far: u32,
+    /// Episodes whose simulation went non-finite.
+    pub non_finite: u32,
+}
+
+/// The summary of an evaluation.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Summary {
+    /// Scenario name.
+    pub scenario: String,
+    /// Policy name.
+    pub policy: String,
+    /// Fraction of episodes that reached force closure.
+    pub success_rate: f64,
+    /// Number of episodes.
+    pub episodes: u32,
+    /// Successful episodes.
+    pub successes: u32,
+    /// Failures by mode.
+    pub failures: Failures,
+    /// Mean discounted return.
+    pub mean_return: f64,
+    /// Mean actions per episode.
+    pub mean_steps: f64,
+    /// Object rotation at the start, rad.
+    pub rotation: f32,
+    /// Seed.
+    pub seed: u64,
+    /// Envs per world.
+    pub envs_per_world: usize,
+}
+
+impl Summary {
+    /// Summarises episode records.
+    pub fn from_records(
+        scenario: &str,
+        policy: &str,
+        records: &[EpisodeRecord],
+        rotation: f32,
+        seed: u64,
+        k: usize,
+    ) -> Summary {
+        let mut f = Failures::default();
+        let mut successes = 0;
+        for r in records {
+            match r.outcome {
+                Outcome::Goal => successes += 1,
+                Outcome::Timeout => f.timeout += 1,
+                Outcome::ArmsTouch => f.arms_touch += 1,
+                Outcome::TooFar => f.too_far += 1,
+                Outcome::NonFinite => f.non_finite += 1,
+            }
+        }
+        let n = records.len().max(1) as f64;
+        Summary {
+            scenario: scenario.to_string(),
+            policy: policy.to_string(),
+            success_rate: successes as f64 / n,
+            episodes: records.len() as u32,
+            successes,
+            failures: f,
+            mean_return: records.iter().map(|r| r.ret as f64).sum::<f64>() / n,
+            mean_steps: records.iter().map(|r| r.steps as f64).sum::<f64>() / n,
+            rotation,
+            seed,
+            envs_per_world: k,
+        }
+    }
+
+    /// A readable table.
+    pub fn table(&self) -> String {
+        format!(
+            "scenario      {}\npolicy        {}\nepisodes      {}\nsuccess rate  {:.1}% ({})\n\
+             failures      timeout {}, arms_touch {}, too_far {}{}\nmean return   {:.3}\nmean steps    {:.2}\n",
+            self.scenario,
+            self.policy,
+            self.episodes,
+            100.0 * self.success_rate,
+            self.successes,
+            self.failures.timeout,
+            self.failures.arms_touch,
+            self.failures.too_far,
+            if self.failures.non_finite > 0 {
+                format!(", non_finite {}", self.failures.non_finite)
+            } else {
+                String::new()
+            },
+            self.mean_return,
+            self.mean_steps,
+        )
+    }
+}
+
+/// Test-point start poses of a scenario at `rotation`.
+pub fn test_starts(sc: &Scenario, rotation: f32) -> Vec<[f32; 3]> {
+    sc.test_region
+        .points()
+        .into_iter()
+        .map(|p| [p[0], p[1], rotation])
+        .collect()
+}
+
+/// Runs one episode of `policy` from every test point (one env per test point) and
+/// returns the records in test-point order.
+pub fn evaluate(
+    sc: &Scenario,
+    policy: PolicyKind,
+    rotation: f32,
+    seed: u64,
+    envs_per_world: usize,
+    threads: usize,
+) -> anyhow::Result<Vec<EpisodeRecord>> {
+    let plan = StartPlan::each_once(test_starts(sc, rotation));
+    let mut engine = Engine::new(
+        sc,
+        EngineConfig {
+            envs_per_world,
+            seed,
+            threads,
+            policy,
+            plan,
+            record_episodes: true,
+        },
+    )?;
+    engine.run_until_idle(64, |_| {});
+    let mut records = engine.drain_episodes();
+    records.sort_by_key(|r| r.env);
+    Ok(records)
+}
+
+/// Writes `summary.json` and `episodes.csv` into `dir` (created if needed); each file
+/// is written to a temporary name and renamed into place.
+pub fn write_results(
+    dir: &Path,
+    summary: &Summary,
+    records: &[EpisodeRecord],
+) -> anyhow::Result<()> {
+    std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+    let json = serde_json::to_string_pretty(summary)?;
+    write_atomic(&dir.join("summary.json"), json.as_bytes())?;
+    let mut csv = Vec::with_capacity(128 * records.len());
+    writeln!(
+        csv,
+        "point,start_x,start_y,start_theta,outcome,return,steps,final_x,final_y,final_theta"
+    )?;
+    for r in records {
+        writeln!(
+            csv,
+            "{},{},{},{},{},{},{},{},{},{}",
+            r.env,
+            r.start[0],
+            r.start[1],
+            r.start[2],
+            r.outcome.as_str(),
+            r.ret,
+            r.steps,
+            r.final_pose[0],
+            r.final_pose[1],
+            r.final_pose[2]
+        )?;
+    }
+    write_atomic(&dir.join("episodes.csv"), &csv)?;
+    Ok(())
+}
+
+/// Writes `bytes` to `path` through a temporary file in the same folder and a rename,
+/// so a crash never leaves a half-written file.
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> anyhow::Result<()> {
+    let tmp = path.with_extension(format!(
+        "{}.tmp",
+        path.extension().and_then(|e| e.to_str()).unwrap_or("")
+    ));
+    {
+        let mut f =
+            std::fs::File::create(&tmp).with_context(|| format!("creating {}", tmp.display()))?;
+        f.write_all(bytes)?;
+        f.sync_all()?;
+    }
+    std::fs::rename(&tmp, path).with_context(|| format!("writing {}", path.display()))?;
+    Ok(())
+}

@@ -1,0 +1,82 @@
+//! Stage 1: envs at a decision point get an action and their joint targets.
+
+use std::time::Instant;
+
+use bevy_ecs::prelude::*;
+use rand::RngExt;
+use rayon::prelude::*;
+
+use super::{table_mut, Stage};
+use crate::components::{EnvRng, EnvState, Link, Phase};
+use crate::engine::{ActionBuffer, PolicyKind, SimConfig, StageTimes};
+
+/// Joint delta of `digit` (0: +Δ, 1: 0, 2: −Δ).
+fn digit_delta(digit: usize, delta: f32) -> f32 {
+    match digit {
+        0 => delta,
+        1 => 0.0,
+        _ => -delta,
+    }
+}
+
+/// Sets the targets of one env's links for `action`: base-3 digits, the first link of
+/// the first driven arm most significant; mirrored arms share one set of digits.
+pub fn set_targets(links: &mut [Link], action: usize, driven: usize, delta: f32) {
+    let n = links.len() / 2;
+    for (k, link) in links.iter_mut().enumerate() {
+        if !link.active {
+            continue;
+        }
+        // Digit position of this joint among the driven joints.
+        let pos = if driven > n { k } else { k % n };
+        let digit = (action / 3usize.pow((driven - 1 - pos) as u32)) % 3;
+        let d = digit_delta(digit, delta);
+        link.target = (link.angle + d).clamp(link.limits[0], link.limits[1]);
+        link.target_dirty = true;
+    }
+}
+
+/// Gives every env in [`Phase::Decide`] its action: the learner's pending choice, the
+/// batch API's buffer, or the fixed policy; then sets its joint targets.
+pub fn apply_actions(
+    cfg: Res<SimConfig>,
+    buffer: Res<ActionBuffer>,
+    mut times: ResMut<StageTimes>,
+    mut envs: Query<&mut EnvState>,
+    mut rngs: Query<&mut EnvRng>,
+    mut links: Query<&mut Link>,
+) {
+    let t0 = Instant::now();
+    table_mut!(envs, envs);
+    table_mut!(rngs, rngs);
+    table_mut!(links, links);
+    let actions = cfg.actions;
+    let driven = cfg.scenario.driven_joints();
+    let delta = cfg.scenario.control.delta;
+    let policy = cfg.policy;
+    let buffer = &buffer.0;
+    envs.par_iter_mut()
+        .zip(rngs.par_iter_mut())
+        .zip(links.par_chunks_mut(cfg.links_per_env))
+        .with_min_len(64)
+        .for_each(|((env, rng), links)| {
+            if env.phase != Phase::Decide {
+                return;
+            }
+            let a = match (env.next_action.take(), policy) {
+                (Some(a), _) => a as usize,
+                (None, PolicyKind::Base) => 0,
+                (None, PolicyKind::Random) => rng.0.random_range(0..actions),
+                (None, PolicyKind::External) => buffer[env.index as usize] as usize % actions,
+                // A learner's first action of an episode is chosen at reset; a frozen
+                // learner without a choice falls back to the base action.
+                (None, PolicyKind::Learner { .. }) => 0,
+            };
+            env.action = a as u16;
+            env.phase = Phase::Acting;
+            env.steps_in_action = 0;
+            env.arms_touched = false;
+            set_targets(links, a, driven, delta);
+        });
+    times.add(Stage::Act, t0);
+}

@@ -1,0 +1,50 @@
+//! Stage 6: envs whose action ended reach a decision point.
+
+use std::time::Instant;
+
+use bevy_ecs::prelude::*;
+use rayon::prelude::*;
+
+use super::{table_mut, table_ref, Stage};
+use crate::components::{EnvState, Link, Phase};
+use crate::engine::{RunStats, SimConfig, StageTimes};
+
+/// An acting env's action ends when every active joint is within the joint tolerance of
+/// its target, after the step cap, or at once when its arms touched or its state went
+/// non-finite.
+pub fn finish_actions(
+    cfg: Res<SimConfig>,
+    mut times: ResMut<StageTimes>,
+    mut stats: ResMut<RunStats>,
+    mut envs: Query<&mut EnvState>,
+    links: Query<&Link>,
+) {
+    let t0 = Instant::now();
+    table_mut!(envs, envs);
+    table_ref!(links, links);
+    let c = &cfg.scenario.control;
+    let (tol, cap) = (c.joint_tolerance, c.step_cap);
+    let decided: u64 = envs
+        .par_iter_mut()
+        .zip(links.par_chunks(cfg.links_per_env))
+        .with_min_len(64)
+        .map(|(env, links)| {
+            if env.phase != Phase::Acting {
+                return 0;
+            }
+            env.steps_in_action += 1;
+            let settled = links
+                .iter()
+                .filter(|l| l.active)
+                .all(|l| (l.angle - l.target).abs() <= tol);
+            if settled || env.steps_in_action >= cap || env.arms_touched || env.non_finite {
+                env.deciding = true;
+                1
+            } else {
+                0
+            }
+        })
+        .sum();
+    stats.decisions += decided;
+    times.add(Stage::ActionDone, t0);
+}

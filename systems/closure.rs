@@ -1,0 +1,46 @@
+//! Stage 8: the force-closure test on each deciding env's contacts.
+
+use std::time::Instant;
+
+use bevy_ecs::prelude::*;
+use rayon::prelude::*;
+
+use super::{table_mut, table_ref, Stage};
+use crate::closure::{is_force_closure, ContactPoint, MAX_CLOSURE_CONTACTS};
+use crate::components::{Contact, EnvState, Object};
+use crate::engine::{SimConfig, StageTimes};
+
+/// Sets `closure` on every deciding env: the friction-cone wrenches of its contacts
+/// (μ = the robot's friction, torques about the object's centre of mass scaled by its
+/// radius of gyration) positively span the wrench space.
+pub fn check_force_closure(
+    cfg: Res<SimConfig>,
+    mut times: ResMut<StageTimes>,
+    mut envs: Query<&mut EnvState>,
+    objects: Query<&Object>,
+    contacts: Query<&Contact>,
+) {
+    let t0 = Instant::now();
+    table_mut!(envs, envs);
+    table_ref!(objects, objects);
+    table_ref!(contacts, contacts);
+    let mu = cfg.scenario.physics.mu_robot;
+    let scale = cfg.object.gyration_radius;
+    envs.par_iter_mut()
+        .zip(objects.par_iter())
+        .zip(contacts.par_chunks(cfg.contact_slots))
+        .with_min_len(64)
+        .for_each(|((env, obj), pool)| {
+            if !env.deciding {
+                return;
+            }
+            let mut pts = [ContactPoint::default(); MAX_CLOSURE_CONTACTS];
+            let mut n = 0;
+            for c in pool.iter().filter(|c| c.active).take(MAX_CLOSURE_CONTACTS) {
+                pts[n] = c.point;
+                n += 1;
+            }
+            env.closure = is_force_closure(&pts[..n], obj.com, mu, scale);
+        });
+    times.add(Stage::Closure, t0);
+}

@@ -1,0 +1,109 @@
+//! Stage 7: robot–object contact points of the deciding envs into their contact slots.
+
+use std::time::Instant;
+
+use bevy_ecs::prelude::*;
+use rayon::prelude::*;
+
+use super::{table_mut, Stage};
+use crate::closure::ContactPoint;
+use crate::components::{Contact, EnvState, Toucher};
+use crate::engine::{SimConfig, StageTimes};
+use crate::shard::{ColliderTag, ShardPhysics};
+
+/// Refills each deciding env's contact pool in place from its shard's contact
+/// manifolds: every tracked point between the object and a link or the torso whose
+/// distance is at most the contact tolerance, with its point on the object's surface
+/// and the inward normal, in the torso frame.
+pub fn collect_object_contacts(
+    cfg: Res<SimConfig>,
+    mut times: ResMut<StageTimes>,
+    shards: Query<&ShardPhysics>,
+    mut envs: Query<&mut EnvState>,
+    mut contacts: Query<&mut Contact>,
+) {
+    let t0 = Instant::now();
+    let mut it = shards
+        .contiguous_iter()
+        .expect("component tables are dense");
+    let shards: &[ShardPhysics] = it.next().unwrap_or(&[]);
+    table_mut!(envs, envs);
+    table_mut!(contacts, contacts);
+    let k = cfg.k;
+    let slots = cfg.contact_slots;
+    let tol = cfg.scenario.physics.contact_tolerance;
+    shards
+        .par_iter()
+        .zip(envs.par_chunks_mut(k))
+        .zip(contacts.par_chunks_mut(k * slots))
+        .for_each(|((shard, envs), contacts)| {
+            for (slot, (env, pool)) in envs.iter_mut().zip(contacts.chunks_mut(slots)).enumerate() {
+                if !env.deciding {
+                    continue;
+                }
+                env.contact_count = fill_contacts(shard, slot, env, pool, tol) as u16;
+            }
+        });
+    times.add(Stage::CollectContacts, t0);
+}
+
+/// Fills `pool` with env `slot`'s object contacts; returns how many were found (at most
+/// the pool's size).
+fn fill_contacts(
+    shard: &ShardPhysics,
+    slot: usize,
+    env: &EnvState,
+    pool: &mut [Contact],
+    tol: f32,
+) -> usize {
+    for c in pool.iter_mut() {
+        c.active = false;
+    }
+    let mut n = 0;
+    for &obj in &shard.envs[slot].object_colliders {
+        for pair in shard.narrow.contact_pairs_with(obj) {
+            let obj_first = pair.collider1 == obj;
+            let other = if obj_first {
+                pair.collider2
+            } else {
+                pair.collider1
+            };
+            let toucher = match shard
+                .colliders
+                .get(other)
+                .and_then(|c| ColliderTag::decode(c.user_data))
+            {
+                Some(ColliderTag::Torso { .. }) => Toucher::Torso,
+                Some(ColliderTag::Link { side, index, .. }) => Toucher::Link { side, index },
+                _ => continue,
+            };
+            let obj_pos = shard.colliders[obj].position();
+            for m in pair.manifolds() {
+                let inward = if obj_first {
+                    -m.data.normal
+                } else {
+                    m.data.normal
+                };
+                for p in m.points.iter().filter(|p| p.dist <= tol) {
+                    if n == pool.len() {
+                        return n;
+                    }
+                    let local = if obj_first { p.local_p1 } else { p.local_p2 };
+                    let world = *obj_pos * local;
+                    pool[n] = Contact {
+                        active: true,
+                        point: ContactPoint {
+                            point: world - env.offset,
+                            normal: inward,
+                        },
+                        toucher,
+                        impulse: p.data.impulse,
+                        dist: p.dist,
+                    };
+                    n += 1;
+                }
+            }
+        }
+    }
+    n
+}

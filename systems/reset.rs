@@ -1,0 +1,134 @@
+//! Stage 11: finished episodes are logged; their envs respawn in place.
+
+use std::time::Instant;
+
+use bevy_ecs::prelude::*;
+use rayon::prelude::*;
+
+use super::{table_mut, Stage};
+use crate::components::{EnvState, Link, Object, Phase};
+use crate::engine::{
+    start_state, EpisodeLog, EpisodeRecord, Live, RunStats, SimConfig, StageTimes, Starts,
+};
+use crate::shard::ShardPhysics;
+
+/// Logs every episode that ended this tick (in env order), then resets each env marked
+/// `reset_pending` at its next start — or retires it when its episodes are used up.
+#[allow(clippy::too_many_arguments)]
+pub fn reset_finished_envs(
+    cfg: Res<SimConfig>,
+    starts: Res<Starts>,
+    mut times: ResMut<StageTimes>,
+    mut log: ResMut<EpisodeLog>,
+    mut stats: ResMut<RunStats>,
+    mut live: ResMut<Live>,
+    mut shards: Query<&mut ShardPhysics>,
+    mut envs: Query<&mut EnvState>,
+    mut links: Query<&mut Link>,
+    mut objects: Query<&mut Object>,
+) {
+    let t0 = Instant::now();
+    table_mut!(shards, shards);
+    table_mut!(envs, envs);
+    table_mut!(links, links);
+    table_mut!(objects, objects);
+    let mut any_reset = false;
+    for (env, obj) in envs.iter_mut().zip(objects.iter()) {
+        if !env.deciding {
+            continue;
+        }
+        env.deciding = false;
+        let Some(outcome) = env.outcome else {
+            continue;
+        };
+        stats.count(outcome);
+        if log.enabled {
+            log.records.push(EpisodeRecord {
+                env: env.index,
+                episode: env.episodes_done,
+                start: env.start,
+                outcome,
+                ret: env.ret,
+                steps: env.actions_taken,
+                final_pose: obj.pose,
+            });
+        }
+        env.episodes_done += 1;
+        any_reset |= env.reset_pending;
+    }
+    let any_pending = any_reset || envs.iter().any(|e| e.reset_pending);
+    if any_pending {
+        let sc = &cfg.scenario;
+        let (k, l) = (cfg.k, cfg.links_per_env);
+        let batch = cfg.batch;
+        let plan = &starts.0;
+        let retired: usize = shards
+            .par_iter_mut()
+            .zip(envs.par_chunks_mut(k))
+            .zip(links.par_chunks_mut(k * l))
+            .zip(objects.par_chunks_mut(k))
+            .map(|(((shard, envs), links), objects)| {
+                let mut retired = 0;
+                for (slot, ((env, links), obj)) in envs
+                    .iter_mut()
+                    .zip(links.chunks_mut(l))
+                    .zip(objects.iter_mut())
+                    .enumerate()
+                {
+                    if !env.reset_pending {
+                        continue;
+                    }
+                    env.reset_pending = false;
+                    if env.episodes_left == 0 {
+                        env.phase = Phase::Idle;
+                        retired += 1;
+                        continue;
+                    }
+                    if env.episodes_left != u32::MAX {
+                        env.episodes_left -= 1;
+                    }
+                    let start = plan.start(env.index as usize, env.start_cursor);
+                    env.start_cursor = env.start_cursor.wrapping_add(1);
+                    shard.reset_env(sc, slot, env.offset, start);
+                    for link in links.iter_mut() {
+                        link.angle = 0.0;
+                        link.velocity = 0.0;
+                        link.target = 0.0;
+                        link.target_dirty = false;
+                    }
+                    obj.pose = start;
+                    obj.com = glam::Vec2::new(start[0], start[1]);
+                    obj.speed = 0.0;
+                    begin_episode(env, start_state(sc, start), start, batch);
+                }
+                retired
+            })
+            .sum();
+        live.0 -= retired;
+    }
+    times.add(Stage::Reset, t0);
+}
+
+/// Clears an env's episode state for a new episode from `start`.
+pub fn begin_episode(
+    env: &mut EnvState,
+    obs: crate::components::StateVec,
+    start: [f32; 3],
+    batch: bool,
+) {
+    env.phase = if batch { Phase::Waiting } else { Phase::Decide };
+    env.start = start;
+    env.obs = obs;
+    env.prev_obs = obs;
+    env.next_action = None;
+    env.steps_in_action = 0;
+    env.actions_taken = 0;
+    env.ret = 0.0;
+    env.discount = 1.0;
+    env.reward = 0.0;
+    env.arms_touched = false;
+    env.non_finite = false;
+    env.contact_count = 0;
+    env.closure = false;
+    env.outcome = None;
+}

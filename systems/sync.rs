@@ -1,0 +1,101 @@
+//! Stage 5: joint angles and object poses back into components; arms touching and
+//! non-finite states detected at every physics step.
+
+use std::time::Instant;
+
+use bevy_ecs::prelude::*;
+use rayon::prelude::*;
+
+use super::{table_mut, Stage};
+use crate::components::{EnvState, Link, Object, Phase, Side};
+use crate::engine::{SimConfig, StageTimes};
+use crate::shard::{ColliderTag, ShardPhysics};
+
+/// Copies the measured state of every acting env into its components.
+pub fn sync_body_state(
+    cfg: Res<SimConfig>,
+    mut times: ResMut<StageTimes>,
+    shards: Query<&ShardPhysics>,
+    mut envs: Query<&mut EnvState>,
+    mut links: Query<&mut Link>,
+    mut objects: Query<&mut Object>,
+) {
+    let t0 = Instant::now();
+    let mut it = shards
+        .contiguous_iter()
+        .expect("component tables are dense");
+    let shards: &[ShardPhysics] = it.next().unwrap_or(&[]);
+    table_mut!(envs, envs);
+    table_mut!(links, links);
+    table_mut!(objects, objects);
+    let k = cfg.k;
+    let l = cfg.links_per_env;
+    let tol = cfg.scenario.physics.contact_tolerance;
+    shards
+        .par_iter()
+        .zip(envs.par_chunks_mut(k))
+        .zip(links.par_chunks_mut(k * l))
+        .zip(objects.par_chunks_mut(k))
+        .for_each(|(((shard, envs), links), objects)| {
+            if !shard.awake {
+                return;
+            }
+            for (slot, ((env, links), obj)) in envs
+                .iter_mut()
+                .zip(links.chunks_mut(l))
+                .zip(objects.iter_mut())
+                .enumerate()
+            {
+                if env.phase != Phase::Acting {
+                    continue;
+                }
+                let mut finite = true;
+                for link in links.iter_mut() {
+                    let Some(j) = shard.joints.get(link.joint) else {
+                        continue;
+                    };
+                    let b1 = &shard.bodies[j.body1()];
+                    let b2 = &shard.bodies[j.body2()];
+                    let angle = j
+                        .data
+                        .as_revolute()
+                        .map_or(0.0, |r| r.angle(b1.rotation(), b2.rotation()));
+                    link.angle = link.side.sign() * angle;
+                    link.velocity = link.side.sign() * (b2.angvel() - b1.angvel());
+                    finite &= link.angle.is_finite() && link.velocity.is_finite();
+                }
+                let rb = &shard.bodies[obj.body];
+                let t = rb.translation() - env.offset;
+                obj.pose = [t.x, t.y, rb.rotation().angle()];
+                obj.com = rb.center_of_mass() - env.offset;
+                obj.speed = rb.linvel().length();
+                finite &= obj.pose.iter().all(|v| v.is_finite()) && obj.speed.is_finite();
+                env.non_finite |= !finite;
+                if !env.arms_touched {
+                    env.arms_touched = arms_touch(shard, slot as u32, links, tol);
+                }
+            }
+        });
+    times.add(Stage::Sync, t0);
+}
+
+/// True when a right-arm link of env `slot` is within `tol` of a left-arm link.
+pub fn arms_touch(shard: &ShardPhysics, slot: u32, links: &[Link], tol: f32) -> bool {
+    links.iter().filter(|l| l.side == Side::Right).any(|link| {
+        shard.narrow.contact_pairs_with(link.collider).any(|pair| {
+            let other = if pair.collider1 == link.collider {
+                pair.collider2
+            } else {
+                pair.collider1
+            };
+            let left = matches!(
+                shard.colliders.get(other).and_then(|c| ColliderTag::decode(c.user_data)),
+                Some(ColliderTag::Link { slot: s, side: Side::Left, .. }) if s == slot
+            );
+            left && pair
+                .manifolds()
+                .iter()
+                .any(|m| m.points.iter().any(|p| p.dist <= tol))
+        })
+    })
+}
