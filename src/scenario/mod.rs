@@ -12,7 +12,7 @@
 mod validate;
 
 use std::f32::consts::PI;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 
@@ -117,6 +117,7 @@ pub struct ObjectSpec {
 
 /// An object outline, in the object's own frame (origin = the pose the state reports).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub enum Shape {
     /// Axis-aligned box, half-extents in m.
     Box {
@@ -142,6 +143,7 @@ pub enum Shape {
 
 /// A convex piece of a compound object.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub enum ConvexPart {
     /// A box of the given half-extents centred at `center`, m.
     Box {

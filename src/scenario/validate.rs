@@ -1,8 +1,21 @@
 //! Validation of a parsed scenario: every check names the field and the reason.
+//!
+//! [`Scenario::validate`] runs the checks in file order (robot, object, physics, control,
+//! rewards, features, test region, training, learner), then the checks that need several
+//! sections at once (the arms clear of each other, the scene inside its packing cell, every
+//! start state within reach and clear of the robot). It stops at the first problem.
 
+use std::f64::consts::TAU;
 use std::path::PathBuf;
 
-use super::Scenario;
+use parry2d::math::{Pose, Vector};
+use parry2d::query;
+use parry2d::shape::{Ball, Capsule, ConvexPolygon, Cuboid, Shape as ParryShape};
+
+use super::{
+    ControlSpec, ConvexPart, Epsilon, FeatureSpec, LearnerSpec, LinkSpec, ObjectSpec, PhysicsSpec,
+    RewardSpec, RobotSpec, Scenario, Shape, TestRegion, TrainingSpec,
+};
 
 /// Why a scenario file was refused.
 #[derive(Debug, thiserror::Error)]
@@ -39,10 +52,584 @@ pub enum ScenarioError {
     },
 }
 
+/// The first problem found: dotted field path and reason.
+type Problem = (String, String);
+/// The outcome of one check.
+type Check = Result<(), Problem>;
+
+/// Most links an arm may have (3^4 = 81 actions per arm).
+const MAX_LINKS: usize = 4;
+/// Smallest sine of the turn at a polygon vertex: below it the vertex counts as collinear.
+const MIN_TURN_SINE: f64 = 1e-6;
+/// Penetration depth below which two shapes count as touching, not overlapping, m.
+const TOUCH_SLACK: f32 = 1e-6;
+
 impl Scenario {
     /// Checks every field; returns the dotted field path and the reason of the first
     /// problem found.
     pub fn validate(&self) -> Result<(), (String, String)> {
+        check_name(&self.name)?;
+        check_robot(&self.robot)?;
+        check_object(&self.object)?;
+        check_physics(&self.physics)?;
+        check_control(&self.control)?;
+        check_rewards(&self.rewards)?;
+        check_features(&self.features)?;
+        check_test_region(&self.test_region)?;
+        check_training(&self.training)?;
+        check_learner(&self.learner)?;
+        check_table_size(self)?;
+        check_arms_apart(self)?;
+        check_packing(self)?;
+        check_starts(self)
+    }
+}
+
+// ---------------------------------------------------------------------------------------
+// Scalar helpers
+
+fn refuse(field: impl Into<String>, reason: impl Into<String>) -> Check {
+    Err((field.into(), reason.into()))
+}
+
+/// `Ok` if `ok`, else the field and the reason (built only when needed).
+fn ensure(ok: bool, field: &str, reason: impl FnOnce() -> String) -> Check {
+    if ok {
         Ok(())
+    } else {
+        refuse(field, reason())
+    }
+}
+
+fn finite(field: &str, value: f32) -> Check {
+    ensure(value.is_finite(), field, || {
+        format!("{value} is not a finite number")
+    })
+}
+
+fn positive(field: &str, value: f32) -> Check {
+    finite(field, value)?;
+    ensure(value > 0.0, field, || format!("must be > 0, got {value}"))
+}
+
+fn non_negative(field: &str, value: f32) -> Check {
+    finite(field, value)?;
+    ensure(value >= 0.0, field, || format!("must be ≥ 0, got {value}"))
+}
+
+fn in_unit_interval(field: &str, value: f32) -> Check {
+    finite(field, value)?;
+    ensure((0.0..=1.0).contains(&value), field, || {
+        format!("must lie in [0, 1], got {value}")
+    })
+}
+
+fn at_least(field: &str, value: u64, min: u64) -> Check {
+    ensure(value >= min, field, || {
+        format!("must be ≥ {min}, got {value}")
+    })
+}
+
+/// Both components finite; `names` says what they are ("x", "y" or "lower", "upper").
+fn finite_pair(field: &str, pair: [f32; 2], names: [&str; 2]) -> Check {
+    for (value, name) in pair.into_iter().zip(names) {
+        if !value.is_finite() {
+            return refuse(field, format!("{name} = {value} is not a finite number"));
+        }
+    }
+    Ok(())
+}
+
+fn positive_pair(field: &str, pair: [f32; 2], names: [&str; 2]) -> Check {
+    finite_pair(field, pair, names)?;
+    for (value, name) in pair.into_iter().zip(names) {
+        if value <= 0.0 {
+            return refuse(field, format!("{name} must be > 0, got {value}"));
+        }
+    }
+    Ok(())
+}
+
+/// A [lo, hi] interval with lo < hi.
+fn increasing(field: &str, bounds: [f32; 2], names: [&str; 2]) -> Check {
+    finite_pair(field, bounds, names)?;
+    let ([lo, hi], [lo_name, hi_name]) = (bounds, names);
+    ensure(lo < hi, field, || {
+        format!("{lo_name} = {lo} must be below {hi_name} = {hi}")
+    })
+}
+
+const XY: [&str; 2] = ["x", "y"];
+
+// ---------------------------------------------------------------------------------------
+// Sections
+
+fn check_name(name: &str) -> Check {
+    ensure(!name.trim().is_empty(), "name", || {
+        "must not be empty (it names the output folder)".into()
+    })?;
+    ensure(!name.contains(['/', '\\']), "name", || {
+        "must not contain a path separator".into()
+    })
+}
+
+fn check_robot(robot: &RobotSpec) -> Check {
+    finite_pair("robot.torso_center", robot.torso_center, XY)?;
+    positive_pair("robot.torso_half_extents", robot.torso_half_extents, XY)?;
+    finite_pair("robot.shoulder", robot.shoulder, XY)?;
+    let sx = robot.shoulder[0];
+    ensure(sx > 0.0, "robot.shoulder", || {
+        format!("x must be > 0 (this is the right shoulder), got {sx}")
+    })?;
+    let n = robot.links.len();
+    ensure((1..=MAX_LINKS).contains(&n), "robot.links", || {
+        format!("an arm needs 1 to {MAX_LINKS} links (3^links actions), got {n}")
+    })?;
+    for (i, link) in robot.links.iter().enumerate() {
+        check_link(&format!("robot.links[{i}]"), link)?;
+    }
+    Ok(())
+}
+
+fn check_link(at: &str, link: &LinkSpec) -> Check {
+    positive(&format!("{at}.length"), link.length)?;
+    positive(&format!("{at}.radius"), link.radius)?;
+    positive(&format!("{at}.mass"), link.mass)?;
+    let limits = format!("{at}.limits");
+    increasing(&limits, link.limits, ["lower", "upper"])?;
+    let [lower, upper] = link.limits;
+    ensure(lower <= 0.0 && 0.0 <= upper, &limits, || {
+        format!("[{lower}, {upper}] must contain 0 (every episode starts at the zero pose)")
+    })?;
+    positive(&format!("{at}.kp"), link.kp)?;
+    non_negative(&format!("{at}.kd"), link.kd)?;
+    positive(&format!("{at}.torque_max"), link.torque_max)
+}
+
+fn check_object(object: &ObjectSpec) -> Check {
+    check_shape("object.shape", &object.shape)?;
+    positive("object.mass", object.mass)
+}
+
+fn check_shape(at: &str, shape: &Shape) -> Check {
+    match shape {
+        Shape::Box { half_extents } => {
+            positive_pair(&format!("{at}.half_extents"), *half_extents, XY)
+        }
+        Shape::Circle { radius } => positive(&format!("{at}.radius"), *radius),
+        Shape::Polygon { vertices } => check_polygon(&format!("{at}.vertices"), vertices),
+        Shape::Compound { parts } => {
+            ensure(!parts.is_empty(), &format!("{at}.parts"), || {
+                "a compound needs at least 1 part".into()
+            })?;
+            for (i, part) in parts.iter().enumerate() {
+                check_part(&format!("{at}.parts[{i}]"), part)?;
+            }
+            Ok(())
+        }
+    }
+}
+
+fn check_part(at: &str, part: &ConvexPart) -> Check {
+    match part {
+        ConvexPart::Box {
+            center,
+            half_extents,
+        } => {
+            finite_pair(&format!("{at}.center"), *center, XY)?;
+            positive_pair(&format!("{at}.half_extents"), *half_extents, XY)
+        }
+        ConvexPart::Polygon { vertices } => check_polygon(&format!("{at}.vertices"), vertices),
+    }
+}
+
+/// At least 3 finite vertices, counter-clockwise, strictly convex, simple (turning once).
+fn check_polygon(at: &str, vertices: &[[f32; 2]]) -> Check {
+    let n = vertices.len();
+    ensure(n >= 3, at, || {
+        format!("a polygon needs at least 3 vertices, got {n}")
+    })?;
+    for (i, v) in vertices.iter().enumerate() {
+        finite_pair(&format!("{at}[{i}]"), *v, XY)?;
+    }
+    let p: Vec<[f64; 2]> = vertices
+        .iter()
+        .map(|v| [f64::from(v[0]), f64::from(v[1])])
+        .collect();
+    let edges: Vec<[f64; 2]> = (0..n).map(|i| sub(p[(i + 1) % n], p[i])).collect();
+    for (i, e) in edges.iter().enumerate() {
+        ensure(norm(*e) > 0.0, at, || {
+            format!("vertices {i} and {} coincide", (i + 1) % n)
+        })?;
+    }
+    let area = 0.5 * (0..n).map(|i| cross(p[i], p[(i + 1) % n])).sum::<f64>();
+    ensure(area != 0.0, at, || "the polygon has zero area".into())?;
+    ensure(area > 0.0, at, || {
+        format!("vertices run clockwise (signed area {area:.6} m²); list them counter-clockwise")
+    })?;
+    let mut turning = 0.0;
+    for i in 0..n {
+        let (e1, e2) = (edges[i], edges[(i + 1) % n]);
+        let (turn, least) = (cross(e1, e2), MIN_TURN_SINE * norm(e1) * norm(e2));
+        ensure(turn > least, at, || {
+            let kind = if turn < -least {
+                "a reflex (inward) corner"
+            } else {
+                "collinear with its neighbours"
+            };
+            format!(
+                "not strictly convex: vertex {} is {kind}; split a non-convex outline into \
+                 a Compound of convex parts",
+                (i + 1) % n
+            )
+        })?;
+        turning += turn.atan2(e1[0] * e2[0] + e1[1] * e2[1]);
+    }
+    ensure((turning - TAU).abs() < 1e-3, at, || {
+        "the outline crosses itself (it winds around more than once)".into()
+    })
+}
+
+fn sub(a: [f64; 2], b: [f64; 2]) -> [f64; 2] {
+    [a[0] - b[0], a[1] - b[1]]
+}
+
+fn norm(a: [f64; 2]) -> f64 {
+    a[0].hypot(a[1])
+}
+
+fn cross(a: [f64; 2], b: [f64; 2]) -> f64 {
+    a[0] * b[1] - a[1] * b[0]
+}
+
+fn check_physics(p: &PhysicsSpec) -> Check {
+    positive("physics.dt", p.dt)?;
+    at_least("physics.solver_iterations", p.solver_iterations as u64, 1)?;
+    non_negative("physics.mu_table", p.mu_table)?;
+    non_negative("physics.mu_robot", p.mu_robot)?;
+    positive("physics.gravity", p.gravity)?;
+    positive("physics.contact_tolerance", p.contact_tolerance)?;
+    positive("physics.env_spacing", p.env_spacing)
+}
+
+fn check_control(c: &ControlSpec) -> Check {
+    positive("control.delta", c.delta)?;
+    positive("control.joint_tolerance", c.joint_tolerance)?;
+    let (tolerance, delta) = (c.joint_tolerance, c.delta);
+    ensure(tolerance < delta, "control.joint_tolerance", || {
+        format!("{tolerance} must be below control.delta = {delta}, or actions end unmoved")
+    })?;
+    at_least("control.step_cap", u64::from(c.step_cap), 1)?;
+    at_least("control.action_cap", u64::from(c.action_cap), 1)
+}
+
+fn check_rewards(r: &RewardSpec) -> Check {
+    finite("rewards.goal", r.goal)?;
+    finite("rewards.too_far", r.too_far)?;
+    finite("rewards.arms_touch", r.arms_touch)?;
+    finite("rewards.multi_contact", r.multi_contact)?;
+    finite("rewards.one_contact", r.one_contact)?;
+    finite("rewards.no_contact", r.no_contact)
+}
+
+fn check_features(f: &FeatureSpec) -> Check {
+    increasing("features.x", f.x, ["lo", "hi"])?;
+    increasing("features.y", f.y, ["lo", "hi"])?;
+    match f.theta_period {
+        Some(period) => positive("features.theta_period", period),
+        None => Ok(()),
+    }
+}
+
+fn check_test_region(t: &TestRegion) -> Check {
+    finite_pair("test_region.center", t.center, XY)?;
+    positive("test_region.size", t.size)?;
+    at_least("test_region.grid", t.grid as u64, 1)?;
+    finite("test_region.rotation", t.rotation)
+}
+
+fn check_training(t: &TrainingSpec) -> Check {
+    check_starts_listed("training.single", &t.single)?;
+    check_starts_listed("training.multiple", &t.multiple)
+}
+
+fn check_starts_listed(at: &str, starts: &[[f32; 2]]) -> Check {
+    ensure(!starts.is_empty(), at, || {
+        "needs at least 1 start position".into()
+    })?;
+    for (i, s) in starts.iter().enumerate() {
+        finite_pair(&format!("{at}[{i}]"), *s, XY)?;
+    }
+    Ok(())
+}
+
+fn check_learner(l: &LearnerSpec) -> Check {
+    at_least("learner.tiles", l.tiles as u64, 1)?;
+    at_least("learner.tilings", l.tilings as u64, 1)?;
+    if let Some(size) = l.hash_size {
+        at_least("learner.hash_size", size as u64, 1)?;
+    }
+    in_unit_interval("learner.gamma", l.gamma)?;
+    in_unit_interval("learner.lambda", l.lambda)?;
+    positive("learner.alpha", l.alpha)?;
+    check_epsilon(&l.epsilon)?;
+    at_least("learner.episodes", l.episodes as u64, 1)
+}
+
+fn check_epsilon(e: &Epsilon) -> Check {
+    match e {
+        Epsilon::InverseT => Ok(()),
+        Epsilon::Constant(value) => in_unit_interval("learner.epsilon", *value),
+        Epsilon::Linear {
+            start,
+            end,
+            decisions,
+        } => {
+            in_unit_interval("learner.epsilon.start", *start)?;
+            in_unit_interval("learner.epsilon.end", *end)?;
+            at_least("learner.epsilon.decisions", *decisions, 1)
+        }
+    }
+}
+
+// ---------------------------------------------------------------------------------------
+// Checks across sections
+
+/// Without hashing, the weight table (tiles^state dim × tilings × actions) must be
+/// addressable.
+fn check_table_size(s: &Scenario) -> Check {
+    let (tiles, dim) = (s.learner.tiles, s.state_dim());
+    let total = u32::try_from(dim)
+        .ok()
+        .and_then(|d| tiles.checked_pow(d))
+        .and_then(|t| t.checked_mul(s.learner.tilings))
+        .and_then(|t| t.checked_mul(s.action_count()));
+    ensure(
+        s.learner.hash_size.is_some() || total.is_some(),
+        "learner.tiles",
+        || {
+            format!("{tiles}^{dim} tiles per tiling overflow the weight table; lower it or set hash_size")
+        },
+    )
+}
+
+/// The two arms must not be in contact at the zero pose, or every episode starts with
+/// the "arms touch" failure.
+fn check_arms_apart(s: &Scenario) -> Check {
+    let links = zero_pose_links(&s.robot);
+    let (right, left) = links.split_at(s.robot.links.len());
+    let tolerance = s.physics.contact_tolerance;
+    for r in right {
+        for l in left {
+            let gap = query::distance(&r.pose, r.shape.as_ref(), &l.pose, l.shape.as_ref())
+                .map_or(0.0, |d| d.distance);
+            ensure(gap > tolerance, "robot.shoulder", || {
+                format!(
+                    "at the zero pose the {} and the {} are {gap:.4} m apart, within the \
+                     contact tolerance {tolerance} m: every episode would start with the arms \
+                     touching",
+                    r.name, l.name
+                )
+            })?;
+        }
+    }
+    Ok(())
+}
+
+/// Packed environments are `env_spacing` apart: each scene (robot at full stretch, object
+/// anywhere within reach) must fit in a disc of half that spacing.
+fn check_packing(s: &Scenario) -> Check {
+    let [cx, cy] = s.robot.torso_center;
+    let [hx, hy] = s.robot.torso_half_extents;
+    let torso = (cx.abs() + hx).hypot(cy.abs() + hy);
+    let widest = s.robot.links.iter().map(|l| l.radius).fold(0.0, f32::max);
+    let arm = s.robot.shoulder[0].hypot(s.robot.shoulder[1]) + s.reach() + widest;
+    let object = s.reach() + object_radius(&s.object.shape);
+    let scene = torso.max(arm).max(object);
+    let spacing = s.physics.env_spacing;
+    ensure(spacing > 2.0 * scene, "physics.env_spacing", || {
+        format!(
+            "{spacing} m must exceed twice the scene radius {scene:.3} m, or packed \
+             environments can collide"
+        )
+    })
+}
+
+/// Every start state (the test region's centre and points, the training starts) within
+/// reach and clear of the robot at its zero pose.
+fn check_starts(s: &Scenario) -> Check {
+    let object = object_parts(&s.object.shape)?;
+    let robot = robot_parts(&s.robot);
+    let check = |field: &str, what: &str, [x, y]: [f32; 2]| -> Check {
+        check_start(s, &object, &robot, [x, y])
+            .map_err(|reason| (field.into(), format!("{what} ({x:.4}, {y:.4}): {reason}")))
+    };
+    let region = &s.test_region;
+    check("test_region.center", "the centre", region.center)?;
+    for (k, p) in region.points().into_iter().enumerate() {
+        let (row, column) = (k / region.grid, k % region.grid);
+        check(
+            "test_region",
+            &format!("test point {k} (row {row}, column {column})"),
+            p,
+        )?;
+    }
+    for (name, starts) in [
+        ("training.single", &s.training.single),
+        ("training.multiple", &s.training.multiple),
+    ] {
+        for (i, p) in starts.iter().enumerate() {
+            check(&format!("{name}[{i}]"), "the start", *p)?;
+        }
+    }
+    Ok(())
+}
+
+/// A convex shape placed in the torso frame (robot) or the object frame (object parts).
+struct Placed {
+    name: String,
+    pose: Pose,
+    shape: Box<dyn ParryShape>,
+}
+
+impl Placed {
+    fn new(name: impl Into<String>, pose: Pose, shape: impl ParryShape) -> Self {
+        let (name, shape) = (name.into(), Box::new(shape));
+        Self { name, pose, shape }
+    }
+}
+
+/// The object at `at` with the test region's rotation: within reach, overlapping nothing.
+fn check_start(
+    s: &Scenario,
+    object: &[Placed],
+    robot: &[Placed],
+    at: [f32; 2],
+) -> Result<(), String> {
+    let (dist, reach) = (at[0].hypot(at[1]), s.reach());
+    if dist > reach {
+        return Err(format!(
+            "the object centre is {dist:.4} m from the origin, beyond the arm's reach {reach:.4} m"
+        ));
+    }
+    let pose = Pose::new(Vector::new(at[0], at[1]), s.test_region.rotation);
+    for part in object {
+        let placed = pose * part.pose;
+        for body in robot {
+            let depth = match query::contact(
+                &placed,
+                part.shape.as_ref(),
+                &body.pose,
+                body.shape.as_ref(),
+                0.0,
+            ) {
+                Ok(Some(contact)) => -contact.dist,
+                Ok(None) => 0.0,
+                Err(_) => return Err("internal: unsupported shape pair in the overlap test".into()),
+            };
+            if depth > TOUCH_SLACK {
+                return Err(format!(
+                    "the object overlaps the {} at the robot's zero pose (by {depth:.4} m)",
+                    body.name
+                ));
+            }
+        }
+    }
+    Ok(())
+}
+
+/// The object's convex pieces in its own frame.
+fn object_parts(shape: &Shape) -> Result<Vec<Placed>, Problem> {
+    let polygon = |at: String, vertices: &[[f32; 2]]| -> Result<Placed, Problem> {
+        let points = vertices.iter().map(|v| Vector::new(v[0], v[1])).collect();
+        match ConvexPolygon::from_convex_polyline_unmodified(points) {
+            Some(p) => Ok(Placed::new("polygon", Pose::identity(), p)),
+            None => Err((at, "degenerate polygon".into())),
+        }
+    };
+    Ok(match shape {
+        Shape::Box { half_extents } => {
+            vec![Placed::new("box", Pose::identity(), cuboid(*half_extents))]
+        }
+        Shape::Circle { radius } => vec![Placed::new("disc", Pose::identity(), Ball::new(*radius))],
+        Shape::Polygon { vertices } => vec![polygon("object.shape.vertices".into(), vertices)?],
+        Shape::Compound { parts } => {
+            let mut out = Vec::with_capacity(parts.len());
+            for (i, part) in parts.iter().enumerate() {
+                out.push(match part {
+                    ConvexPart::Box {
+                        center,
+                        half_extents,
+                    } => {
+                        let pose = Pose::translation(center[0], center[1]);
+                        Placed::new(format!("part {i}"), pose, cuboid(*half_extents))
+                    }
+                    ConvexPart::Polygon { vertices } => {
+                        polygon(format!("object.shape.parts[{i}].vertices"), vertices)?
+                    }
+                });
+            }
+            out
+        }
+    })
+}
+
+fn cuboid(half_extents: [f32; 2]) -> Cuboid {
+    Cuboid::new(Vector::new(half_extents[0], half_extents[1]))
+}
+
+/// The torso and every link of both arms at the zero pose, named for messages.
+fn robot_parts(robot: &RobotSpec) -> Vec<Placed> {
+    let [cx, cy] = robot.torso_center;
+    let torso = Placed::new(
+        "torso",
+        Pose::translation(cx, cy),
+        cuboid(robot.torso_half_extents),
+    );
+    std::iter::once(torso)
+        .chain(zero_pose_links(robot))
+        .collect()
+}
+
+/// Link capsules at the zero pose, right arm first (along +x from the right shoulder),
+/// then the left arm (its mirror image in x = 0).
+fn zero_pose_links(robot: &RobotSpec) -> Vec<Placed> {
+    let [sx, sy] = robot.shoulder;
+    let mut out = Vec::with_capacity(2 * robot.links.len());
+    for (side, sign) in [("right", 1.0f32), ("left", -1.0)] {
+        let mut x = sx;
+        for (i, link) in robot.links.iter().enumerate() {
+            let a = Vector::new(sign * x, sy);
+            x += link.length;
+            let b = Vector::new(sign * x, sy);
+            let capsule = Capsule::new(a, b, link.radius);
+            out.push(Placed::new(
+                format!("{side} link {}", i + 1),
+                Pose::identity(),
+                capsule,
+            ));
+        }
+    }
+    out
+}
+
+/// Largest distance from the object's origin to its outline, m.
+fn object_radius(shape: &Shape) -> f32 {
+    let corner = |c: [f32; 2], h: [f32; 2]| (c[0].abs() + h[0]).hypot(c[1].abs() + h[1]);
+    let farthest = |vs: &[[f32; 2]]| vs.iter().map(|v| v[0].hypot(v[1])).fold(0.0, f32::max);
+    match shape {
+        Shape::Box { half_extents } => corner([0.0, 0.0], *half_extents),
+        Shape::Circle { radius } => *radius,
+        Shape::Polygon { vertices } => farthest(vertices),
+        Shape::Compound { parts } => parts
+            .iter()
+            .map(|p| match p {
+                ConvexPart::Box {
+                    center,
+                    half_extents,
+                } => corner(*center, *half_extents),
+                ConvexPart::Polygon { vertices } => farthest(vertices),
+            })
+            .fold(0.0, f32::max),
     }
 }
