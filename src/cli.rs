@@ -171,6 +171,13 @@ pub fn run(a: RunArgs) -> anyhow::Result<()> {
         s.timeout,
         s.non_finite
     );
+    let times = engine.stage_times();
+    let total: f64 = times.0.iter().map(|d| d.as_secs_f64()).sum();
+    println!("  stage shares:");
+    for st in wholearm::systems::Stage::ALL {
+        let t = times.0[st as usize].as_secs_f64();
+        println!("    {:<18} {:>6.1}%  {:>8.3} s", st.name(), 100.0 * t / total.max(1e-12), t);
+    }
     if let Some(path) = a.json {
         let v = serde_json::json!({
             "scenario": sc.name, "envs": a.envs, "envs_per_world": engine.config().k,
