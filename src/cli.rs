@@ -176,7 +176,12 @@ pub fn run(a: RunArgs) -> anyhow::Result<()> {
     println!("  stage shares:");
     for st in wholearm::systems::Stage::ALL {
         let t = times.0[st as usize].as_secs_f64();
-        println!("    {:<18} {:>6.1}%  {:>8.3} s", st.name(), 100.0 * t / total.max(1e-12), t);
+        println!(
+            "    {:<18} {:>6.1}%  {:>8.3} s",
+            st.name(),
+            100.0 * t / total.max(1e-12),
+            t
+        );
     }
     if let Some(path) = a.json {
         let v = serde_json::json!({

@@ -1,10 +1,11 @@
 //! Components and resources of the grasping world.
 //!
-//! Entities, and the components that make them:
+//! Each shard is its own ECS world holding K environments; its rapier world is the
+//! [`crate::shard::ShardPhysics`] resource. The entities of a shard world, and the
+//! components that make them:
 //!
 //! | entity | components | one per |
 //! |---|---|---|
-//! | shard | [`Shard`], [`ShardPhysics`] | rapier world of K envs |
 //! | env | [`EnvState`], [`EnvRng`] | environment |
 //! | torso | [`Torso`], [`InEnv`] | environment |
 //! | arm | [`Arm`], [`InEnv`] | arm (2 per env) |
@@ -14,8 +15,8 @@
 //!
 //! Every kind of entity is spawned in environment order and never changes archetype, so
 //! each kind lives in one table whose rows are in env order: the systems take those
-//! tables as slices and split them by shard (`chunks(K × per-env count)`), which is how
-//! they run shards in parallel with rayon without collecting or allocating.
+//! tables as slices and walk them in step (`chunks(per-env count)`), without collecting
+//! or allocating.
 
 use bevy_ecs::prelude::*;
 use glam::Vec2;
@@ -254,15 +255,4 @@ pub struct Contact {
     pub impulse: f32,
     /// Signed distance, m (negative: penetration).
     pub dist: f32,
-}
-
-/// A shard: K environments sharing one rapier world.
-#[derive(Component, Debug, Clone)]
-pub struct Shard {
-    /// Shard index.
-    pub index: u32,
-    /// Index of its first environment.
-    pub first_env: u32,
-    /// Number of environments in it.
-    pub len: u32,
 }

@@ -1,19 +1,22 @@
 //! The engine: an ECS world of many grasping environments and the tick schedule that
 //! advances them.
 //!
-//! Data flow: start plan → envs spawned in shards of K → each tick the schedule of
-//! [`crate::systems`] runs once (one physics step for every acting env; the decision
-//! stages for the envs whose action just ended) → episode records and run statistics.
+//! Data flow: start plan → envs spawned in shards of K, each shard its own ECS world
+//! holding one rapier world → rayon runs every shard's tick schedule ([`crate::systems`])
+//! many ticks in a row while the shard is hot (one physics step per tick for every
+//! acting env, the decision stages for the envs whose action just ended) → episode
+//! records and run statistics, gathered across shards.
 //!
 //! Results depend on (scenario, seed, K, number of envs, start plan) and never on the
 //! number of threads: every env has its own random stream derived from (seed, env
-//! index), shards are independent worlds, and everything order-dependent (learner
-//! updates, episode logging) runs serially in env order.
+//! index), shards are independent worlds, and everything order-dependent (shared
+//! learner updates, episode logs) is merged in env order.
 
 use std::time::{Duration, Instant};
 
 use bevy_ecs::prelude::*;
 use bevy_ecs::schedule::Schedule;
+
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
@@ -210,15 +213,48 @@ impl StageTimes {
     }
 }
 
-/// Number of envs not idle.
+/// Number of the shard's envs not idle.
 #[derive(Resource, Debug, Clone, Default)]
 pub struct Live(pub usize);
 
-/// The engine.
-pub struct Engine {
-    /// The ECS world.
+/// Which envs a shard world holds.
+#[derive(Resource, Debug, Clone)]
+pub struct ShardInfo {
+    /// Shard index.
+    pub index: u32,
+    /// Global index of its first env.
+    pub first_env: u32,
+    /// Number of envs.
+    pub len: u32,
+}
+
+/// One shard: an ECS world of K envs and its tick schedule.
+pub struct ShardWorld {
+    /// The shard's ECS world (its rapier world is the [`ShardPhysics`] resource).
     pub world: World,
     schedule: Schedule,
+}
+
+impl ShardWorld {
+    /// Runs `n` ticks, stopping early once every env of the shard is idle.
+    pub fn run(&mut self, n: u64) {
+        for _ in 0..n {
+            if self.world.resource::<Live>().0 == 0 {
+                return;
+            }
+            if let Some(c) = self.world.check_change_ticks() {
+                self.schedule.check_change_ticks(c);
+            }
+            self.schedule.run(&mut self.world);
+        }
+    }
+}
+
+/// The engine: every shard, and the one thread pool that runs them.
+pub struct Engine {
+    /// The shards, in env order.
+    pub shards: Vec<ShardWorld>,
+    sim: SimConfig,
     pool: rayon::ThreadPool,
 }
 
@@ -278,157 +314,162 @@ impl Engine {
             policy: cfg.policy,
             batch: cfg.policy == PolicyKind::External,
         };
-        let mut world = World::new();
         let first_phase = if sim.batch {
             Phase::Waiting
         } else {
             Phase::Decide
         };
-        let shards = envs.div_ceil(k);
-        for s in 0..shards {
-            let first = s * k;
+        let n_shards = envs.div_ceil(k);
+        let mut shards = Vec::with_capacity(n_shards);
+        for sh in 0..n_shards {
+            let first = sh * k;
             let count = k.min(envs - first);
             let starts: Vec<[f32; 3]> = (first..first + count)
                 .map(|e| cfg.plan.start(e, 0))
                 .collect();
             let phys = ShardPhysics::build(scenario, count, &starts);
-            world.spawn((
-                Shard {
-                    index: s as u32,
-                    first_env: first as u32,
-                    len: count as u32,
-                },
-                phys,
-            ));
-        }
-        // Spawn every kind in env order so each table's rows are in env order.
-        let mut env_entities = Vec::with_capacity(envs);
-        for e in 0..envs {
-            let start = cfg.plan.start(e, 0);
-            let id = world
-                .spawn((
-                    EnvState {
-                        index: e as u32,
-                        phase: first_phase,
-                        deciding: false,
-                        reset_pending: false,
-                        offset: env_offset(scenario, e % k),
-                        action: 0,
-                        next_action: None,
-                        steps_in_action: 0,
-                        actions_taken: 0,
-                        ret: 0.0,
-                        discount: 1.0,
-                        reward: 0.0,
-                        arms_touched: false,
-                        non_finite: false,
-                        contact_count: 0,
-                        closure: false,
-                        outcome: None,
-                        episodes_done: 0,
-                        start,
-                        start_cursor: 1,
-                        episodes_left: cfg
-                            .plan
-                            .episodes_per_env
-                            .map_or(u32::MAX, |n| n.saturating_sub(1)),
-                        obs: start_state(scenario, start),
-                        prev_obs: start_state(scenario, start),
-                        learner: None,
-                    },
-                    EnvRng(env_rng(cfg.seed, e as u64)),
-                ))
-                .id();
-            env_entities.push(id);
-        }
-        spawn_members(&mut world, &sim, &env_entities);
-        let log_capacity = if cfg.record_episodes {
-            envs.max(1024)
-        } else {
-            0
-        };
-        world.insert_resource(sim);
-        world.insert_resource(Starts(cfg.plan));
-        world.insert_resource(ActionBuffer(vec![0; envs]));
-        world.insert_resource(EpisodeLog {
-            enabled: cfg.record_episodes,
-            records: Vec::with_capacity(log_capacity),
-        });
-        world.insert_resource(RunStats::default());
-        world.insert_resource(StageTimes::default());
-        world.insert_resource(Live(envs));
-        let mut schedule = build_schedule();
-        if let Err(e) = schedule.initialize(&mut world) {
-            anyhow::bail!("schedule: {}", e.to_string(schedule.graph(), &world));
-        }
-        Ok(Engine {
-            world,
-            schedule,
-            pool,
-        })
-    }
-
-    /// Runs one tick of the schedule inside the engine's thread pool.
-    pub fn tick(&mut self) {
-        let Engine {
-            world, schedule, ..
-        } = self;
-        if let Some(c) = world.check_change_ticks() {
-            schedule.check_change_ticks(c);
-        }
-        self.pool.install(|| schedule.run(world));
-    }
-
-    /// Runs `n` ticks inside the pool.
-    pub fn run_ticks(&mut self, n: u64) {
-        let Engine {
-            world,
-            schedule,
-            pool,
-        } = self;
-        pool.install(|| {
-            for _ in 0..n {
-                if let Some(c) = world.check_change_ticks() {
-                    schedule.check_change_ticks(c);
-                }
-                schedule.run(world);
+            let mut world = World::new();
+            let mut env_entities = Vec::with_capacity(count);
+            for (slot, e) in (first..first + count).enumerate() {
+                let start = starts[slot];
+                let state = EnvState {
+                    index: e as u32,
+                    phase: first_phase,
+                    deciding: false,
+                    reset_pending: false,
+                    offset: env_offset(scenario, slot),
+                    action: 0,
+                    next_action: None,
+                    steps_in_action: 0,
+                    actions_taken: 0,
+                    ret: 0.0,
+                    discount: 1.0,
+                    reward: 0.0,
+                    arms_touched: false,
+                    non_finite: false,
+                    contact_count: 0,
+                    closure: false,
+                    outcome: None,
+                    episodes_done: 0,
+                    start,
+                    start_cursor: 1,
+                    episodes_left: cfg
+                        .plan
+                        .episodes_per_env
+                        .map_or(u32::MAX, |n| n.saturating_sub(1)),
+                    obs: start_state(scenario, start),
+                    prev_obs: start_state(scenario, start),
+                    learner: None,
+                };
+                let id = world
+                    .spawn((state, EnvRng(env_rng(cfg.seed, e as u64))))
+                    .id();
+                env_entities.push(id);
             }
-        });
+            spawn_members(&mut world, &sim, &phys, &env_entities);
+            let log_capacity = if cfg.record_episodes {
+                count.max(64)
+            } else {
+                0
+            };
+            world.insert_resource(phys);
+            world.insert_resource(sim.clone());
+            world.insert_resource(Starts(cfg.plan.clone()));
+            world.insert_resource(ActionBuffer(vec![0; count]));
+            world.insert_resource(EpisodeLog {
+                enabled: cfg.record_episodes,
+                records: Vec::with_capacity(log_capacity),
+            });
+            world.insert_resource(RunStats::default());
+            world.insert_resource(StageTimes::default());
+            world.insert_resource(Live(count));
+            world.insert_resource(ShardInfo {
+                index: sh as u32,
+                first_env: first as u32,
+                len: count as u32,
+            });
+            let mut schedule = build_schedule();
+            if let Err(e) = schedule.initialize(&mut world) {
+                anyhow::bail!("schedule: {}", e.to_string(schedule.graph(), &world));
+            }
+            shards.push(ShardWorld { world, schedule });
+        }
+        Ok(Engine { shards, sim, pool })
     }
 
-    /// Ticks until every env is idle; `progress` is called every `every` ticks.
-    pub fn run_until_idle(&mut self, every: u64, mut progress: impl FnMut(&World)) {
+    /// Runs one tick in every shard.
+    pub fn tick(&mut self) {
+        self.run_ticks(1);
+    }
+
+    /// Runs `n` ticks in every shard: shards in parallel, each shard's ticks in a row
+    /// while its data is hot.
+    pub fn run_ticks(&mut self, n: u64) {
+        use rayon::prelude::*;
+        let shards = &mut self.shards;
+        self.pool
+            .install(|| shards.par_iter_mut().for_each(|s| s.run(n)));
+    }
+
+    /// Ticks until every env is idle, `every` ticks per shard visit; `progress` is
+    /// called after each visit.
+    pub fn run_until_idle(&mut self, every: u64, mut progress: impl FnMut(&Engine)) {
         while self.live() > 0 {
             self.run_ticks(every.max(1));
-            progress(&self.world);
+            progress(self);
         }
     }
 
     /// Envs not idle.
     pub fn live(&self) -> usize {
-        self.world.resource::<Live>().0
+        self.shards
+            .iter()
+            .map(|s| s.world.resource::<Live>().0)
+            .sum()
     }
 
-    /// Run counters.
-    pub fn stats(&self) -> &RunStats {
-        self.world.resource::<RunStats>()
+    /// Run counters, summed over shards.
+    pub fn stats(&self) -> RunStats {
+        let mut t = RunStats::default();
+        for s in &self.shards {
+            let r = s.world.resource::<RunStats>();
+            t.ticks = t.ticks.max(r.ticks);
+            t.env_steps += r.env_steps;
+            t.decisions += r.decisions;
+            t.episodes += r.episodes;
+            t.goal += r.goal;
+            t.too_far += r.too_far;
+            t.arms_touch += r.arms_touch;
+            t.timeout += r.timeout;
+            t.non_finite += r.non_finite;
+        }
+        t
     }
 
-    /// Per-stage wall time.
-    pub fn stage_times(&self) -> &StageTimes {
-        self.world.resource::<StageTimes>()
+    /// Per-stage wall time, summed over shards (thread time, not wall time).
+    pub fn stage_times(&self) -> StageTimes {
+        let mut t = StageTimes::default();
+        for s in &self.shards {
+            for (a, b) in t.0.iter_mut().zip(s.world.resource::<StageTimes>().0) {
+                *a += b;
+            }
+        }
+        t
     }
 
     /// The configuration derived from the scenario.
     pub fn config(&self) -> &SimConfig {
-        self.world.resource::<SimConfig>()
+        &self.sim
     }
 
-    /// Takes the finished episodes recorded so far.
+    /// Takes the finished episodes recorded so far, in (env, episode) order.
     pub fn drain_episodes(&mut self) -> Vec<EpisodeRecord> {
-        let mut log = self.world.resource_mut::<EpisodeLog>();
-        let cap = log.records.capacity();
-        std::mem::replace(&mut log.records, Vec::with_capacity(cap))
+        let mut out = Vec::new();
+        for s in &mut self.shards {
+            out.append(&mut s.world.resource_mut::<EpisodeLog>().records);
+        }
+        out.sort_by_key(|r| (r.env, r.episode));
+        out
     }
 
     /// Runs `f` inside the engine's thread pool.
@@ -439,14 +480,9 @@ impl Engine {
 
 /// Spawns torso, arms, links, object and contact slots of every env, kind by kind, in
 /// env order (so that each kind's table is in env order).
-fn spawn_members(world: &mut World, sim: &SimConfig, envs: &[Entity]) {
+fn spawn_members(world: &mut World, sim: &SimConfig, phys: &ShardPhysics, envs: &[Entity]) {
     let sc = &sim.scenario;
-    let k = sim.k;
-    let handles: Vec<Vec<crate::shard::EnvHandles>> = {
-        let mut q = world.query::<&ShardPhysics>();
-        q.iter(world).map(|s| s.envs.clone()).collect()
-    };
-    let h = |e: usize| &handles[e / k][e % k];
+    let h = |e: usize| &phys.envs[e];
     for (e, &env) in envs.iter().enumerate() {
         world.spawn((
             Torso {

@@ -4,7 +4,7 @@
 //! Building a shard places every env's torso, links (with their motorised joints) and
 //! object; [`ShardPhysics::reset_env`] puts one env back at a start pose in place.
 
-use bevy_ecs::prelude::Component;
+use bevy_ecs::prelude::Resource;
 use glam::Vec2;
 use rapier2d::prelude::*;
 
@@ -107,7 +107,7 @@ pub struct ObjectProps {
 }
 
 /// A rapier world holding K environments, with its own pipeline.
-#[derive(Component)]
+#[derive(Resource)]
 pub struct ShardPhysics {
     /// Bodies.
     pub bodies: RigidBodySet,
@@ -238,9 +238,9 @@ impl ShardPhysics {
             envs: Vec::with_capacity(count),
             awake: true,
         };
-        for slot in 0..count {
+        for (slot, &start) in starts.iter().enumerate().take(count) {
             let offset = env_offset(scenario, slot);
-            let h = shard.add_env(scenario, slot as u32, offset, starts[slot]);
+            let h = shard.add_env(scenario, slot as u32, offset, start);
             shard.envs.push(h);
         }
         shard

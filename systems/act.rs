@@ -4,7 +4,6 @@ use std::time::Instant;
 
 use bevy_ecs::prelude::*;
 use rand::RngExt;
-use rayon::prelude::*;
 
 use super::{table_mut, Stage};
 use crate::components::{EnvRng, EnvState, Link, Phase};
@@ -53,30 +52,28 @@ pub fn apply_actions(
     let actions = cfg.actions;
     let driven = cfg.scenario.driven_joints();
     let delta = cfg.scenario.control.delta;
-    let policy = cfg.policy;
-    let buffer = &buffer.0;
-    envs.par_iter_mut()
-        .zip(rngs.par_iter_mut())
-        .zip(links.par_chunks_mut(cfg.links_per_env))
-        .with_min_len(64)
-        .for_each(|((env, rng), links)| {
-            if env.phase != Phase::Decide {
-                return;
-            }
-            let a = match (env.next_action.take(), policy) {
-                (Some(a), _) => a as usize,
-                (None, PolicyKind::Base) => 0,
-                (None, PolicyKind::Random) => rng.0.random_range(0..actions),
-                (None, PolicyKind::External) => buffer[env.index as usize] as usize % actions,
-                // A learner's first action of an episode is chosen at reset; a frozen
-                // learner without a choice falls back to the base action.
-                (None, PolicyKind::Learner { .. }) => 0,
-            };
-            env.action = a as u16;
-            env.phase = Phase::Acting;
-            env.steps_in_action = 0;
-            env.arms_touched = false;
-            set_targets(links, a, driven, delta);
-        });
+    for (slot, ((env, rng), links)) in envs
+        .iter_mut()
+        .zip(rngs.iter_mut())
+        .zip(links.chunks_mut(cfg.links_per_env))
+        .enumerate()
+    {
+        if env.phase != Phase::Decide {
+            continue;
+        }
+        let a = match (env.next_action.take(), cfg.policy) {
+            (Some(a), _) => a as usize,
+            (None, PolicyKind::Base) => 0,
+            (None, PolicyKind::Random) => rng.0.random_range(0..actions),
+            (None, PolicyKind::External) => buffer.0[slot] as usize % actions,
+            // The learn stage chooses a learner's actions; without one, the base action.
+            (None, PolicyKind::Learner { .. }) => 0,
+        };
+        env.action = a as u16;
+        env.phase = Phase::Acting;
+        env.steps_in_action = 0;
+        env.arms_touched = false;
+        set_targets(links, a, driven, delta);
+    }
     times.add(Stage::Act, t0);
 }

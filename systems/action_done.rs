@@ -3,7 +3,6 @@
 use std::time::Instant;
 
 use bevy_ecs::prelude::*;
-use rayon::prelude::*;
 
 use super::{table_mut, table_ref, Stage};
 use crate::components::{EnvState, Link, Phase};
@@ -24,27 +23,21 @@ pub fn finish_actions(
     table_ref!(links, links);
     let c = &cfg.scenario.control;
     let (tol, cap) = (c.joint_tolerance, c.step_cap);
-    let decided: u64 = envs
-        .par_iter_mut()
-        .zip(links.par_chunks(cfg.links_per_env))
-        .with_min_len(64)
-        .map(|(env, links)| {
-            if env.phase != Phase::Acting {
-                return 0;
-            }
-            env.steps_in_action += 1;
-            let settled = links
-                .iter()
-                .filter(|l| l.active)
-                .all(|l| (l.angle - l.target).abs() <= tol);
-            if settled || env.steps_in_action >= cap || env.arms_touched || env.non_finite {
-                env.deciding = true;
-                1
-            } else {
-                0
-            }
-        })
-        .sum();
+    let mut decided = 0;
+    for (env, links) in envs.iter_mut().zip(links.chunks(cfg.links_per_env)) {
+        if env.phase != Phase::Acting {
+            continue;
+        }
+        env.steps_in_action += 1;
+        let settled = links
+            .iter()
+            .filter(|l| l.active)
+            .all(|l| (l.angle - l.target).abs() <= tol);
+        if settled || env.steps_in_action >= cap || env.arms_touched || env.non_finite {
+            env.deciding = true;
+            decided += 1;
+        }
+    }
     stats.decisions += decided;
     times.add(Stage::ActionDone, t0);
 }

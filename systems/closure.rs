@@ -3,7 +3,6 @@
 use std::time::Instant;
 
 use bevy_ecs::prelude::*;
-use rayon::prelude::*;
 
 use super::{table_mut, table_ref, Stage};
 use crate::closure::{is_force_closure, ContactPoint, MAX_CLOSURE_CONTACTS};
@@ -26,21 +25,21 @@ pub fn check_force_closure(
     table_ref!(contacts, contacts);
     let mu = cfg.scenario.physics.mu_robot;
     let scale = cfg.object.gyration_radius;
-    envs.par_iter_mut()
-        .zip(objects.par_iter())
-        .zip(contacts.par_chunks(cfg.contact_slots))
-        .with_min_len(64)
-        .for_each(|((env, obj), pool)| {
-            if !env.deciding {
-                return;
-            }
-            let mut pts = [ContactPoint::default(); MAX_CLOSURE_CONTACTS];
-            let mut n = 0;
-            for c in pool.iter().filter(|c| c.active).take(MAX_CLOSURE_CONTACTS) {
-                pts[n] = c.point;
-                n += 1;
-            }
-            env.closure = is_force_closure(&pts[..n], obj.com, mu, scale);
-        });
+    for ((env, obj), pool) in envs
+        .iter_mut()
+        .zip(objects.iter())
+        .zip(contacts.chunks(cfg.contact_slots))
+    {
+        if !env.deciding {
+            continue;
+        }
+        let mut pts = [ContactPoint::default(); MAX_CLOSURE_CONTACTS];
+        let mut n = 0;
+        for c in pool.iter().filter(|c| c.active).take(MAX_CLOSURE_CONTACTS) {
+            pts[n] = c.point;
+            n += 1;
+        }
+        env.closure = is_force_closure(&pts[..n], obj.com, mu, scale);
+    }
     times.add(Stage::Closure, t0);
 }

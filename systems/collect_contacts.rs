@@ -3,7 +3,6 @@
 use std::time::Instant;
 
 use bevy_ecs::prelude::*;
-use rayon::prelude::*;
 
 use super::{table_mut, Stage};
 use crate::closure::ContactPoint;
@@ -18,32 +17,21 @@ use crate::shard::{ColliderTag, ShardPhysics};
 pub fn collect_object_contacts(
     cfg: Res<SimConfig>,
     mut times: ResMut<StageTimes>,
-    shards: Query<&ShardPhysics>,
+    shard: Res<ShardPhysics>,
     mut envs: Query<&mut EnvState>,
     mut contacts: Query<&mut Contact>,
 ) {
     let t0 = Instant::now();
-    let mut it = shards
-        .contiguous_iter()
-        .expect("component tables are dense");
-    let shards: &[ShardPhysics] = it.next().unwrap_or(&[]);
     table_mut!(envs, envs);
     table_mut!(contacts, contacts);
-    let k = cfg.k;
+    let shard: &ShardPhysics = &shard;
     let slots = cfg.contact_slots;
     let tol = cfg.scenario.physics.contact_tolerance;
-    shards
-        .par_iter()
-        .zip(envs.par_chunks_mut(k))
-        .zip(contacts.par_chunks_mut(k * slots))
-        .for_each(|((shard, envs), contacts)| {
-            for (slot, (env, pool)) in envs.iter_mut().zip(contacts.chunks_mut(slots)).enumerate() {
-                if !env.deciding {
-                    continue;
-                }
-                env.contact_count = fill_contacts(shard, slot, env, pool, tol) as u16;
-            }
-        });
+    for (slot, (env, pool)) in envs.iter_mut().zip(contacts.chunks_mut(slots)).enumerate() {
+        if env.deciding {
+            env.contact_count = fill_contacts(shard, slot, env, pool, tol) as u16;
+        }
+    }
     times.add(Stage::CollectContacts, t0);
 }
 

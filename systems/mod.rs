@@ -1,5 +1,7 @@
-//! The tick: one run of the schedule advances every acting environment by one physics
-//! step and takes the decisions of the environments whose action just ended.
+//! The tick: one run of a shard's schedule advances every acting environment of the
+//! shard by one physics step and takes the decisions of the environments whose action
+//! just ended. Each shard is its own ECS world with its own schedule; the engine runs
+//! many ticks of one shard while its data is hot, shards in parallel on rayon.
 //!
 //! Stages, in run order ([`Stage`] lists them; [`build_schedule`] chains them once):
 //!
@@ -25,7 +27,8 @@
 //!     respawn in place at their next start.
 //!
 //! Stages 2–6 touch only acting envs, stages 7–11 only deciding ones: an env still
-//! settling its action skips the decision stages and no env waits for another.
+//! settling its action skips the decision stages and no env waits for another. Every
+//! system is a plain serial loop over its shard's tables: parallelism is across shards.
 
 mod act;
 mod action_done;
@@ -166,8 +169,8 @@ pub fn build_schedule() -> Schedule {
 }
 
 /// Binds `$name` to the one table of `$query` as a mutable slice (empty if no entity),
-/// bypassing change detection. Every kind of entity lives in one table (see
-/// [`crate::components`]), rows in env order.
+/// bypassing change detection. Every kind of entity lives in one table of its shard's
+/// world (see [`crate::components`]), rows in env order.
 macro_rules! table_mut {
     ($query:expr, $name:ident) => {
         let mut __iter = $query

@@ -3,37 +3,30 @@
 use std::time::Instant;
 
 use bevy_ecs::prelude::*;
-use rayon::prelude::*;
 
 use super::{table_mut, Stage};
 use crate::components::Link;
-use crate::engine::{SimConfig, StageTimes};
+use crate::engine::StageTimes;
 use crate::shard::ShardPhysics;
 
 /// Sends every dirty target to its motor: τ = Kp (q* − q) − Kd q̇, saturated at τ_max,
 /// solved implicitly by rapier's `ForceBased` motor. Only changed joints are touched,
 /// since each edit makes rapier re-assemble the world's joint constraints.
 pub fn drive_joint_motors(
-    cfg: Res<SimConfig>,
     mut times: ResMut<StageTimes>,
-    mut shards: Query<&mut ShardPhysics>,
+    mut shard: ResMut<ShardPhysics>,
     mut links: Query<&mut Link>,
 ) {
     let t0 = Instant::now();
-    table_mut!(shards, shards);
     table_mut!(links, links);
-    shards
-        .par_iter_mut()
-        .zip(links.par_chunks_mut(cfg.k * cfg.links_per_env))
-        .for_each(|(shard, links)| {
-            for link in links.iter_mut().filter(|l| l.target_dirty) {
-                link.target_dirty = false;
-                if let Some(j) = shard.joints.get_mut(link.joint, true) {
-                    if let Some(rev) = j.data.as_revolute_mut() {
-                        rev.set_motor_position(link.side.sign() * link.target, link.kp, link.kd);
-                    }
-                }
+    let shard = shard.bypass_change_detection();
+    for link in links.iter_mut().filter(|l| l.target_dirty) {
+        link.target_dirty = false;
+        if let Some(j) = shard.joints.get_mut(link.joint, true) {
+            if let Some(rev) = j.data.as_revolute_mut() {
+                rev.set_motor_position(link.side.sign() * link.target, link.kp, link.kd);
             }
-        });
+        }
+    }
     times.add(Stage::PdControl, t0);
 }

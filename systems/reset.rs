@@ -3,7 +3,6 @@
 use std::time::Instant;
 
 use bevy_ecs::prelude::*;
-use rayon::prelude::*;
 
 use super::{table_mut, Stage};
 use crate::components::{EnvState, Link, Object, Phase};
@@ -22,89 +21,68 @@ pub fn reset_finished_envs(
     mut log: ResMut<EpisodeLog>,
     mut stats: ResMut<RunStats>,
     mut live: ResMut<Live>,
-    mut shards: Query<&mut ShardPhysics>,
+    mut shard: ResMut<ShardPhysics>,
     mut envs: Query<&mut EnvState>,
     mut links: Query<&mut Link>,
     mut objects: Query<&mut Object>,
 ) {
     let t0 = Instant::now();
-    table_mut!(shards, shards);
     table_mut!(envs, envs);
     table_mut!(links, links);
     table_mut!(objects, objects);
-    let mut any_reset = false;
-    for (env, obj) in envs.iter_mut().zip(objects.iter()) {
-        if !env.deciding {
-            continue;
-        }
-        env.deciding = false;
-        let Some(outcome) = env.outcome else {
-            continue;
-        };
-        stats.count(outcome);
-        if log.enabled {
-            log.records.push(EpisodeRecord {
-                env: env.index,
-                episode: env.episodes_done,
-                start: env.start,
-                outcome,
-                ret: env.ret,
-                steps: env.actions_taken,
-                final_pose: obj.pose,
-            });
-        }
-        env.episodes_done += 1;
-        any_reset |= env.reset_pending;
-    }
-    let any_pending = any_reset || envs.iter().any(|e| e.reset_pending);
-    if any_pending {
-        let sc = &cfg.scenario;
-        let (k, l) = (cfg.k, cfg.links_per_env);
-        let batch = cfg.batch;
-        let plan = &starts.0;
-        let retired: usize = shards
-            .par_iter_mut()
-            .zip(envs.par_chunks_mut(k))
-            .zip(links.par_chunks_mut(k * l))
-            .zip(objects.par_chunks_mut(k))
-            .map(|(((shard, envs), links), objects)| {
-                let mut retired = 0;
-                for (slot, ((env, links), obj)) in envs
-                    .iter_mut()
-                    .zip(links.chunks_mut(l))
-                    .zip(objects.iter_mut())
-                    .enumerate()
-                {
-                    if !env.reset_pending {
-                        continue;
-                    }
-                    env.reset_pending = false;
-                    if env.episodes_left == 0 {
-                        env.phase = Phase::Idle;
-                        retired += 1;
-                        continue;
-                    }
-                    if env.episodes_left != u32::MAX {
-                        env.episodes_left -= 1;
-                    }
-                    let start = plan.start(env.index as usize, env.start_cursor);
-                    env.start_cursor = env.start_cursor.wrapping_add(1);
-                    shard.reset_env(sc, slot, env.offset, start);
-                    for link in links.iter_mut() {
-                        link.angle = 0.0;
-                        link.velocity = 0.0;
-                        link.target = 0.0;
-                        link.target_dirty = false;
-                    }
-                    obj.pose = start;
-                    obj.com = glam::Vec2::new(start[0], start[1]);
-                    obj.speed = 0.0;
-                    begin_episode(env, start_state(sc, start), start, batch);
+    let shard = shard.bypass_change_detection();
+    let sc = &cfg.scenario;
+    let plan = &starts.0;
+    let l = cfg.links_per_env;
+    for (slot, ((env, links), obj)) in envs
+        .iter_mut()
+        .zip(links.chunks_mut(l))
+        .zip(objects.iter_mut())
+        .enumerate()
+    {
+        if env.deciding {
+            env.deciding = false;
+            if let Some(outcome) = env.outcome {
+                stats.count(outcome);
+                if log.enabled {
+                    log.records.push(EpisodeRecord {
+                        env: env.index,
+                        episode: env.episodes_done,
+                        start: env.start,
+                        outcome,
+                        ret: env.ret,
+                        steps: env.actions_taken,
+                        final_pose: obj.pose,
+                    });
                 }
-                retired
-            })
-            .sum();
-        live.0 -= retired;
+                env.episodes_done += 1;
+            }
+        }
+        if !env.reset_pending {
+            continue;
+        }
+        env.reset_pending = false;
+        if env.episodes_left == 0 {
+            env.phase = Phase::Idle;
+            live.0 -= 1;
+            continue;
+        }
+        if env.episodes_left != u32::MAX {
+            env.episodes_left -= 1;
+        }
+        let start = plan.start(env.index as usize, env.start_cursor);
+        env.start_cursor = env.start_cursor.wrapping_add(1);
+        shard.reset_env(sc, slot, env.offset, start);
+        for link in links.iter_mut() {
+            link.angle = 0.0;
+            link.velocity = 0.0;
+            link.target = 0.0;
+            link.target_dirty = false;
+        }
+        obj.pose = start;
+        obj.com = glam::Vec2::new(start[0], start[1]);
+        obj.speed = 0.0;
+        begin_episode(env, start_state(sc, start), start, cfg.batch);
     }
     times.add(Stage::Reset, t0);
 }

@@ -3,7 +3,6 @@
 use std::time::Instant;
 
 use bevy_ecs::prelude::*;
-use rayon::prelude::*;
 
 use super::{table_mut, table_ref, Stage};
 use crate::components::{EnvState, Link, Object, Outcome, Phase, StateVec, MAX_STATE};
@@ -74,39 +73,39 @@ pub fn score_transitions(
     let sc = &cfg.scenario;
     let (reach, gamma, batch) = (cfg.reach, cfg.gamma, cfg.batch);
     let cap = sc.control.action_cap;
-    envs.par_iter_mut()
-        .zip(links.par_chunks(cfg.links_per_env))
-        .zip(objects.par_iter())
-        .with_min_len(64)
-        .for_each(|((env, links), obj)| {
-            if !env.deciding {
-                return;
+    for ((env, links), obj) in envs
+        .iter_mut()
+        .zip(links.chunks(cfg.links_per_env))
+        .zip(objects.iter())
+    {
+        if !env.deciding {
+            continue;
+        }
+        env.prev_obs = env.obs;
+        env.obs = observe(sc, links, obj);
+        env.actions_taken += 1;
+        let (r, outcome) = classify(
+            &sc.rewards,
+            env.non_finite,
+            env.arms_touched,
+            env.closure,
+            obj.com.length() > reach,
+            env.actions_taken >= cap,
+            env.contact_count,
+        );
+        env.reward = r;
+        env.ret += env.discount * r;
+        env.discount *= gamma;
+        env.outcome = outcome;
+        env.phase = match (outcome, batch) {
+            (Some(_), true) => Phase::Ended,
+            (Some(_), false) => {
+                env.reset_pending = true;
+                Phase::Ended
             }
-            env.prev_obs = env.obs;
-            env.obs = observe(sc, links, obj);
-            env.actions_taken += 1;
-            let (r, outcome) = classify(
-                &sc.rewards,
-                env.non_finite,
-                env.arms_touched,
-                env.closure,
-                obj.com.length() > reach,
-                env.actions_taken >= cap,
-                env.contact_count,
-            );
-            env.reward = r;
-            env.ret += env.discount * r;
-            env.discount *= gamma;
-            env.outcome = outcome;
-            env.phase = match (outcome, batch) {
-                (Some(_), true) => Phase::Ended,
-                (Some(_), false) => {
-                    env.reset_pending = true;
-                    Phase::Ended
-                }
-                (None, true) => Phase::Waiting,
-                (None, false) => Phase::Decide,
-            };
-        });
+            (None, true) => Phase::Waiting,
+            (None, false) => Phase::Decide,
+        };
+    }
     times.add(Stage::Reward, t0);
 }

@@ -4,7 +4,6 @@
 use std::time::Instant;
 
 use bevy_ecs::prelude::*;
-use rayon::prelude::*;
 
 use super::{table_mut, Stage};
 use crate::components::{EnvState, Link, Object, Phase, Side};
@@ -15,67 +14,57 @@ use crate::shard::{ColliderTag, ShardPhysics};
 pub fn sync_body_state(
     cfg: Res<SimConfig>,
     mut times: ResMut<StageTimes>,
-    shards: Query<&ShardPhysics>,
+    shard: Res<ShardPhysics>,
     mut envs: Query<&mut EnvState>,
     mut links: Query<&mut Link>,
     mut objects: Query<&mut Object>,
 ) {
     let t0 = Instant::now();
-    let mut it = shards
-        .contiguous_iter()
-        .expect("component tables are dense");
-    let shards: &[ShardPhysics] = it.next().unwrap_or(&[]);
     table_mut!(envs, envs);
     table_mut!(links, links);
     table_mut!(objects, objects);
-    let k = cfg.k;
+    let shard: &ShardPhysics = &shard;
     let l = cfg.links_per_env;
     let tol = cfg.scenario.physics.contact_tolerance;
-    shards
-        .par_iter()
-        .zip(envs.par_chunks_mut(k))
-        .zip(links.par_chunks_mut(k * l))
-        .zip(objects.par_chunks_mut(k))
-        .for_each(|(((shard, envs), links), objects)| {
-            if !shard.awake {
-                return;
-            }
-            for (slot, ((env, links), obj)) in envs
-                .iter_mut()
-                .zip(links.chunks_mut(l))
-                .zip(objects.iter_mut())
-                .enumerate()
-            {
-                if env.phase != Phase::Acting {
-                    continue;
-                }
-                let mut finite = true;
-                for link in links.iter_mut() {
-                    let Some(j) = shard.joints.get(link.joint) else {
-                        continue;
-                    };
-                    let b1 = &shard.bodies[j.body1()];
-                    let b2 = &shard.bodies[j.body2()];
-                    let angle = j
-                        .data
-                        .as_revolute()
-                        .map_or(0.0, |r| r.angle(b1.rotation(), b2.rotation()));
-                    link.angle = link.side.sign() * angle;
-                    link.velocity = link.side.sign() * (b2.angvel() - b1.angvel());
-                    finite &= link.angle.is_finite() && link.velocity.is_finite();
-                }
-                let rb = &shard.bodies[obj.body];
-                let t = rb.translation() - env.offset;
-                obj.pose = [t.x, t.y, rb.rotation().angle()];
-                obj.com = rb.center_of_mass() - env.offset;
-                obj.speed = rb.linvel().length();
-                finite &= obj.pose.iter().all(|v| v.is_finite()) && obj.speed.is_finite();
-                env.non_finite |= !finite;
-                if !env.arms_touched {
-                    env.arms_touched = arms_touch(shard, slot as u32, links, tol);
-                }
-            }
-        });
+    if !shard.awake {
+        times.add(Stage::Sync, t0);
+        return;
+    }
+    for (slot, ((env, links), obj)) in envs
+        .iter_mut()
+        .zip(links.chunks_mut(l))
+        .zip(objects.iter_mut())
+        .enumerate()
+    {
+        if env.phase != Phase::Acting {
+            continue;
+        }
+        let mut finite = true;
+        for link in links.iter_mut() {
+            let Some(j) = shard.joints.get(link.joint) else {
+                continue;
+            };
+            let b1 = &shard.bodies[j.body1()];
+            let b2 = &shard.bodies[j.body2()];
+            let angle = j
+                .data
+                .as_revolute()
+                .map_or(0.0, |r| r.angle(b1.rotation(), b2.rotation()));
+            link.angle = link.side.sign() * angle;
+            link.velocity = link.side.sign() * (b2.angvel() - b1.angvel());
+            finite &= link.angle.is_finite() && link.velocity.is_finite();
+        }
+        let rb = &shard.bodies[obj.body];
+        let t = rb.translation() - env.offset;
+        obj.pose = [t.x, t.y, rb.rotation().angle()];
+        obj.com = rb.center_of_mass() - env.offset;
+        obj.speed = rb.linvel().length();
+        finite &= obj.pose.iter().all(|v| v.is_finite()) && obj.speed.is_finite();
+        env.non_finite |= !finite;
+        if !env.arms_touched {
+            env.arms_touched = arms_touch(shard, slot as u32, links, tol);
+        }
+    }
     times.add(Stage::Sync, t0);
 }
 

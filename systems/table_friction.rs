@@ -4,9 +4,8 @@ use std::time::Instant;
 
 use bevy_ecs::prelude::*;
 use rapier2d::prelude::Vector;
-use rayon::prelude::*;
 
-use super::{table_mut, table_ref, Stage};
+use super::{table_ref, Stage};
 use crate::components::{EnvState, Object, Phase};
 use crate::engine::{SimConfig, StageTimes};
 use crate::shard::ShardPhysics;
@@ -17,48 +16,42 @@ use crate::shard::ShardPhysics;
 pub fn apply_table_friction(
     cfg: Res<SimConfig>,
     mut times: ResMut<StageTimes>,
-    mut shards: Query<&mut ShardPhysics>,
+    mut shard: ResMut<ShardPhysics>,
     envs: Query<&EnvState>,
     objects: Query<&Object>,
 ) {
     let t0 = Instant::now();
-    table_mut!(shards, shards);
     table_ref!(envs, envs);
     table_ref!(objects, objects);
+    let shard = shard.bypass_change_detection();
     let p = &cfg.scenario.physics;
     let dv = p.mu_table * p.gravity * p.dt;
     let o = &cfg.object;
     let dw = p.mu_table * o.mass * p.gravity * o.friction_radius * p.dt / o.inertia.max(1e-12);
-    shards
-        .par_iter_mut()
-        .zip(envs.par_chunks(cfg.k))
-        .zip(objects.par_chunks(cfg.k))
-        .for_each(|((shard, envs), objects)| {
-            for (env, obj) in envs.iter().zip(objects) {
-                if env.phase != Phase::Acting {
-                    continue;
-                }
-                let rb = &mut shard.bodies[obj.body];
-                let v = rb.linvel();
-                let speed = v.length();
-                if speed > 0.0 {
-                    let nv = if speed <= dv {
-                        Vector::ZERO
-                    } else {
-                        v * (1.0 - dv / speed)
-                    };
-                    rb.set_linvel(nv, true);
-                }
-                let w = rb.angvel();
-                if w != 0.0 {
-                    let nw = if w.abs() <= dw {
-                        0.0
-                    } else {
-                        w - dw * w.signum()
-                    };
-                    rb.set_angvel(nw, true);
-                }
-            }
-        });
+    for (env, obj) in envs.iter().zip(objects) {
+        if env.phase != Phase::Acting {
+            continue;
+        }
+        let rb = &mut shard.bodies[obj.body];
+        let v = rb.linvel();
+        let speed = v.length();
+        if speed > 0.0 {
+            let nv = if speed <= dv {
+                Vector::ZERO
+            } else {
+                v * (1.0 - dv / speed)
+            };
+            rb.set_linvel(nv, true);
+        }
+        let w = rb.angvel();
+        if w != 0.0 {
+            let nw = if w.abs() <= dw {
+                0.0
+            } else {
+                w - dw * w.signum()
+            };
+            rb.set_angvel(nw, true);
+        }
+    }
     times.add(Stage::TableFriction, t0);
 }
