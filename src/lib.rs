@@ -1,5 +1,6 @@
 //! wholearm: learn whole-arm grasping strategies by SARSA(λ) in a batched planar simulator.
 
+pub mod batch;
 pub mod closure;
 pub mod components;
 pub mod engine;
