@@ -28,7 +28,8 @@ fn main() -> anyhow::Result<()> {
             ret[i] += step.rewards[i];
             if step.terminated[i] || step.truncated[i] {
                 episodes += 1;
-                goals += (step.infos[i].outcome == Some(wholearm::components::Outcome::Goal)) as u32;
+                goals +=
+                    (step.infos[i].outcome == Some(wholearm::components::Outcome::Goal)) as u32;
                 total_return += ret[i] as f64;
                 ret[i] = 0.0;
             }

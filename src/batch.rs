@@ -89,7 +89,10 @@ impl BatchEnv {
         seed: u64,
         envs_per_world: usize,
     ) -> anyhow::Result<BatchEnv> {
-        let plan = StartPlan::cycle(test_starts(scenario, scenario.test_region.rotation), num_envs);
+        let plan = StartPlan::cycle(
+            test_starts(scenario, scenario.test_region.rotation),
+            num_envs,
+        );
         let mut engine = Engine::new(
             scenario,
             EngineConfig {
