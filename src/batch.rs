@@ -38,7 +38,9 @@
 use bevy_ecs::prelude::*;
 
 use crate::components::{EnvState, Outcome, Phase};
-use crate::engine::{ActionBuffer, Engine, EngineConfig, PolicyKind, ShardInfo, StartPlan};
+use crate::engine::{
+    ActionBuffer, Engine, EngineConfig, LearnerPlan, PolicyKind, ShardInfo, StartPlan,
+};
 use crate::eval::test_starts;
 use crate::scenario::Scenario;
 
@@ -102,6 +104,7 @@ impl BatchEnv {
                 policy: PolicyKind::External,
                 plan,
                 record_episodes: false,
+                learners: LearnerPlan::None,
             },
         )?;
         let queries = engine

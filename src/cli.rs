@@ -2,15 +2,20 @@
 
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
 use std::time::Instant;
 
 use anyhow::Context;
 use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
 
-use wholearm::engine::{Engine, EngineConfig, PolicyKind, RunStats, StartPlan};
+use wholearm::engine::{Engine, EngineConfig, LearnerPlan, PolicyKind, RunStats, StartPlan};
 use wholearm::eval::{evaluate, test_starts, write_results, Summary};
-use wholearm::scenario::{scenario_stem, Scenario};
+use wholearm::learner::FeatureKind;
+use wholearm::scenario::{scenario_stem, Scenario, TrainingCase};
+use wholearm::train::{
+    case_starts, evaluate_learners, load_policy, new_learner, save_policy, train_pass,
+};
 
 /// `eval` arguments.
 #[derive(Args, Debug)]
@@ -65,6 +70,37 @@ pub struct RunArgs {
     pub json: Option<PathBuf>,
 }
 
+/// `train` arguments.
+#[derive(Args, Debug)]
+pub struct TrainArgs {
+    /// Scenario file (.ron).
+    pub scenario: PathBuf,
+    /// Training case: `single` (the region centre) or `multiple` (six starts).
+    #[arg(long, value_parser = ["single", "multiple"])]
+    pub case: Option<String>,
+    /// Passes over the training starts (default: the scenario's `learner.episodes`).
+    #[arg(long)]
+    pub episodes: Option<usize>,
+    /// Grid divisions per state dimension (default: the scenario's `learner.tiles`).
+    #[arg(long)]
+    pub tiles: Option<usize>,
+    /// Features: `tiles` or `rbf` (default: the scenario's).
+    #[arg(long, value_parser = ["tiles", "rbf"])]
+    pub features: Option<String>,
+    /// Offset tilings (default: the scenario's `learner.tilings`).
+    #[arg(long)]
+    pub tilings: Option<usize>,
+    /// Seed.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Output folder (default: runs/<scenario>-train-<case>/).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Worker threads (default: all cores).
+    #[arg(long, default_value_t = 0)]
+    pub threads: usize,
+}
+
 /// A fixed policy by name.
 fn fixed_policy(name: &str) -> anyhow::Result<PolicyKind> {
     match name {
@@ -97,28 +133,159 @@ pub fn check(path: &Path) -> anyhow::Result<()> {
 /// `wholearm eval`.
 pub fn eval(a: EvalArgs) -> anyhow::Result<()> {
     let sc = load(&a.scenario)?;
-    let policy = fixed_policy(&a.policy)?;
     let rotation = a.rotation.unwrap_or(sc.test_region.rotation);
     anyhow::ensure!(rotation.is_finite(), "--rotation must be finite");
     let t0 = Instant::now();
-    let records = evaluate(&sc, policy, rotation, a.seed, a.envs_per_world, a.threads)?;
+    let (records, label) = match fixed_policy(&a.policy) {
+        Ok(policy) => (
+            evaluate(&sc, policy, rotation, a.seed, a.envs_per_world, a.threads)?,
+            a.policy.clone(),
+        ),
+        Err(_) if Path::new(&a.policy).is_file() => {
+            let learner = Arc::new(load_policy(Path::new(&a.policy), &sc)?);
+            let mut r = evaluate_learners(&sc, &[learner], rotation, a.seed, a.threads)?;
+            let label = Path::new(&a.policy)
+                .parent()
+                .and_then(|p| p.file_name())
+                .map(|s| s.to_string_lossy().into_owned())
+                .unwrap_or_else(|| "learned".into());
+            (r.remove(0), label)
+        }
+        Err(e) => return Err(e.context(format!("`{}` is not a policy file either", a.policy))),
+    };
     let wall = t0.elapsed();
     let summary = Summary::from_records(
         &sc.name,
-        &a.policy,
+        &label,
         &records,
         rotation,
         a.seed,
         a.envs_per_world,
     );
     let out = a.out.unwrap_or_else(|| {
-        PathBuf::from("runs").join(format!("{}-{}", scenario_stem(&a.scenario), a.policy))
+        PathBuf::from("runs").join(format!("{}-{}", scenario_stem(&a.scenario), label))
     });
     print!("{}", summary.table());
     println!("wall time     {:.3} s", wall.as_secs_f64());
     write_results(&out, &summary, &records)?;
     println!("wrote         {}", out.display());
     Ok(())
+}
+
+/// `wholearm train`.
+pub fn train(a: TrainArgs) -> anyhow::Result<()> {
+    let mut sc = load(&a.scenario)?;
+    let spec = &mut sc.learner;
+    if let Some(c) = &a.case {
+        spec.case = if c == "single" {
+            TrainingCase::Single
+        } else {
+            TrainingCase::Multiple
+        };
+    }
+    if let Some(n) = a.episodes {
+        spec.episodes = n;
+    }
+    if let Some(n) = a.tiles {
+        spec.tiles = n;
+    }
+    if let Some(n) = a.tilings {
+        spec.tilings = n;
+    }
+    if let Some(f) = &a.features {
+        spec.features = if f == "rbf" {
+            FeatureKind::Rbf
+        } else {
+            FeatureKind::Tiles
+        };
+    }
+    // Overrides go through the same validation as the file.
+    sc.validate().map_err(|(field, reason)| {
+        anyhow::anyhow!(
+            "{}: field `{field}` (from the command line): {reason}",
+            a.scenario.display()
+        )
+    })?;
+    let case = sc.learner.case;
+    let case_name = if case == TrainingCase::Single {
+        "single"
+    } else {
+        "multiple"
+    };
+    let out = a.out.clone().unwrap_or_else(|| {
+        PathBuf::from("runs").join(format!("{}-train-{case_name}", scenario_stem(&a.scenario)))
+    });
+    std::fs::create_dir_all(&out).with_context(|| format!("creating {}", out.display()))?;
+    wholearm::eval::write_atomic(&out.join("config.ron"), sc.to_ron_string().as_bytes())?;
+    let starts = case_starts(&sc, case);
+    let passes = sc.learner.episodes;
+    let bar = progress(passes as u64, "passes")?;
+    let t0 = Instant::now();
+    let mut learner = new_learner(&sc, &sc.learner)?;
+    let mut curve = String::from("episode,pass,start_x,start_y,start_theta,outcome,return,steps\n");
+    let mut episode = 0;
+    for pass in 0..passes {
+        let (mut l, records) = train_pass(
+            &sc,
+            vec![learner],
+            std::slice::from_ref(&starts),
+            1,
+            pass_seed(a.seed, pass as u64),
+            a.threads,
+        )?;
+        learner = l.remove(0);
+        for r in &records {
+            curve.push_str(&format!(
+                "{episode},{pass},{},{},{},{},{},{}\n",
+                r.start[0],
+                r.start[1],
+                r.start[2],
+                r.outcome.as_str(),
+                r.ret,
+                r.steps
+            ));
+            episode += 1;
+        }
+        bar.inc(1);
+    }
+    bar.finish_and_clear();
+    let train_secs = t0.elapsed().as_secs_f64();
+    wholearm::eval::write_atomic(&out.join("curve.csv"), curve.as_bytes())?;
+    save_policy(&out.join("policy.bin"), &sc, &learner)?;
+    let learner = Arc::new(learner);
+    let rotation = sc.test_region.rotation;
+    let mut records = evaluate_learners(&sc, &[learner], rotation, a.seed, a.threads)?;
+    let records = records.remove(0);
+    let label = format!("sarsa-{case_name}");
+    let summary = Summary::from_records(&sc.name, &label, &records, rotation, a.seed, 1);
+    write_results(&out, &summary, &records)?;
+    println!(
+        "trained {} passes over {} start(s) ({episode} episodes) in {train_secs:.2} s",
+        passes,
+        starts.len()
+    );
+    print!("{}", summary.table());
+    println!("wrote         {}", out.display());
+    Ok(())
+}
+
+/// The seed of training pass `pass`: a fresh random stream per pass.
+fn pass_seed(seed: u64, pass: u64) -> u64 {
+    wholearm::learner::splitmix64(seed ^ pass.wrapping_mul(0x9e37_79b9_7f4a_7c15))
+}
+
+/// A progress bar on a terminal, hidden otherwise.
+fn progress(len: u64, unit: &str) -> anyhow::Result<ProgressBar> {
+    if std::io::stderr().is_terminal() {
+        let b = ProgressBar::new(len);
+        b.set_style(
+            ProgressStyle::with_template(&format!("{{bar:40}} {{pos}}/{{len}} {unit} eta {{eta}}"))
+                .context("progress template")?,
+        );
+        Ok(b)
+    } else {
+        Ok(ProgressBar::hidden())
+    }
 }
 
 /// `wholearm run`.
@@ -136,18 +303,10 @@ pub fn run(a: RunArgs) -> anyhow::Result<()> {
             policy,
             plan,
             record_episodes: false,
+            learners: LearnerPlan::None,
         },
     )?;
-    let bar = if std::io::stderr().is_terminal() {
-        let b = ProgressBar::new(a.episodes);
-        b.set_style(
-            ProgressStyle::with_template("{bar:40} {pos}/{len} episodes {per_sec} eta {eta}")
-                .context("progress template")?,
-        );
-        b
-    } else {
-        ProgressBar::hidden()
-    };
+    let bar = progress(a.episodes, "episodes")?;
     let t0 = Instant::now();
     while engine.stats().episodes < a.episodes {
         engine.run_ticks(32);

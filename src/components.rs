@@ -6,7 +6,7 @@
 //!
 //! | entity | components | one per |
 //! |---|---|---|
-//! | env | [`EnvState`], [`EnvRng`] | environment |
+//! | env | [`EnvState`], [`EnvRng`], [`Eligibility`] | environment |
 //! | torso | [`Torso`], [`InEnv`] | environment |
 //! | arm | [`Arm`], [`InEnv`] | arm (2 per env) |
 //! | link | [`Link`], [`InEnv`], [`OfArm`] | link (2 × links per env) |
@@ -24,6 +24,7 @@ use rand_chacha::ChaCha8Rng;
 use rapier2d::prelude::{ColliderHandle, ImpulseJointHandle, RigidBodyHandle};
 
 use crate::closure::ContactPoint;
+use crate::learner::Traces;
 
 /// Longest state vector: two arms of at most 4 links, x, y, θ.
 pub const MAX_STATE: usize = 11;
@@ -135,6 +136,10 @@ pub struct EnvState {
 /// Per-environment random stream, derived from (seed, env index).
 #[derive(Component)]
 pub struct EnvRng(pub ChaCha8Rng);
+
+/// Per-environment eligibility traces (`None` unless a learner drives the env).
+#[derive(Component, Default)]
+pub struct Eligibility(pub Option<Traces>);
 
 /// Links a member entity to its environment.
 #[derive(Component, Debug, Clone, Copy)]

@@ -19,6 +19,9 @@ use bevy_ecs::schedule::Schedule;
 
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
+use std::sync::Arc;
+
+use crate::learner::{Phi, Sarsa};
 
 use crate::components::*;
 use crate::scenario::{ActiveArms, Scenario};
@@ -80,6 +83,59 @@ impl StartPlan {
     }
 }
 
+/// Which learners drive the envs.
+#[derive(Debug, Clone, Default)]
+pub enum LearnerPlan {
+    /// No learner (fixed policies, batch API).
+    #[default]
+    None,
+    /// Env i owns learner i (independent runs of a sweep, or one training run); each
+    /// is updated online inside its shard. `len()` must equal the number of envs.
+    Owned(Vec<Sarsa>),
+    /// Frozen learners read by many envs (greedy evaluation): env i uses
+    /// `learners[of_env[i]]`.
+    Frozen {
+        /// The learners.
+        learners: Vec<Arc<Sarsa>>,
+        /// Learner index of every env.
+        of_env: Vec<u32>,
+    },
+}
+
+/// A learner as a shard holds it.
+#[derive(Debug)]
+pub enum LearnerRef {
+    /// Owned and updated by its env.
+    Owned(Sarsa),
+    /// Shared and read-only.
+    Frozen(Arc<Sarsa>),
+}
+
+impl LearnerRef {
+    /// The learner.
+    pub fn get(&self) -> &Sarsa {
+        match self {
+            LearnerRef::Owned(l) => l,
+            LearnerRef::Frozen(l) => l,
+        }
+    }
+}
+
+/// One learner of a shard and its feature scratch buffers.
+#[derive(Debug)]
+pub struct LearnerSlot {
+    /// The learner.
+    pub learner: LearnerRef,
+    /// φ(s) scratch.
+    pub phi: Phi,
+    /// φ(s′) scratch.
+    pub phi_next: Phi,
+}
+
+/// The learners of a shard, indexed by [`EnvState::learner`].
+#[derive(Resource, Debug, Default)]
+pub struct Learners(pub Vec<LearnerSlot>);
+
 /// Engine configuration.
 #[derive(Debug, Clone)]
 pub struct EngineConfig {
@@ -95,6 +151,8 @@ pub struct EngineConfig {
     pub plan: StartPlan,
     /// Keep a record of every finished episode in [`EpisodeLog`].
     pub record_episodes: bool,
+    /// Learners, with `PolicyKind::Learner`.
+    pub learners: LearnerPlan,
 }
 
 /// Everything the systems need to know about the problem, derived once.
@@ -284,7 +342,7 @@ pub fn start_state(sc: &Scenario, start: [f32; 3]) -> StateVec {
 
 impl Engine {
     /// Builds the world: shards of K envs at their first start, nothing stepped yet.
-    pub fn new(scenario: &Scenario, cfg: EngineConfig) -> anyhow::Result<Engine> {
+    pub fn new(scenario: &Scenario, mut cfg: EngineConfig) -> anyhow::Result<Engine> {
         let envs = cfg.plan.first.len();
         anyhow::ensure!(envs > 0, "no environments to run");
         anyhow::ensure!(!cfg.plan.starts.is_empty(), "no start states");
@@ -293,6 +351,37 @@ impl Engine {
             "--envs-per-world must be at least 1"
         );
         let k = cfg.envs_per_world.min(envs);
+        let learners = std::mem::take(&mut cfg.learners);
+        match (&learners, cfg.policy) {
+            (LearnerPlan::None, PolicyKind::Learner { .. }) => {
+                anyhow::bail!("a learner policy needs learners")
+            }
+            (LearnerPlan::Owned(l), _) => anyhow::ensure!(
+                l.len() == envs,
+                "{} owned learners for {envs} envs",
+                l.len()
+            ),
+            (LearnerPlan::Frozen { learners, of_env }, _) => anyhow::ensure!(
+                of_env.len() == envs && of_env.iter().all(|&i| (i as usize) < learners.len()),
+                "frozen learner plan does not cover the {envs} envs"
+            ),
+            _ => {}
+        }
+        if let PolicyKind::Learner { train: true } = cfg.policy {
+            anyhow::ensure!(
+                matches!(learners, LearnerPlan::Owned(_)),
+                "training needs owned learners"
+            );
+        }
+        // Per env: its learner, moved (owned) or shared (frozen).
+        let mut per_env: Vec<Option<LearnerRef>> = match learners {
+            LearnerPlan::None => (0..envs).map(|_| None).collect(),
+            LearnerPlan::Owned(v) => v.into_iter().map(|l| Some(LearnerRef::Owned(l))).collect(),
+            LearnerPlan::Frozen { learners, of_env } => of_env
+                .iter()
+                .map(|&i| Some(LearnerRef::Frozen(Arc::clone(&learners[i as usize]))))
+                .collect(),
+        };
         let pool = rayon::ThreadPoolBuilder::new()
             .num_threads(cfg.threads)
             .build()?;
@@ -330,8 +419,21 @@ impl Engine {
             let phys = ShardPhysics::build(scenario, count, &starts);
             let mut world = World::new();
             let mut env_entities = Vec::with_capacity(count);
+            let mut slots = Vec::new();
             for (slot, e) in (first..first + count).enumerate() {
                 let start = starts[slot];
+                let (learner, traces) = match per_env[e].take() {
+                    Some(l) => {
+                        let traces = l.get().new_traces();
+                        slots.push(LearnerSlot {
+                            phi: l.get().new_phi(),
+                            phi_next: l.get().new_phi(),
+                            learner: l,
+                        });
+                        (Some((slots.len() - 1) as u16), Some(traces))
+                    }
+                    None => (None, None),
+                };
                 let state = EnvState {
                     index: e as u32,
                     phase: first_phase,
@@ -359,10 +461,14 @@ impl Engine {
                         .map_or(u32::MAX, |n| n.saturating_sub(1)),
                     obs: start_state(scenario, start),
                     prev_obs: start_state(scenario, start),
-                    learner: None,
+                    learner,
                 };
                 let id = world
-                    .spawn((state, EnvRng(env_rng(cfg.seed, e as u64))))
+                    .spawn((
+                        state,
+                        EnvRng(env_rng(cfg.seed, e as u64)),
+                        Eligibility(traces),
+                    ))
                     .id();
                 env_entities.push(id);
             }
@@ -383,6 +489,7 @@ impl Engine {
             world.insert_resource(RunStats::default());
             world.insert_resource(StageTimes::default());
             world.insert_resource(Live(count));
+            world.insert_resource(Learners(slots));
             world.insert_resource(ShardInfo {
                 index: sh as u32,
                 first_env: first as u32,
@@ -469,6 +576,19 @@ impl Engine {
             out.append(&mut s.world.resource_mut::<EpisodeLog>().records);
         }
         out.sort_by_key(|r| (r.env, r.episode));
+        out
+    }
+
+    /// Takes the owned learners back, in env order (empty without owned learners).
+    pub fn take_learners(&mut self) -> Vec<Sarsa> {
+        let mut out = Vec::new();
+        for s in &mut self.shards {
+            let slots = std::mem::take(&mut s.world.resource_mut::<Learners>().0);
+            out.extend(slots.into_iter().filter_map(|slot| match slot.learner {
+                LearnerRef::Owned(l) => Some(l),
+                LearnerRef::Frozen(_) => None,
+            }));
+        }
         out
     }
 

@@ -8,7 +8,7 @@ use anyhow::Context;
 use serde::Serialize;
 
 use crate::components::Outcome;
-use crate::engine::{Engine, EngineConfig, EpisodeRecord, PolicyKind, StartPlan};
+use crate::engine::{Engine, EngineConfig, EpisodeRecord, LearnerPlan, PolicyKind, StartPlan};
 use crate::scenario::Scenario;
 
 /// Failure counts by mode.
@@ -141,6 +141,7 @@ pub fn evaluate(
             policy,
             plan,
             record_episodes: true,
+            learners: LearnerPlan::None,
         },
     )?;
     engine.run_until_idle(64, |_| {});

@@ -10,3 +10,4 @@ pub mod scenario;
 pub mod shard;
 #[path = "../systems/mod.rs"]
 pub mod systems;
+pub mod train;

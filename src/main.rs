@@ -19,6 +19,8 @@ struct Cli {
 enum Command {
     /// Run a policy once from every test point and report success, failures and return.
     Eval(cli::EvalArgs),
+    /// Train a SARSA(λ) policy, save it, and evaluate it greedily over the test points.
+    Train(cli::TrainArgs),
     /// Run a large batch of episodes headless and report throughput.
     Run(cli::RunArgs),
     /// Check a scenario file and print what it describes.
@@ -32,6 +34,7 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Eval(a) => cli::eval(a),
+        Command::Train(a) => cli::train(a),
         Command::Run(a) => cli::run(a),
         Command::Check { scenario } => cli::check(&scenario),
     };

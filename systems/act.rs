@@ -5,9 +5,10 @@ use std::time::Instant;
 use bevy_ecs::prelude::*;
 use rand::RngExt;
 
+use super::learn::choose_first_actions;
 use super::{table_mut, Stage};
-use crate::components::{EnvRng, EnvState, Link, Phase};
-use crate::engine::{ActionBuffer, PolicyKind, SimConfig, StageTimes};
+use crate::components::{Eligibility, EnvRng, EnvState, Link, Phase};
+use crate::engine::{ActionBuffer, Learners, PolicyKind, SimConfig, StageTimes};
 
 /// Joint delta of `digit` (0: +Δ, 1: 0, 2: −Δ).
 fn digit_delta(digit: usize, delta: f32) -> f32 {
@@ -44,11 +45,25 @@ pub fn apply_actions(
     mut envs: Query<&mut EnvState>,
     mut rngs: Query<&mut EnvRng>,
     mut links: Query<&mut Link>,
+    mut learners: ResMut<Learners>,
+    mut traces: Query<&mut Eligibility>,
 ) {
     let t0 = Instant::now();
     table_mut!(envs, envs);
     table_mut!(rngs, rngs);
     table_mut!(links, links);
+    if !learners.0.is_empty() {
+        table_mut!(traces, traces);
+        let train = matches!(cfg.policy, PolicyKind::Learner { train: true });
+        choose_first_actions(
+            train,
+            cfg.state_dim,
+            learners.bypass_change_detection(),
+            envs,
+            rngs,
+            traces,
+        );
+    }
     let actions = cfg.actions;
     let driven = cfg.scenario.driven_joints();
     let delta = cfg.scenario.control.delta;

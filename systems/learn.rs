@@ -1,14 +1,105 @@
-//! Stage 10: learner updates, in env order.
+//! Stage 10: learner updates and next actions, in env order.
 
 use std::time::Instant;
 
 use bevy_ecs::prelude::*;
 
-use super::Stage;
-use crate::engine::StageTimes;
+use super::{table_mut, Stage};
+use crate::components::{Eligibility, EnvRng, EnvState, Outcome};
+use crate::engine::{LearnerRef, Learners, PolicyKind, SimConfig, StageTimes};
 
-/// Applies the SARSA(λ) update of every deciding, learner-driven env, in env order.
-pub fn update_learners(mut times: ResMut<StageTimes>) {
+/// For every deciding, learner-driven env, in env order: the SARSA(λ) update of the
+/// transition (s, a, r, s′) just completed and, unless the episode ended, the next
+/// action a′ (ε-greedy while training, greedy otherwise). Terminal states update
+/// towards r; a time-out bootstraps from the greedy value of s′ (a truncation, not a
+/// terminal state).
+pub fn update_learners(
+    cfg: Res<SimConfig>,
+    mut times: ResMut<StageTimes>,
+    mut learners: ResMut<Learners>,
+    mut envs: Query<&mut EnvState>,
+    mut rngs: Query<&mut EnvRng>,
+    mut traces: Query<&mut Eligibility>,
+) {
     let t0 = Instant::now();
+    if learners.0.is_empty() {
+        times.add(Stage::Learn, t0);
+        return;
+    }
+    table_mut!(envs, envs);
+    table_mut!(rngs, rngs);
+    table_mut!(traces, traces);
+    let learners = learners.bypass_change_detection();
+    let train = matches!(cfg.policy, PolicyKind::Learner { train: true });
+    let d = cfg.state_dim;
+    for ((env, rng), tr) in envs.iter_mut().zip(rngs.iter_mut()).zip(traces.iter_mut()) {
+        let (Some(li), true) = (env.learner, env.deciding) else {
+            continue;
+        };
+        let slot = &mut learners.0[li as usize];
+        let features = slot.learner.get().features();
+        features.encode(&env.obs[..d], &mut slot.phi_next);
+        match (&mut slot.learner, tr.0.as_mut()) {
+            (LearnerRef::Owned(l), Some(tr)) if train => {
+                l.features().encode(&env.prev_obs[..d], &mut slot.phi);
+                let a = env.action as usize;
+                match env.outcome {
+                    Some(o) if o.is_terminal() => {
+                        l.update(tr, &slot.phi, a, env.reward, None);
+                    }
+                    Some(Outcome::Timeout) => {
+                        let a2 = l.greedy(&slot.phi_next);
+                        l.update(tr, &slot.phi, a, env.reward, Some((&slot.phi_next, a2)));
+                    }
+                    _ => {
+                        let a2 = l.choose(&slot.phi_next, &mut rng.0);
+                        l.update(tr, &slot.phi, a, env.reward, Some((&slot.phi_next, a2)));
+                        env.next_action = Some(a2 as u16);
+                    }
+                }
+            }
+            (l, _) => {
+                if env.outcome.is_none() {
+                    env.next_action = Some(l.get().greedy(&slot.phi_next) as u16);
+                }
+            }
+        }
+    }
     times.add(Stage::Learn, t0);
+}
+
+/// Chooses the first action of every learner-driven env that starts an episode (in
+/// [`crate::components::Phase::Decide`] with no action chosen yet), in env order, and
+/// clears its traces.
+pub fn choose_first_actions(
+    train: bool,
+    d: usize,
+    learners: &mut Learners,
+    envs: &mut [EnvState],
+    rngs: &mut [EnvRng],
+    traces: &mut [Eligibility],
+) {
+    for ((env, rng), tr) in envs.iter_mut().zip(rngs.iter_mut()).zip(traces.iter_mut()) {
+        let Some(li) = env.learner else {
+            continue;
+        };
+        if env.phase != crate::components::Phase::Decide || env.next_action.is_some() {
+            continue;
+        }
+        let slot = &mut learners.0[li as usize];
+        slot.learner
+            .get()
+            .features()
+            .encode(&env.obs[..d], &mut slot.phi_next);
+        let a = match (&mut slot.learner, train) {
+            (LearnerRef::Owned(l), true) => {
+                if let Some(tr) = tr.0.as_mut() {
+                    l.start_episode(tr);
+                }
+                l.choose(&slot.phi_next, &mut rng.0)
+            }
+            (l, _) => l.get().greedy(&slot.phi_next),
+        };
+        env.next_action = Some(a as u16);
+    }
 }

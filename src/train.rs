@@ -1,0 +1,271 @@
+//! Training SARSA(λ) learners on a scenario, greedy evaluation of learned policies, and
+//! policy files.
+//!
+//! A policy file is `WHOLEARM-POLICY 1\n`, one line of JSON (the format version, the
+//! scenario name, its state dimension and bounds, and the learner's metadata and
+//! feature layout), then the non-zero weights as little-endian `(u32 index, f32 value)`
+//! pairs after a `u64` count, then a `u64` FNV-1a checksum of everything before it.
+//! Files are written to a temporary name and renamed into place.
+
+use std::path::Path;
+use std::sync::Arc;
+
+use anyhow::{bail, ensure, Context};
+use serde::{Deserialize, Serialize};
+
+use crate::engine::{Engine, EngineConfig, EpisodeRecord, LearnerPlan, PolicyKind, StartPlan};
+use crate::eval::{test_starts, write_atomic};
+use crate::learner::{FeatureKind, FeatureMap, Sarsa, SarsaConfig, SarsaMeta};
+use crate::scenario::{LearnerSpec, Scenario, TrainingCase};
+
+/// Policy file format version.
+pub const POLICY_FORMAT: u32 = 1;
+const MAGIC: &[u8] = b"WHOLEARM-POLICY 1\n";
+
+/// A fresh learner for `sc` with the learner settings `spec`.
+pub fn new_learner(sc: &Scenario, spec: &LearnerSpec) -> anyhow::Result<Sarsa> {
+    let bounds = sc.state_bounds();
+    let features = match spec.features {
+        FeatureKind::Tiles => FeatureMap::tiles(bounds, spec.tiles, spec.tilings, spec.hash_size)?,
+        FeatureKind::Rbf => FeatureMap::rbf(bounds, spec.tiles)?,
+    };
+    let config = SarsaConfig::new(
+        spec.gamma,
+        spec.lambda,
+        spec.alpha,
+        spec.adaptive_step,
+        spec.traces,
+        spec.epsilon.clone(),
+    );
+    Ok(Sarsa::new(config, features, sc.action_count())?)
+}
+
+/// Trains `learners` (one env each, envs in a thread pool of `threads`) for one pass
+/// over each learner's start list, episodes in order; returns the learners and the
+/// training episodes in (learner, episode) order.
+pub fn train_pass(
+    sc: &Scenario,
+    learners: Vec<Sarsa>,
+    starts: &[Vec<[f32; 3]>],
+    passes: u32,
+    seed: u64,
+    threads: usize,
+) -> anyhow::Result<(Vec<Sarsa>, Vec<EpisodeRecord>)> {
+    ensure!(learners.len() == starts.len(), "one start list per learner");
+    let len = starts.first().map_or(0, |s| s.len());
+    ensure!(
+        len > 0 && starts.iter().all(|s| s.len() == len),
+        "every learner of a batch needs the same, non-zero number of starts"
+    );
+    let per_env = len as u32 * passes;
+    let plan = PerEnvPlan::new(starts, per_env);
+    let mut engine = Engine::new(
+        sc,
+        EngineConfig {
+            envs_per_world: 1,
+            seed,
+            threads,
+            policy: PolicyKind::Learner { train: true },
+            plan: plan.0,
+            record_episodes: true,
+            learners: LearnerPlan::Owned(learners),
+        },
+    )?;
+    engine.run_until_idle(256, |_| {});
+    let records = engine.drain_episodes();
+    Ok((engine.take_learners(), records))
+}
+
+/// A start plan where env i cycles through its own list of starts.
+struct PerEnvPlan(StartPlan);
+
+impl PerEnvPlan {
+    fn new(lists: &[Vec<[f32; 3]>], episodes: u32) -> PerEnvPlan {
+        // Lay the lists out so that env i's k-th start is table[first_i + (k mod len)]:
+        // repeat each list `episodes` times (episodes are few: passes × starts).
+        let mut table = Vec::new();
+        let mut first = Vec::with_capacity(lists.len());
+        for l in lists {
+            first.push(table.len() as u32);
+            for k in 0..episodes.max(1) as usize {
+                table.push(l[k % l.len()]);
+            }
+        }
+        PerEnvPlan(StartPlan {
+            starts: table,
+            first,
+            episodes_per_env: Some(episodes),
+        })
+    }
+}
+
+/// Greedy evaluation of several frozen learners, each from every test point at
+/// `rotation`, all in one batch; returns per learner its records in test-point order.
+pub fn evaluate_learners(
+    sc: &Scenario,
+    learners: &[Arc<Sarsa>],
+    rotation: f32,
+    seed: u64,
+    threads: usize,
+) -> anyhow::Result<Vec<Vec<EpisodeRecord>>> {
+    let points = test_starts(sc, rotation);
+    let p = points.len();
+    let mut starts = Vec::with_capacity(p * learners.len());
+    let mut of_env = Vec::with_capacity(p * learners.len());
+    for (i, _) in learners.iter().enumerate() {
+        starts.extend_from_slice(&points);
+        of_env.extend(std::iter::repeat_n(i as u32, p));
+    }
+    let plan = StartPlan::each_once(starts);
+    let mut engine = Engine::new(
+        sc,
+        EngineConfig {
+            envs_per_world: 1,
+            seed,
+            threads,
+            policy: PolicyKind::Learner { train: false },
+            plan,
+            record_episodes: true,
+            learners: LearnerPlan::Frozen {
+                learners: learners.to_vec(),
+                of_env,
+            },
+        },
+    )?;
+    engine.run_until_idle(256, |_| {});
+    let mut records = engine.drain_episodes();
+    records.sort_by_key(|r| r.env);
+    let mut out: Vec<Vec<EpisodeRecord>> = vec![Vec::with_capacity(p); learners.len()];
+    for mut r in records {
+        let i = r.env as usize / p;
+        r.env %= p as u32;
+        out[i].push(r);
+    }
+    Ok(out)
+}
+
+/// The training start poses of a case.
+pub fn case_starts(sc: &Scenario, case: TrainingCase) -> Vec<[f32; 3]> {
+    sc.training_starts(case)
+        .iter()
+        .map(|p| [p[0], p[1], sc.test_region.rotation])
+        .collect()
+}
+
+/// The JSON header of a policy file.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PolicyHeader {
+    /// Format version ([`POLICY_FORMAT`]).
+    pub format: u32,
+    /// Name of the scenario it was trained on.
+    pub scenario: String,
+    /// State dimension of that scenario.
+    pub state_dim: usize,
+    /// Learner metadata (config, feature layout, actions, α, decisions).
+    pub learner: SarsaMeta,
+}
+
+fn fnv1a(bytes: &[u8]) -> u64 {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for &b in bytes {
+        h ^= b as u64;
+        h = h.wrapping_mul(0x0000_0100_0000_01b3);
+    }
+    h
+}
+
+/// Writes a learner as a policy file for `sc`, atomically.
+pub fn save_policy(path: &Path, sc: &Scenario, learner: &Sarsa) -> anyhow::Result<()> {
+    let header = PolicyHeader {
+        format: POLICY_FORMAT,
+        scenario: sc.name.clone(),
+        state_dim: sc.state_dim(),
+        learner: learner.meta(),
+    };
+    let mut buf = Vec::new();
+    buf.extend_from_slice(MAGIC);
+    buf.extend_from_slice(serde_json::to_string(&header)?.as_bytes());
+    buf.push(b'\n');
+    let nz: Vec<(u32, f32)> = learner
+        .weights()
+        .iter()
+        .enumerate()
+        .filter(|(_, w)| **w != 0.0)
+        .map(|(i, w)| (i as u32, *w))
+        .collect();
+    buf.extend_from_slice(&(nz.len() as u64).to_le_bytes());
+    for (i, w) in nz {
+        buf.extend_from_slice(&i.to_le_bytes());
+        buf.extend_from_slice(&w.to_le_bytes());
+    }
+    let sum = fnv1a(&buf);
+    buf.extend_from_slice(&sum.to_le_bytes());
+    write_atomic(path, &buf)
+}
+
+/// Reads a policy file and checks it fits `sc`.
+pub fn load_policy(path: &Path, sc: &Scenario) -> anyhow::Result<Sarsa> {
+    let bytes = std::fs::read(path).with_context(|| format!("{}: cannot read", path.display()))?;
+    let p = path.display();
+    if !bytes.starts_with(MAGIC) {
+        bail!("{p}: not a wholearm policy file (or format version not {POLICY_FORMAT})");
+    }
+    ensure!(
+        bytes.len() >= MAGIC.len() + 16,
+        "{p}: truncated policy file"
+    );
+    let (body, tail) = bytes.split_at(bytes.len() - 8);
+    let sum = u64::from_le_bytes(tail.try_into().expect("8 bytes"));
+    ensure!(
+        fnv1a(body) == sum,
+        "{p}: checksum mismatch: the file is truncated or corrupted"
+    );
+    let rest = &body[MAGIC.len()..];
+    let nl = rest
+        .iter()
+        .position(|&b| b == b'\n')
+        .with_context(|| format!("{p}: truncated header"))?;
+    let header: PolicyHeader =
+        serde_json::from_slice(&rest[..nl]).with_context(|| format!("{p}: bad header"))?;
+    ensure!(
+        header.format == POLICY_FORMAT,
+        "{p}: format {} not supported",
+        header.format
+    );
+    let data = &rest[nl + 1..];
+    ensure!(data.len() >= 8, "{p}: truncated weights");
+    let n = u64::from_le_bytes(data[..8].try_into().expect("8 bytes")) as usize;
+    ensure!(data.len() == 8 + 8 * n, "{p}: truncated weights");
+    // Fit checks against the scenario.
+    let layout = &header.learner.features;
+    ensure!(
+        header.state_dim == sc.state_dim() && layout.bounds == sc.state_bounds(),
+        "{p}: policy trained for `{}` (state dimension {}) does not fit scenario `{}` (state dimension {}, or different feature bounds)",
+        header.scenario,
+        header.state_dim,
+        sc.name,
+        sc.state_dim()
+    );
+    ensure!(
+        header.learner.n_actions == sc.action_count(),
+        "{p}: policy has {} actions, scenario `{}` has {}",
+        header.learner.n_actions,
+        sc.name,
+        sc.action_count()
+    );
+    let features =
+        FeatureMap::from_layout(layout).with_context(|| format!("{p}: bad feature layout"))?;
+    let len = features.num_features() * header.learner.n_actions;
+    let mut weights = vec![0.0f32; len];
+    for c in data[8..].chunks_exact(8) {
+        let i = u32::from_le_bytes(c[..4].try_into().expect("4 bytes")) as usize;
+        let w = f32::from_le_bytes(c[4..].try_into().expect("4 bytes"));
+        ensure!(
+            i < len && w.is_finite(),
+            "{p}: weight {i} out of range or not finite"
+        );
+        weights[i] = w;
+    }
+    Sarsa::from_parts(header.learner, weights).with_context(|| format!("{p}: inconsistent learner"))
+}
