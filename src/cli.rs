@@ -101,6 +101,49 @@ pub struct TrainArgs {
     pub threads: usize,
 }
 
+/// `experiment` arguments.
+#[derive(Args, Debug)]
+pub struct ExperimentArgs {
+    /// Which experiment: `thesis`.
+    #[arg(value_parser = ["thesis"])]
+    pub which: String,
+    /// Seeds per configuration.
+    #[arg(long, default_value_t = 5)]
+    pub seeds: u64,
+    /// Passes (episode counts 1..=N).
+    #[arg(long, default_value_t = 10)]
+    pub passes: u32,
+    /// Dual-arm scenario.
+    #[arg(long, default_value = "scenarios/dual_arm_large_box.ron")]
+    pub dual: PathBuf,
+    /// Single-arm scenario.
+    #[arg(long, default_value = "scenarios/single_arm_small_box.ron")]
+    pub single: PathBuf,
+    /// Output folder (default runs/thesis/).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Worker threads (default: all cores).
+    #[arg(long, default_value_t = 0)]
+    pub threads: usize,
+}
+
+/// `wholearm experiment`.
+pub fn experiment(a: ExperimentArgs) -> anyhow::Result<()> {
+    anyhow::ensure!(a.seeds >= 1 && a.passes >= 1, "--seeds and --passes must be at least 1");
+    let cfg = wholearm::experiment::ThesisConfig {
+        dual: a.dual,
+        single: a.single,
+        seeds: a.seeds,
+        passes: a.passes,
+        out: a.out.unwrap_or_else(wholearm::experiment::default_out),
+        threads: a.threads,
+    };
+    let t0 = Instant::now();
+    let report = wholearm::experiment::run_thesis(&cfg)?;
+    println!("wrote {} in {:.1} s", report.display(), t0.elapsed().as_secs_f64());
+    Ok(())
+}
+
 /// A fixed policy by name.
 fn fixed_policy(name: &str) -> anyhow::Result<PolicyKind> {
     match name {

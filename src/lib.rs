@@ -5,7 +5,9 @@ pub mod closure;
 pub mod components;
 pub mod engine;
 pub mod eval;
+pub mod experiment;
 pub mod learner;
+pub mod plot;
 pub mod scenario;
 pub mod shard;
 #[path = "../systems/mod.rs"]

@@ -23,6 +23,8 @@ enum Command {
     Train(cli::TrainArgs),
     /// Run a large batch of episodes headless and report throughput.
     Run(cli::RunArgs),
+    /// Reproduce the thesis's simulation experiments (Chapter 4): CSV, SVG and REPORT.md.
+    Experiment(cli::ExperimentArgs),
     /// Check a scenario file and print what it describes.
     Check {
         /// Scenario file (.ron).
@@ -36,6 +38,7 @@ fn main() -> ExitCode {
         Command::Eval(a) => cli::eval(a),
         Command::Train(a) => cli::train(a),
         Command::Run(a) => cli::run(a),
+        Command::Experiment(a) => cli::experiment(a),
         Command::Check { scenario } => cli::check(&scenario),
     };
     match result {
