@@ -129,7 +129,10 @@ pub struct ExperimentArgs {
 
 /// `wholearm experiment`.
 pub fn experiment(a: ExperimentArgs) -> anyhow::Result<()> {
-    anyhow::ensure!(a.seeds >= 1 && a.passes >= 1, "--seeds and --passes must be at least 1");
+    anyhow::ensure!(
+        a.seeds >= 1 && a.passes >= 1,
+        "--seeds and --passes must be at least 1"
+    );
     let cfg = wholearm::experiment::ThesisConfig {
         dual: a.dual,
         single: a.single,
@@ -140,7 +143,11 @@ pub fn experiment(a: ExperimentArgs) -> anyhow::Result<()> {
     };
     let t0 = Instant::now();
     let report = wholearm::experiment::run_thesis(&cfg)?;
-    println!("wrote {} in {:.1} s", report.display(), t0.elapsed().as_secs_f64());
+    println!(
+        "wrote {} in {:.1} s",
+        report.display(),
+        t0.elapsed().as_secs_f64()
+    );
     Ok(())
 }
 

@@ -69,7 +69,10 @@ struct Run {
 
 fn rate_and_return(records: &[EpisodeRecord]) -> (f64, f64) {
     let n = records.len().max(1) as f64;
-    let s = records.iter().filter(|r| r.outcome == Outcome::Goal).count() as f64;
+    let s = records
+        .iter()
+        .filter(|r| r.outcome == Outcome::Goal)
+        .count() as f64;
     let ret = records.iter().map(|r| r.ret as f64).sum::<f64>();
     (s / n, ret / n)
 }
@@ -108,8 +111,8 @@ fn sweep(sc: &Scenario, cfg: &ThesisConfig) -> anyhow::Result<Vec<Run>> {
             let seed = crate::learner::splitmix64(pass as u64 + 1);
             let (trained, _) = train_pass(sc, learners, &lists, 1, seed, cfg.threads)?;
             // Per-learner training time: the batch's thread time shared out evenly.
-            elapsed += t0.elapsed().as_secs_f64() * cfg.threads.max(1) as f64
-                / trained.len() as f64;
+            elapsed +=
+                t0.elapsed().as_secs_f64() * cfg.threads.max(1) as f64 / trained.len() as f64;
             let frozen: Vec<Arc<Sarsa>> = trained.into_iter().map(Arc::new).collect();
             let evals = evaluate_learners(sc, &frozen, sc.test_region.rotation, 0, cfg.threads)?;
             for (i, r) in evals.iter().enumerate() {
@@ -168,14 +171,32 @@ pub fn run_thesis(cfg: &ThesisConfig) -> anyhow::Result<PathBuf> {
     )?;
     for (label, path) in [("dual", &cfg.dual), ("single", &cfg.single)] {
         let sc = Scenario::load(path)?;
-        let base = evaluate(&sc, PolicyKind::Base, sc.test_region.rotation, 0, 1, cfg.threads)?;
+        let base = evaluate(
+            &sc,
+            PolicyKind::Base,
+            sc.test_region.rotation,
+            0,
+            1,
+            cfg.threads,
+        )?;
         let (base_rate, base_ret) = rate_and_return(&base);
         let runs = sweep(&sc, cfg)?;
-        scenario_figures(&sc, label, &base, &runs, cfg, &mut report, &mut claims, base_rate, base_ret)?;
+        scenario_figures(
+            &sc,
+            label,
+            &base,
+            &runs,
+            cfg,
+            &mut report,
+            &mut claims,
+            base_rate,
+            base_ret,
+        )?;
     }
     // Fig. 4-1: RBF against tile coding, single-arm.
     let sc = Scenario::load(&cfg.single)?;
-    let mut csv = String::from("n,features,tile_seconds_per_episode,rbf_seconds_per_episode,ratio\n");
+    let mut csv =
+        String::from("n,features,tile_seconds_per_episode,rbf_seconds_per_episode,ratio\n");
     let (mut tiles_s, mut rbf_s) = (Vec::new(), Vec::new());
     for &n in &grids(&sc) {
         let t = episode_time(&sc, FeatureKind::Tiles, n, 5)?;
@@ -191,13 +212,24 @@ pub fn run_thesis(cfg: &ThesisConfig) -> anyhow::Result<PathBuf> {
         "grid divisions n",
         "seconds per episode",
         &[
-            Series { name: "tile coding".into(), points: tiles_s.clone(), spread: None },
-            Series { name: "RBF".into(), points: rbf_s.clone(), spread: None },
+            Series {
+                name: "tile coding".into(),
+                points: tiles_s.clone(),
+                spread: None,
+            },
+            Series {
+                name: "RBF".into(),
+                points: rbf_s.clone(),
+                spread: None,
+            },
         ],
     )?;
     let last = tiles_s.len() - 1;
     let ratio = rbf_s[last].1 / tiles_s[last].1;
-    let growing = rbf_s.windows(2).zip(tiles_s.windows(2)).all(|(r, t)| r[1].1 / t[1].1 >= 0.5 * r[0].1 / t[0].1);
+    let growing = rbf_s
+        .windows(2)
+        .zip(tiles_s.windows(2))
+        .all(|(r, t)| r[1].1 / t[1].1 >= 0.5 * r[0].1 / t[0].1);
     claims.push(format!(
         "| Tile coding is far cheaper per episode than RBF, the gap growing with n | RBF/tile time per episode at n = {}: {:.0}× (n = 2: {:.1}×) | {} |",
         tiles_s[last].0,
@@ -205,7 +237,10 @@ pub fn run_thesis(cfg: &ThesisConfig) -> anyhow::Result<PathBuf> {
         rbf_s[0].1 / tiles_s[0].1,
         if ratio > 10.0 && growing { "reproduced" } else { "not reproduced" }
     ));
-    writeln!(report, "\n## Claims\n\n| thesis claim | measured | verdict |\n|---|---|---|")?;
+    writeln!(
+        report,
+        "\n## Claims\n\n| thesis claim | measured | verdict |\n|---|---|---|"
+    )?;
     for c in &claims {
         writeln!(report, "{c}")?;
     }
@@ -213,7 +248,11 @@ pub fn run_thesis(cfg: &ThesisConfig) -> anyhow::Result<PathBuf> {
         report,
         "\nWall time of this run: {:.1} s on {} thread(s).",
         wall.elapsed().as_secs_f64(),
-        if cfg.threads == 0 { rayon::current_num_threads() } else { cfg.threads }
+        if cfg.threads == 0 {
+            rayon::current_num_threads()
+        } else {
+            cfg.threads
+        }
     )?;
     let path = cfg.out.join("REPORT.md");
     write_atomic(&path, report.as_bytes())?;
@@ -233,10 +272,26 @@ fn scenario_figures(
     base_ret: f64,
 ) -> anyhow::Result<()> {
     let out = &cfg.out;
-    writeln!(report, "## {} ({})\n", sc.name, if label == "dual" { "dual-arm" } else { "single-arm" })?;
-    writeln!(report, "Base policy: success {:.0}%, mean discounted return {:.2}.\n", 100.0 * base_rate, base_ret)?;
+    writeln!(
+        report,
+        "## {} ({})\n",
+        sc.name,
+        if label == "dual" {
+            "dual-arm"
+        } else {
+            "single-arm"
+        }
+    )?;
+    writeln!(
+        report,
+        "Base policy: success {:.0}%, mean discounted return {:.2}.\n",
+        100.0 * base_rate,
+        base_ret
+    )?;
     // Learning curves (Figs 4-5 .. 4-8).
-    let mut csv = String::from("case,n,passes,success_mean,success_std,return_mean,return_std,time_mean,time_std\n");
+    let mut csv = String::from(
+        "case,n,passes,success_mean,success_std,return_mean,return_std,time_mean,time_std\n",
+    );
     let mut rate_series = Vec::new();
     let mut ret_series = Vec::new();
     let mut time_series = Vec::new();
@@ -253,7 +308,12 @@ fn scenario_figures(
                 let (sm, ss) = mean_std(&s);
                 let (em, es) = mean_std(&e);
                 let (tm, ts) = mean_std(&t);
-                writeln!(csv, "{},{n},{},{sm},{ss},{em},{es},{tm},{ts}", case_name(case), p + 1)?;
+                writeln!(
+                    csv,
+                    "{},{n},{},{sm},{ss},{em},{es},{tm},{ts}",
+                    case_name(case),
+                    p + 1
+                )?;
                 pr.push(((p + 1) as f64, sm, ss));
                 pe.push(((p + 1) as f64, em, es));
                 pt.push(((p + 1) as f64, tm, ts));
@@ -282,46 +342,146 @@ fn scenario_figures(
     };
     let mut r = rate_series.clone();
     r.push(base_line(base_rate));
-    line_chart(&out.join(format!("{label}_success.svg")), &format!("{}: success rate", sc.name), "passes", "success rate", &r)?;
+    line_chart(
+        &out.join(format!("{label}_success.svg")),
+        &format!("{}: success rate", sc.name),
+        "passes",
+        "success rate",
+        &r,
+    )?;
     let mut e = ret_series.clone();
     e.push(base_line(base_ret));
-    line_chart(&out.join(format!("{label}_return.svg")), &format!("{}: mean discounted return", sc.name), "passes", "mean discounted return", &e)?;
-    line_chart(&out.join(format!("{label}_time.svg")), &format!("{}: learning time", sc.name), "passes", "seconds (per learner)", &time_series)?;
+    line_chart(
+        &out.join(format!("{label}_return.svg")),
+        &format!("{}: mean discounted return", sc.name),
+        "passes",
+        "mean discounted return",
+        &e,
+    )?;
+    line_chart(
+        &out.join(format!("{label}_time.svg")),
+        &format!("{}: learning time", sc.name),
+        "passes",
+        "seconds (per learner)",
+        &time_series,
+    )?;
     // Success maps and terminal positions (Figs 4-2 .. 4-4) at the scenario's n, seed 0.
     let n0 = sc.learner.tiles;
-    let pick = |case| runs.iter().find(|r| r.case == case && r.n == n0 && r.seed == 0);
-    let mut map = String::from("policy,point,start_x,start_y,outcome,final_x,final_y,final_theta\n");
+    let pick = |case| {
+        runs.iter()
+            .find(|r| r.case == case && r.n == n0 && r.seed == 0)
+    };
+    let mut map =
+        String::from("policy,point,start_x,start_y,outcome,final_x,final_y,final_theta\n");
     let mut map_series = Vec::new();
     let mut term_series = Vec::new();
     let mut torso_close = Vec::new();
     for (name, recs) in [
         ("base", Some(base)),
-        ("single", pick(TrainingCase::Single).map(|r| r.last.as_slice())),
-        ("multiple", pick(TrainingCase::Multiple).map(|r| r.last.as_slice())),
+        (
+            "single",
+            pick(TrainingCase::Single).map(|r| r.last.as_slice()),
+        ),
+        (
+            "multiple",
+            pick(TrainingCase::Multiple).map(|r| r.last.as_slice()),
+        ),
     ] {
         let Some(recs) = recs else { continue };
         for r in recs {
-            writeln!(map, "{name},{},{},{},{},{},{},{}", r.env, r.start[0], r.start[1], r.outcome.as_str(), r.final_pose[0], r.final_pose[1], r.final_pose[2])?;
+            writeln!(
+                map,
+                "{name},{},{},{},{},{},{},{}",
+                r.env,
+                r.start[0],
+                r.start[1],
+                r.outcome.as_str(),
+                r.final_pose[0],
+                r.final_pose[1],
+                r.final_pose[2]
+            )?;
         }
-        let goals: Vec<&EpisodeRecord> = recs.iter().filter(|r| r.outcome == Outcome::Goal).collect();
-        map_series.push(Series { name: format!("{name}: success"), points: goals.iter().map(|r| (r.start[0] as f64, r.start[1] as f64)).collect(), spread: None });
-        term_series.push(Series { name: format!("{name}: terminal"), points: goals.iter().map(|r| (r.final_pose[0] as f64, r.final_pose[1] as f64)).collect(), spread: None });
+        let goals: Vec<&EpisodeRecord> =
+            recs.iter().filter(|r| r.outcome == Outcome::Goal).collect();
+        map_series.push(Series {
+            name: format!("{name}: success"),
+            points: goals
+                .iter()
+                .map(|r| (r.start[0] as f64, r.start[1] as f64))
+                .collect(),
+            spread: None,
+        });
+        term_series.push(Series {
+            name: format!("{name}: terminal"),
+            points: goals
+                .iter()
+                .map(|r| (r.final_pose[0] as f64, r.final_pose[1] as f64))
+                .collect(),
+            spread: None,
+        });
         if name != "base" && !goals.is_empty() {
-            let moved = goals.iter().map(|r| ((r.final_pose[0] - r.start[0]).powi(2) + (r.final_pose[1] - r.start[1]).powi(2)).sqrt() as f64).sum::<f64>() / goals.len() as f64;
-            let near = goals.iter().filter(|r| r.final_pose[1] < r.start[1]).count() as f64 / goals.len() as f64;
+            let moved = goals
+                .iter()
+                .map(|r| {
+                    ((r.final_pose[0] - r.start[0]).powi(2)
+                        + (r.final_pose[1] - r.start[1]).powi(2))
+                    .sqrt() as f64
+                })
+                .sum::<f64>()
+                / goals.len() as f64;
+            let near = goals
+                .iter()
+                .filter(|r| r.final_pose[1] < r.start[1])
+                .count() as f64
+                / goals.len() as f64;
             torso_close.push((name, moved, near));
         }
     }
-    write_atomic(&out.join(format!("{label}_success_map.csv")), map.as_bytes())?;
-    scatter_chart(&out.join(format!("{label}_success_map.svg")), &format!("{}: test points reaching a grasp (n = {n0}, {} passes)", sc.name, cfg.passes), &map_series)?;
-    scatter_chart(&out.join(format!("{label}_terminal.svg")), &format!("{}: object at the end of successful grasps", sc.name), &term_series)?;
+    write_atomic(
+        &out.join(format!("{label}_success_map.csv")),
+        map.as_bytes(),
+    )?;
+    scatter_chart(
+        &out.join(format!("{label}_success_map.svg")),
+        &format!(
+            "{}: test points reaching a grasp (n = {n0}, {} passes)",
+            sc.name, cfg.passes
+        ),
+        &map_series,
+    )?;
+    scatter_chart(
+        &out.join(format!("{label}_terminal.svg")),
+        &format!("{}: object at the end of successful grasps", sc.name),
+        &term_series,
+    )?;
     // Table and claims.
-    writeln!(report, "| case | n | success after {} passes | mean return |\n|---|---|---|---|", cfg.passes)?;
+    writeln!(
+        report,
+        "| case | n | success after {} passes | mean return |\n|---|---|---|---|",
+        cfg.passes
+    )?;
     for (case, n, s, e) in &best {
-        writeln!(report, "| {} | {n} | {:.0}% | {:.2} |", case_name(*case), 100.0 * s, e)?;
+        writeln!(
+            report,
+            "| {} | {n} | {:.0}% | {:.2} |",
+            case_name(*case),
+            100.0 * s,
+            e
+        )?;
     }
     writeln!(report, "\nFigures: `{label}_success.svg`, `{label}_return.svg`, `{label}_time.svg`, `{label}_success_map.svg`, `{label}_terminal.svg`; data in the CSV files of the same names.\n")?;
-    let at = |case| best.iter().filter(|b| b.0 == case).cloned().fold((0.0, f64::MIN, 0), |a, b| if b.3 > a.1 { (b.2, b.3, b.1) } else { a });
+    let at = |case| {
+        best.iter()
+            .filter(|b| b.0 == case)
+            .cloned()
+            .fold((0.0, f64::MIN, 0), |a, b| {
+                if b.3 > a.1 {
+                    (b.2, b.3, b.1)
+                } else {
+                    a
+                }
+            })
+    };
     let (ss, se, sn) = at(TrainingCase::Single);
     let (ms, me, mn) = at(TrainingCase::Multiple);
     let beats = me > base_ret && ms > base_rate;
@@ -330,8 +490,16 @@ fn scenario_figures(
         sc.name, 100.0 * base_rate, base_ret, 100.0 * ms, me, 100.0 * ss, se,
         if beats { "reproduced" } else if me > base_ret { "return only" } else { "not reproduced" }
     ));
-    let mean_m: f64 = best.iter().filter(|b| b.0 == TrainingCase::Multiple).map(|b| b.3).sum::<f64>();
-    let mean_s: f64 = best.iter().filter(|b| b.0 == TrainingCase::Single).map(|b| b.3).sum::<f64>();
+    let mean_m: f64 = best
+        .iter()
+        .filter(|b| b.0 == TrainingCase::Multiple)
+        .map(|b| b.3)
+        .sum::<f64>();
+    let mean_s: f64 = best
+        .iter()
+        .filter(|b| b.0 == TrainingCase::Single)
+        .map(|b| b.3)
+        .sum::<f64>();
     claims.push(format!(
         "| {}: multiple training beats single training | mean return over all n after {} passes: multiple {:.2}, single {:.2} | {} |",
         sc.name, cfg.passes,
@@ -345,7 +513,10 @@ fn scenario_figures(
             if moved > 0.02 && near > 0.5 { "reproduced" } else { "not reproduced" }
         ));
     }
-    let first_share = first_gain.iter().filter(|(f, l)| *l > 0.0 && *f >= 0.5 * l).count();
+    let first_share = first_gain
+        .iter()
+        .filter(|(f, l)| *l > 0.0 && *f >= 0.5 * l)
+        .count();
     claims.push(format!(
         "| {}: most learning happens in the first episode | in {first_share} of {} (case, n) curves the first pass gives ≥ half of the final gain in return over base | {} |",
         sc.name, first_gain.len(),

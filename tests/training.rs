@@ -1,0 +1,127 @@
+//! Training through the pipeline: beats the base policy, is thread-count independent,
+//! and policy files round-trip and refuse what does not fit.
+
+use std::path::Path;
+use std::sync::Arc;
+
+use wholearm::engine::PolicyKind;
+use wholearm::eval::evaluate;
+use wholearm::learner::Sarsa;
+use wholearm::scenario::{Scenario, TrainingCase};
+use wholearm::train::{
+    case_starts, evaluate_learners, load_policy, new_learner, save_policy, train_pass,
+};
+
+fn scenario(name: &str) -> Scenario {
+    Scenario::load(
+        Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("scenarios")
+            .join(name),
+    )
+    .unwrap()
+}
+
+fn trained(sc: &Scenario, passes: u32, threads: usize) -> Sarsa {
+    let starts = case_starts(sc, TrainingCase::Multiple);
+    let mut learner = new_learner(sc, &sc.learner).unwrap();
+    for pass in 0..passes {
+        let (mut l, _) = train_pass(
+            sc,
+            vec![learner],
+            &[starts.clone()],
+            1,
+            100 + pass as u64,
+            threads,
+        )
+        .unwrap();
+        learner = l.remove(0);
+    }
+    learner
+}
+
+fn mean_return(r: &[wholearm::engine::EpisodeRecord]) -> f32 {
+    r.iter().map(|r| r.ret).sum::<f32>() / r.len() as f32
+}
+
+#[test]
+fn short_training_beats_the_base_policy_on_mean_return() {
+    let sc = scenario("single_arm_small_box.ron");
+    let base = evaluate(&sc, PolicyKind::Base, 0.0, 0, 1, 0).unwrap();
+    let learner = Arc::new(trained(&sc, 10, 0));
+    let learned = evaluate_learners(&sc, &[learner], 0.0, 0, 0)
+        .unwrap()
+        .remove(0);
+    assert_eq!(learned.len(), 100);
+    assert!(
+        mean_return(&learned) > mean_return(&base),
+        "learned {} vs base {}",
+        mean_return(&learned),
+        mean_return(&base)
+    );
+}
+
+#[test]
+fn training_is_identical_at_one_and_two_threads() {
+    let sc = scenario("dual_arm_large_box.ron");
+    let a = trained(&sc, 2, 1);
+    let b = trained(&sc, 2, 2);
+    assert_eq!(a.decisions(), b.decisions());
+    assert!(a
+        .weights()
+        .iter()
+        .zip(b.weights())
+        .all(|(x, y)| x.to_bits() == y.to_bits()));
+    assert!(
+        a.weights().iter().any(|w| *w != 0.0),
+        "training changed nothing"
+    );
+}
+
+#[test]
+fn a_fresh_learner_in_the_pipeline_is_the_base_policy() {
+    let sc = scenario("dual_arm_large_box.ron");
+    let base = evaluate(&sc, PolicyKind::Base, 0.0, 0, 1, 0).unwrap();
+    let fresh = Arc::new(new_learner(&sc, &sc.learner).unwrap());
+    let greedy = evaluate_learners(&sc, &[fresh], 0.0, 0, 0)
+        .unwrap()
+        .remove(0);
+    assert_eq!(base, greedy);
+}
+
+#[test]
+fn policy_files_round_trip_and_refuse_bad_input() {
+    let sc = scenario("single_arm_small_box.ron");
+    let learner = trained(&sc, 1, 0);
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("policy.bin");
+    save_policy(&path, &sc, &learner).unwrap();
+    let back = load_policy(&path, &sc).unwrap();
+    assert_eq!(back.weights(), learner.weights());
+    assert_eq!(back.decisions(), learner.decisions());
+    assert_eq!(back.alpha(), learner.alpha());
+
+    // Another scenario's state layout does not fit.
+    let other = scenario("dual_arm_large_box.ron");
+    let e = load_policy(&path, &other).unwrap_err().to_string();
+    assert!(e.contains("does not fit"), "{e}");
+
+    // Truncated and corrupted files.
+    let bytes = std::fs::read(&path).unwrap();
+    let cut = dir.path().join("cut.bin");
+    std::fs::write(&cut, &bytes[..bytes.len() / 2]).unwrap();
+    let e = format!("{:#}", load_policy(&cut, &sc).unwrap_err());
+    assert!(e.contains("truncated") || e.contains("checksum"), "{e}");
+    let mut bad = bytes.clone();
+    let mid = bad.len() - 20;
+    bad[mid] ^= 0x55;
+    let flipped = dir.path().join("flipped.bin");
+    std::fs::write(&flipped, &bad).unwrap();
+    let e = format!("{:#}", load_policy(&flipped, &sc).unwrap_err());
+    assert!(e.contains("checksum"), "{e}");
+    let junk = dir.path().join("junk.bin");
+    std::fs::write(&junk, b"hello").unwrap();
+    let e = format!("{:#}", load_policy(&junk, &sc).unwrap_err());
+    assert!(e.contains("not a wholearm policy"), "{e}");
+    // No temporary file is left behind.
+    assert!(!dir.path().join("policy.bin.tmp").exists());
+}
