@@ -38,6 +38,7 @@ pub fn set_targets(links: &mut [Link], action: usize, driven: usize, delta: f32)
 
 /// Gives every env in [`Phase::Decide`] its action: the learner's pending choice, the
 /// batch API's buffer, or the fixed policy; then sets its joint targets.
+#[allow(clippy::too_many_arguments)] // one query per component table the stage reads
 pub fn apply_actions(
     cfg: Res<SimConfig>,
     buffer: Res<ActionBuffer>,

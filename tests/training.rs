@@ -28,7 +28,7 @@ fn trained(sc: &Scenario, passes: u32, threads: usize) -> Sarsa {
         let (mut l, _) = train_pass(
             sc,
             vec![learner],
-            &[starts.clone()],
+            std::slice::from_ref(&starts),
             1,
             100 + pass as u64,
             threads,
