@@ -109,7 +109,7 @@ fn reference_scenarios_carry_the_reference_numbers() {
     let single = Scenario::load(scenarios_dir().join("single_arm_small_box.ron")).unwrap();
     assert_eq!(single.action_count(), 27);
     assert_eq!(single.state_dim(), 6);
-    assert_eq!(single.test_region.center, [0.15, 0.42]);
+    assert_eq!(single.test_region.center, [0.25, 0.6]);
     let circle = Scenario::load(scenarios_dir().join("single_arm_circle.ron")).unwrap();
     assert_eq!(circle.state_dim(), 5, "a disc has no orientation feature");
 }
@@ -317,7 +317,7 @@ fn epsilon_outside_the_unit_interval_is_refused() {
 fn empty_training_case_is_refused() {
     let result = parse_edited(
         "dual_arm_large_box.ron",
-        "single: [(0.0, 0.48)]",
+        "single: [(0.0, 0.56)]",
         "single: []",
     );
     expect_invalid(result, "training.single");
@@ -340,7 +340,7 @@ fn joint_tolerance_above_delta_is_refused() {
 fn test_region_centre_inside_the_torso_is_refused() {
     let result = parse_edited(
         "dual_arm_large_box.ron",
-        "center: (0.0, 0.48)",
+        "center: (0.0, 0.56)",
         "center: (0.0, -0.1)",
     );
     let message = expect_invalid(result, "test_region.center");
@@ -352,7 +352,7 @@ fn test_region_centre_on_the_arm_is_refused() {
     // The small box's near face would sit at y = 0.02, inside the upper arm (y ≤ 0.05).
     let result = parse_edited(
         "single_arm_small_box.ron",
-        "center: (0.15, 0.42)",
+        "center: (0.25, 0.6)",
         "center: (0.4, 0.1)",
     );
     let message = expect_invalid(result, "test_region.center");
@@ -390,7 +390,7 @@ fn rotated_start_overlapping_the_arm_is_refused() {
 
 #[test]
 fn training_start_beyond_reach_is_refused() {
-    let result = parse_edited("dual_arm_large_box.ron", "(0.0, 0.607)", "(0.0, 0.95)");
+    let result = parse_edited("dual_arm_large_box.ron", "(0.0, 0.687)", "(0.0, 0.95)");
     let message = expect_invalid(result, "training.multiple[5]");
     assert!(
         message.contains("0.9500") && message.contains("0.9010"),
@@ -400,7 +400,7 @@ fn training_start_beyond_reach_is_refused() {
 
 #[test]
 fn training_start_overlapping_the_torso_is_refused() {
-    let result = parse_edited("single_arm_small_box.ron", "(0.15, 0.547)", "(0.1, -0.05)");
+    let result = parse_edited("single_arm_small_box.ron", "(0.25, 0.727)", "(0.1, -0.05)");
     let message = expect_invalid(result, "training.multiple[5]");
     assert!(message.contains("torso"), "{message}");
 }
