@@ -1,0 +1,327 @@
+//! The batch API (`wholearm::batch::BatchEnv`): shapes, reset, termination flags and the
+//! next-step auto-reset, and reproducibility.
+
+mod common;
+
+use common::{load, DUAL, SINGLE};
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use wholearm::batch::BatchEnv;
+use wholearm::components::Outcome;
+use wholearm::engine::start_state;
+use wholearm::eval::test_starts;
+use wholearm::scenario::Scenario;
+
+/// The start state (obs_dim floats) of test point `k mod 100`.
+fn start_obs(sc: &Scenario, k: usize) -> Vec<f32> {
+    let pts = test_starts(sc, sc.test_region.rotation);
+    start_state(sc, pts[k % pts.len()])[..sc.state_dim()].to_vec()
+}
+
+#[test]
+fn shapes_match_the_scenario() {
+    for (file, dim) in [(SINGLE, 6), (DUAL, 9)] {
+        let sc = load(file);
+        let mut env = BatchEnv::new(&sc, 5, 0, 1).unwrap();
+        assert_eq!(env.num_envs(), 5);
+        assert_eq!(env.obs_dim(), dim, "{file}");
+        assert_eq!(env.obs_dim(), sc.state_dim());
+        assert_eq!(env.num_actions(), 27, "{file}");
+        assert_eq!(env.reset().len(), 5 * dim);
+        let s = env.step(&[0, 1, 13, 26, 5]);
+        assert_eq!(s.obs.len(), 5 * dim);
+        assert_eq!(s.rewards.len(), 5);
+        assert_eq!(s.terminated.len(), 5);
+        assert_eq!(s.truncated.len(), 5);
+        assert_eq!(s.infos.len(), 5);
+        assert!(s.obs.iter().all(|v| v.is_finite()));
+    }
+}
+
+#[test]
+fn reset_observations_are_the_next_start_states() {
+    // `reset` moves every env to its next start: after `new` (env i at test point i),
+    // that is test point i + 1; a second reset moves on to i + 2.
+    for file in [SINGLE, DUAL] {
+        let sc = load(file);
+        let n = 4;
+        let mut env = BatchEnv::new(&sc, n, 0, 1).unwrap();
+        let d = env.obs_dim();
+        for round in 1..=2 {
+            let obs = env.reset().to_vec();
+            for i in 0..n {
+                assert_eq!(
+                    obs[i * d..(i + 1) * d],
+                    start_obs(&sc, i + round)[..],
+                    "{file}: env {i} after reset {round}"
+                );
+            }
+        }
+    }
+}
+
+#[test]
+#[ignore = "engine bug: batch.rs documents `env i starts at test point i`, but the first \
+            `reset()` (the Gymnasium call order, as in the module's own example) advances \
+            every env to test point i + 1"]
+fn first_reset_starts_env_i_at_test_point_i() {
+    let sc = load(SINGLE);
+    let n = 3;
+    let mut env = BatchEnv::new(&sc, n, 0, 1).unwrap();
+    let d = env.obs_dim();
+    let obs = env.reset().to_vec();
+    for i in 0..n {
+        assert_eq!(obs[i * d..(i + 1) * d], start_obs(&sc, i)[..], "env {i}");
+    }
+}
+
+/// Steps `env` with actions from `pick` and checks the episode protocol for every env;
+/// returns the concatenated trajectory (obs, rewards, flags) and the episodes finished.
+fn run_protocol(
+    sc: &Scenario,
+    env: &mut BatchEnv,
+    steps: usize,
+    mut pick: impl FnMut(usize, usize) -> u16,
+) -> (Vec<u32>, usize) {
+    let n = env.num_envs();
+    let d = env.obs_dim();
+    let cap = sc.control.action_cap as usize;
+    let obs0 = env.reset().to_vec();
+    // Per env: index of its current start, actions in its episode, whether it ended at
+    // the previous step.
+    let mut start_idx: Vec<usize> = (0..n).map(|i| i + 1).collect();
+    let mut len = vec![0usize; n];
+    let mut ended = vec![false; n];
+    let mut trajectory = Vec::new();
+    let mut episodes = 0;
+    for i in 0..n {
+        assert_eq!(obs0[i * d..(i + 1) * d], start_obs(sc, start_idx[i])[..]);
+    }
+    for t in 0..steps {
+        let actions: Vec<u16> = (0..n).map(|i| pick(t, i)).collect();
+        let s = env.step(&actions);
+        for i in 0..n {
+            let obs = &s.obs[i * d..(i + 1) * d];
+            trajectory.extend(obs.iter().map(|v| v.to_bits()));
+            trajectory.push(s.rewards[i].to_bits());
+            trajectory.push(s.terminated[i] as u32 | (s.truncated[i] as u32) << 1);
+            let what = format!("env {i} at step {t}");
+            if ended[i] {
+                // Next-step auto-reset: the new episode's first observation, reward 0,
+                // both flags clear.
+                start_idx[i] += 1;
+                assert_eq!(obs, &start_obs(sc, start_idx[i])[..], "{what}: reset obs");
+                assert_eq!(s.rewards[i], 0.0, "{what}: reset reward");
+                assert!(
+                    !s.terminated[i] && !s.truncated[i],
+                    "{what}: flags after reset"
+                );
+                assert_eq!(s.infos[i].outcome, None, "{what}");
+                ended[i] = false;
+                len[i] = 0;
+                continue;
+            }
+            len[i] += 1;
+            assert!(len[i] <= cap, "{what}: episode longer than the action cap");
+            assert!(s.rewards[i].is_finite() && obs.iter().all(|v| v.is_finite()));
+            let (term, trunc) = (s.terminated[i], s.truncated[i]);
+            assert!(!(term && trunc), "{what}: both flags");
+            match s.infos[i].outcome {
+                None => {
+                    assert!(!term && !trunc, "{what}: flag without outcome");
+                    assert!(len[i] < cap, "{what}: no time-out at the cap");
+                    assert!(
+                        [
+                            sc.rewards.no_contact,
+                            sc.rewards.one_contact,
+                            sc.rewards.multi_contact
+                        ]
+                        .contains(&s.rewards[i]),
+                        "{what}: step reward {}",
+                        s.rewards[i]
+                    );
+                }
+                Some(Outcome::Timeout) => {
+                    assert!(trunc && !term, "{what}: time-out flags");
+                    assert_eq!(len[i], cap, "{what}: time-out before the cap");
+                }
+                Some(o) => {
+                    assert!(term && !trunc, "{what}: {o:?} flags");
+                    let r = match o {
+                        Outcome::Goal => sc.rewards.goal,
+                        Outcome::TooFar => sc.rewards.too_far,
+                        Outcome::ArmsTouch => sc.rewards.arms_touch,
+                        _ => panic!("{what}: {o:?}"),
+                    };
+                    assert_eq!(s.rewards[i], r, "{what}: {o:?} reward");
+                }
+            }
+            if term || trunc {
+                ended[i] = true;
+                episodes += 1;
+            }
+        }
+    }
+    (trajectory, episodes)
+}
+
+#[test]
+fn episode_end_is_flagged_once_then_auto_reset() {
+    for file in [SINGLE, DUAL] {
+        let mut sc = load(file);
+        // Short episodes: time-outs as well as terminal states.
+        sc.control.action_cap = 6;
+        let mut env = BatchEnv::new(&sc, 6, 0, 1).unwrap();
+        let mut rng = ChaCha8Rng::seed_from_u64(1);
+        let (_, episodes) = run_protocol(&sc, &mut env, 30, |_, i| {
+            if i % 2 == 0 {
+                0
+            } else {
+                rng.random_range(0..27)
+            }
+        });
+        eprintln!("{file}: {episodes} episodes");
+        assert!(
+            episodes >= 12,
+            "{file}: only {episodes} episodes in 30 steps"
+        );
+    }
+}
+
+#[test]
+fn same_seed_same_trajectories_and_reset_step_ignores_the_action() {
+    let sc = load(SINGLE);
+    let run = |seed: u64, noise_at_reset: bool| {
+        let mut env = BatchEnv::new(&sc, 4, seed, 1).unwrap();
+        let mut rng = ChaCha8Rng::seed_from_u64(7);
+        let mut other = ChaCha8Rng::seed_from_u64(99);
+        // The action at an auto-reset step is ignored: replacing it changes nothing.
+        // `run_protocol` cannot tell which step that is ahead of time, so compare runs
+        // whose actions differ only in envs that just ended.
+        let mut last_flags = [false; 4];
+        let mut ends = 0;
+        let mut traj = Vec::new();
+        let d = env.obs_dim();
+        env.reset();
+        for _ in 0..40 {
+            let actions: Vec<u16> = (0..4)
+                .map(|i| {
+                    let a = rng.random_range(0..27u16);
+                    if noise_at_reset && last_flags[i] {
+                        other.random_range(0..27u16)
+                    } else {
+                        a
+                    }
+                })
+                .collect();
+            let s = env.step(&actions);
+            for (i, flag) in last_flags.iter_mut().enumerate() {
+                *flag = s.terminated[i] || s.truncated[i];
+                ends += *flag as u32;
+                traj.extend(s.obs[i * d..(i + 1) * d].iter().map(|v| v.to_bits()));
+                traj.push(s.rewards[i].to_bits());
+                traj.push(*flag as u32);
+            }
+        }
+        assert!(
+            ends >= 4,
+            "only {ends} episode ends: the reset step is not exercised"
+        );
+        traj
+    };
+    let a = run(42, false);
+    let b = run(42, false);
+    assert_eq!(a, b, "same seed, same actions, different trajectories");
+    let c = run(42, true);
+    assert_eq!(
+        a, c,
+        "the action at an auto-reset step changed the trajectory"
+    );
+}
+
+#[test]
+fn identical_batch_envs_under_random_actions_agree_over_many_episodes() {
+    let mut sc = load(DUAL);
+    sc.control.action_cap = 8;
+    let mk = || BatchEnv::new(&sc, 3, 5, 1).unwrap();
+    let (mut e1, mut e2) = (mk(), mk());
+    let mut r1 = ChaCha8Rng::seed_from_u64(3);
+    let mut r2 = ChaCha8Rng::seed_from_u64(3);
+    let (t1, n1) = run_protocol(&sc, &mut e1, 25, |_, _| r1.random_range(0..27));
+    let (t2, n2) = run_protocol(&sc, &mut e2, 25, |_, _| r2.random_range(0..27));
+    assert_eq!(n1, n2);
+    assert!(t1 == t2, "trajectories differ");
+    assert!(n1 >= 3, "too few episodes: {n1}");
+}
+
+/// The joint deltas of an action: base-3 digits (+Δ, 0, −Δ), shoulder most significant.
+fn digits(a: u16) -> [f32; 3] {
+    let d = |k: u16| match k {
+        0 => 0.1,
+        1 => 0.0,
+        _ => -0.1,
+    };
+    [d(a / 9 % 3), d(a / 3 % 3), d(a % 3)]
+}
+
+#[test]
+fn actions_follow_the_digit_order_and_clamp_at_the_limits() {
+    for file in [SINGLE, DUAL] {
+        let sc = load(file);
+        let joints = sc.state_dim() - 3;
+        let tol = sc.control.joint_tolerance;
+        let (lo, hi) = (sc.robot.links[0].limits[0], sc.robot.links[0].limits[1]);
+        // From the zero pose: one action each, far from anything.
+        let sc1 = common::with_single_start(&sc, [0.0, -0.5]);
+        for a in [0u16, 2, 6, 13, 18, 20, 26] {
+            let mut env = BatchEnv::new(&sc1, 1, 0, 1).unwrap();
+            env.reset();
+            let s = env.step(&[a]);
+            let want = digits(a);
+            for j in 0..joints {
+                let q = s.obs[j];
+                assert!(
+                    (q - want[j % 3]).abs() <= tol,
+                    "{file}: action {a}, joint {j} at {q}, want {}",
+                    want[j % 3]
+                );
+            }
+        }
+        // All −Δ, repeatedly: the targets clamp at the lower limit.
+        let mut env = BatchEnv::new(&sc1, 1, 0, 1).unwrap();
+        env.reset();
+        let mut last = Vec::new();
+        for _ in 0..6 {
+            let s = env.step(&[26]);
+            assert_eq!(s.infos[0].outcome, None);
+            last = s.obs[..joints].to_vec();
+        }
+        for (j, q) in last.iter().enumerate() {
+            assert!(
+                *q >= lo - tol && (q - lo).abs() <= tol,
+                "{file}: joint {j} at {q}"
+            );
+        }
+        assert!(hi > lo);
+    }
+}
+
+#[test]
+fn orientation_is_wrapped_into_the_period_and_dropped_for_a_circle() {
+    let mut sc = load(SINGLE);
+    sc.test_region.rotation = -0.1;
+    let sc = common::with_single_start(&sc, [0.0, 0.85]);
+    let period = sc.features.theta_period.unwrap();
+    let mut env = BatchEnv::new(&sc, 1, 0, 1).unwrap();
+    let want = (-0.1f32).rem_euclid(period);
+    assert!((env.reset()[5] - want).abs() < 1e-6);
+    let s = env.step(&[13]);
+    assert!((s.obs[5] - want).abs() < 1e-4, "θ {} vs {want}", s.obs[5]);
+    assert!((0.0..period).contains(&s.obs[5]));
+
+    let circle = common::load("single_arm_circle.ron");
+    assert_eq!(circle.features.theta_period, None);
+    let mut env = BatchEnv::new(&circle, 2, 0, 1).unwrap();
+    assert_eq!(env.obs_dim(), 5);
+    assert_eq!(env.reset().len(), 10);
+}

@@ -1,0 +1,473 @@
+//! Terminal states and rewards (REFERENCE.md "Terminal states and reward"): the
+//! classification of constructed decision points, and every outcome reached end to end
+//! through the engine and the batch API.
+
+mod common;
+
+use std::sync::OnceLock;
+
+use common::{engine, load, run_once, with_single_start, DUAL, SINGLE};
+use wholearm::batch::BatchEnv;
+use wholearm::components::{EnvState, Outcome, Phase};
+use wholearm::engine::{start_state, ActionBuffer, Engine, EpisodeRecord, PolicyKind, StartPlan};
+use wholearm::eval::{evaluate, test_starts};
+use wholearm::scenario::{RewardSpec, Scenario, Shape};
+
+/// Action 13 = digits (1, 1, 1): every joint holds.
+const HOLD: u16 = 13;
+
+// --- Decision points constructed in the engine ---------------------------------------
+//
+// `systems::reward::classify` is `pub` but its module is private (systems/mod.rs), so it
+// cannot be called from outside the crate. These tests construct decision points in a
+// live engine instead: a one-env engine in batch mode, its `EnvState` edited between
+// ticks, the real reward stage classifying. (Goal against too far is the one pair that
+// cannot be constructed this way: closure and the object's centre are both recomputed
+// from the physics within the tick.)
+
+/// A reward table whose every entry is distinct, to tell the cases apart.
+fn distinct_rewards() -> RewardSpec {
+    RewardSpec {
+        goal: 1.0,
+        too_far: -7.0,
+        arms_touch: -3.0,
+        multi_contact: 0.125,
+        one_contact: -0.0625,
+        no_contact: -2.0,
+    }
+}
+
+/// A one-env engine driven tick by tick.
+struct Harness {
+    e: Engine,
+}
+
+impl Harness {
+    fn new(sc: &Scenario, start: [f32; 3]) -> Harness {
+        Harness {
+            e: engine(
+                sc,
+                PolicyKind::External,
+                StartPlan::each_once(vec![start]),
+                1,
+                1,
+                0,
+            ),
+        }
+    }
+
+    fn with<R>(&mut self, f: impl FnOnce(&mut EnvState) -> R) -> R {
+        let world = &mut self.e.shards[0].world;
+        let mut q = world.query::<&mut EnvState>();
+        let mut s = q.single_mut(world).expect("one env");
+        f(&mut s)
+    }
+
+    /// Puts the env straight into `Acting` (no action applied: the motors hold the zero
+    /// pose), with `edit` applied to its state; runs one tick; returns the state after.
+    fn act_once(&mut self, edit: impl FnOnce(&mut EnvState)) -> EnvState {
+        self.with(|s| {
+            s.phase = Phase::Acting;
+            s.steps_in_action = 0;
+            edit(s);
+        });
+        self.e.tick();
+        self.with(|s| s.clone())
+    }
+
+    /// One tick; an env waiting at a decision point first gets `action`.
+    fn tick(&mut self, action: u16) -> EnvState {
+        let waiting = self.with(|s| {
+            let w = s.phase == Phase::Waiting;
+            if w {
+                s.phase = Phase::Decide;
+            }
+            w
+        });
+        if waiting {
+            self.e.shards[0].world.resource_mut::<ActionBuffer>().0[0] = action;
+        }
+        self.e.tick();
+        self.with(|s| s.clone())
+    }
+}
+
+fn scenario_with(file: &str, cap: u32) -> Scenario {
+    let mut sc = load(file);
+    sc.rewards = distinct_rewards();
+    sc.control.action_cap = cap;
+    sc
+}
+
+#[test]
+fn arms_touch_beats_too_far_and_timeout() {
+    for file in [SINGLE, DUAL] {
+        let sc = scenario_with(file, 1);
+        let mut h = Harness::new(&sc, [0.0, 0.95, 0.0]);
+        let s = h.act_once(|s| s.arms_touched = true);
+        assert!(s.deciding || s.phase == Phase::Ended, "{file}: not decided");
+        assert_eq!(s.outcome, Some(Outcome::ArmsTouch), "{file}");
+        assert_eq!(s.reward, -3.0, "{file}");
+        assert_eq!(s.phase, Phase::Ended);
+    }
+}
+
+#[test]
+fn too_far_beats_timeout() {
+    for file in [SINGLE, DUAL] {
+        let sc = scenario_with(file, 1);
+        let s = Harness::new(&sc, [0.0, 0.95, 0.0]).act_once(|_| {});
+        assert_eq!(s.outcome, Some(Outcome::TooFar), "{file}");
+        assert_eq!(s.reward, -7.0, "{file}");
+        // Just inside the reach: a time-out with the no-contact reward.
+        let s = Harness::new(&sc, [0.0, 0.85, 0.0]).act_once(|_| {});
+        assert_eq!(s.outcome, Some(Outcome::Timeout), "{file}");
+        assert_eq!(s.reward, -2.0, "{file}");
+        assert_eq!(s.contact_count, 0);
+    }
+}
+
+#[test]
+fn non_finite_state_beats_everything() {
+    let sc = scenario_with(SINGLE, 1);
+    let s = Harness::new(&sc, [0.0, 0.95, 0.0]).act_once(|s| {
+        s.arms_touched = true;
+        s.non_finite = true;
+    });
+    assert_eq!(s.outcome, Some(Outcome::NonFinite));
+    assert_eq!(s.reward, 0.0);
+    assert!(!Outcome::Timeout.is_terminal());
+    for o in [Outcome::Goal, Outcome::TooFar, Outcome::ArmsTouch] {
+        assert!(o.is_terminal(), "{o:?}");
+    }
+}
+
+/// Object resting against the torso's front face with a gap of `gap` m: flat (two
+/// contact points) or rotated by π/4 (one corner).
+fn torso_contact(sc: &Scenario, gap: f32, corner: bool) -> EnvState {
+    let h = match sc.object.shape {
+        Shape::Box { half_extents } => half_extents[1],
+        _ => unreachable!("reference objects are boxes"),
+    };
+    let (y, theta) = if corner {
+        (
+            h * std::f32::consts::SQRT_2 + gap,
+            std::f32::consts::FRAC_PI_4,
+        )
+    } else {
+        (h + gap, 0.0)
+    };
+    Harness::new(sc, [0.0, y, theta]).act_once(|_| {})
+}
+
+#[test]
+fn contact_count_rewards_follow_the_contact_tolerance() {
+    // The large box (0.30 wide) cannot rest on the torso between the shoulders (their
+    // capsules leave 0.276 m): the dual-arm robot gets the small box here.
+    let small = load(SINGLE).object;
+    for file in [SINGLE, DUAL] {
+        for spec in [RewardSpec::default(), distinct_rewards()] {
+            let mut sc = load(file);
+            sc.object = small.clone();
+            sc.rewards = spec.clone();
+            let tol = sc.physics.contact_tolerance;
+            for gap in [0.0005, 0.8 * tol] {
+                let s = torso_contact(&sc, gap, false);
+                assert_eq!(s.outcome, None, "{file}: {:?}", s.outcome);
+                assert_eq!(
+                    (s.contact_count, s.reward),
+                    (2, spec.multi_contact),
+                    "{file}: flat face {gap} m from the torso"
+                );
+                let s = torso_contact(&sc, gap, true);
+                assert_eq!(
+                    (s.contact_count, s.reward),
+                    (1, spec.one_contact),
+                    "{file}: corner {gap} m from the torso"
+                );
+            }
+            // Beyond the tolerance (but inside rapier's prediction distance, 0.02 m):
+            // no contact. The definition must not depend on the engine's margins.
+            for gap in [1.5 * tol, 0.015] {
+                for corner in [false, true] {
+                    let s = torso_contact(&sc, gap, corner);
+                    assert_eq!(
+                        (s.contact_count, s.reward),
+                        (0, spec.no_contact),
+                        "{file}: gap {gap} m, corner {corner}"
+                    );
+                }
+            }
+        }
+    }
+}
+
+/// The first test point where the single-arm base policy reaches the goal, and its
+/// record (one evaluation shared by the tests of this file).
+fn single_arm_goal() -> &'static EpisodeRecord {
+    static GOAL: OnceLock<EpisodeRecord> = OnceLock::new();
+    GOAL.get_or_init(|| {
+        let sc = load(SINGLE);
+        let recs = evaluate(&sc, PolicyKind::Base, 0.0, 0, 1, 1).expect("evaluate");
+        assert_eq!(recs.len(), 100);
+        for r in recs.iter().filter(|r| r.outcome == Outcome::Timeout) {
+            assert_eq!(r.steps, sc.control.action_cap, "{r:?}");
+        }
+        recs.into_iter()
+            .find(|r| r.outcome == Outcome::Goal)
+            .expect("the base policy succeeds somewhere in the single-arm region")
+    })
+}
+
+/// Replays the goal episode through the harness with action 0; returns the tick count
+/// and the final state; `before_last` edits the state before the last tick.
+fn replay_goal(
+    sc: &Scenario,
+    ticks: Option<usize>,
+    before_last: impl FnOnce(&mut EnvState),
+) -> (usize, EnvState) {
+    let g = single_arm_goal();
+    let mut h = Harness::new(sc, g.start);
+    let mut n = 0;
+    let mut before_last = Some(before_last);
+    loop {
+        if Some(n + 1) == ticks {
+            let phase = h.with(|s| s.phase);
+            assert_eq!(phase, Phase::Acting, "the last action settles in one tick");
+            let f = before_last.take().unwrap();
+            h.with(f);
+        }
+        let s = h.tick(0);
+        n += 1;
+        if s.phase == Phase::Ended {
+            return (n, s);
+        }
+        assert!(n < 35 * 61, "no end");
+    }
+}
+
+#[test]
+fn goal_beats_timeout_and_arms_touch_beats_goal() {
+    let g = single_arm_goal();
+    // The goal at the very last allowed action is a goal, not a time-out.
+    let sc = scenario_with(SINGLE, g.steps);
+    let (ticks, s) = replay_goal(&sc, None, |_| {});
+    assert_eq!(s.outcome, Some(Outcome::Goal), "{g:?}");
+    assert_eq!(s.actions_taken, g.steps);
+    assert_eq!(s.reward, 1.0);
+    assert!(s.closure && s.contact_count >= 2);
+    // The same episode with the arms marked touching during the last action.
+    let (ticks2, s) = replay_goal(&sc, Some(ticks), |s| s.arms_touched = true);
+    assert_eq!(ticks2, ticks, "replay diverged");
+    assert!(
+        s.closure,
+        "the replay's last decision is still in force closure"
+    );
+    assert_eq!(s.outcome, Some(Outcome::ArmsTouch));
+    assert_eq!(s.reward, -3.0);
+}
+
+// --- End to end ----------------------------------------------------------------------
+
+/// Runs a one-env batch from `start` with `action` until its episode ends; returns the
+/// rewards, the last step's flags and info, and the observation at the end.
+struct BatchEpisode {
+    rewards: Vec<f32>,
+    terminated: bool,
+    truncated: bool,
+    outcome: Option<Outcome>,
+    contacts: u16,
+    closure: bool,
+    obs: Vec<f32>,
+}
+
+fn batch_episode(sc: &Scenario, start: [f32; 2], action: u16) -> BatchEpisode {
+    let sc = with_single_start(sc, start);
+    let mut env = BatchEnv::new(&sc, 1, 0, 1).expect("batch env");
+    let obs = env.reset().to_vec();
+    assert_eq!(
+        obs,
+        start_state(&sc, [start[0], start[1], 0.0])[..sc.state_dim()]
+    );
+    let mut rewards = Vec::new();
+    for _ in 0..sc.control.action_cap + 1 {
+        let s = env.step(&[action]);
+        rewards.push(s.rewards[0]);
+        if s.terminated[0] || s.truncated[0] {
+            return BatchEpisode {
+                rewards,
+                terminated: s.terminated[0],
+                truncated: s.truncated[0],
+                outcome: s.infos[0].outcome,
+                contacts: s.infos[0].contacts,
+                closure: s.infos[0].closure,
+                obs: s.obs.to_vec(),
+            };
+        }
+        assert!(s.infos[0].outcome.is_none(), "outcome without a flag");
+    }
+    panic!("no episode end within the action cap + 1 steps: rewards {rewards:?}");
+}
+
+fn discounted(rewards: &[f32], gamma: f32) -> f32 {
+    let (mut ret, mut d) = (0.0, 1.0);
+    for r in rewards {
+        ret += d * r;
+        d *= gamma;
+    }
+    ret
+}
+
+#[test]
+fn dual_arm_base_policy_with_nothing_to_grasp_ends_arms_touch() {
+    // The object behind the torso (inside the reach, out of the arms' way: they only
+    // swing forward): the mirrored arms close until the fingertips meet.
+    let sc = load(DUAL);
+    let start = [0.0, -0.5];
+    let rec = run_once(&sc, PolicyKind::Base, vec![[start[0], start[1], 0.0]], 0).remove(0);
+    assert_eq!(rec.outcome, Outcome::ArmsTouch, "{rec:?}");
+    assert!(rec.steps > 1, "the fingertips cannot meet in one action");
+    assert_eq!(
+        rec.final_pose,
+        [start[0], start[1], 0.0],
+        "the object moved"
+    );
+    let b = batch_episode(&sc, start, 0);
+    assert_eq!(b.outcome, Some(Outcome::ArmsTouch));
+    assert!(b.terminated && !b.truncated);
+    let mut expected = vec![sc.rewards.no_contact; b.rewards.len() - 1];
+    expected.push(sc.rewards.arms_touch);
+    assert_eq!(b.rewards, expected);
+    assert_eq!(*b.rewards.last().unwrap(), -100.0);
+    // The batch API and the engine's own base policy run the same episode.
+    assert_eq!(b.rewards.len() as u32, rec.steps);
+    let ret = discounted(&b.rewards, sc.learner.gamma);
+    assert!(
+        (ret - rec.ret).abs() <= 1e-4 * ret.abs(),
+        "batch return {ret} vs record {}",
+        rec.ret
+    );
+}
+
+#[test]
+fn dual_arm_base_policy_pushes_a_far_object_out_of_reach() {
+    // Object far ahead, inside the reach: the closing arms sweep it away.
+    let sc = load(DUAL);
+    let rec = run_once(&sc, PolicyKind::Base, vec![[0.0, 0.85, 0.0]], 0).remove(0);
+    assert_eq!(rec.outcome, Outcome::TooFar, "{rec:?}");
+    assert!(rec.steps > 1);
+    let (x, y) = (rec.final_pose[0], rec.final_pose[1]);
+    assert!((x * x + y * y).sqrt() > sc.reach(), "{rec:?}");
+}
+
+#[test]
+fn object_beyond_reach_ends_too_far_at_the_first_decision() {
+    for file in [SINGLE, DUAL] {
+        let sc = load(file);
+        assert!(0.95 > sc.reach());
+        for policy in [PolicyKind::Base, PolicyKind::Random] {
+            let rec = run_once(&sc, policy, vec![[0.0, 0.95, 0.0]], 1).remove(0);
+            assert_eq!(rec.outcome, Outcome::TooFar, "{file} {policy:?}: {rec:?}");
+            assert_eq!(rec.steps, 1, "{file}: {rec:?}");
+            assert_eq!(rec.ret, sc.rewards.too_far, "{file}: {rec:?}");
+        }
+        let b = batch_episode(&sc, [0.0, 0.95], HOLD);
+        assert_eq!(b.outcome, Some(Outcome::TooFar));
+        assert!(b.terminated && !b.truncated);
+        assert_eq!(b.rewards, vec![-100.0]);
+    }
+}
+
+#[test]
+fn action_cap_ends_in_timeout_with_the_last_step_reward() {
+    let mut sc = load(SINGLE);
+    sc.control.action_cap = 3;
+    let g = sc.learner.gamma;
+    // Batch API: every joint holds, nothing touches, nothing terminates.
+    let b = batch_episode(&sc, [0.0, 0.85], HOLD);
+    assert_eq!(b.outcome, Some(Outcome::Timeout));
+    assert!(b.truncated && !b.terminated, "time-out is a truncation");
+    assert_eq!(b.rewards, vec![-1.0, -1.0, -1.0]);
+    assert_eq!(b.contacts, 0);
+    // The observation at the end is the (unmoved) start state.
+    let s0 = start_state(&sc, [0.0, 0.85, 0.0]);
+    for (i, (o, s)) in b.obs.iter().zip(&s0).enumerate() {
+        assert!((o - s).abs() < 1e-3, "obs[{i}] {o} vs start {s}");
+    }
+    // Engine: the base policy moves the arm but reaches nothing in three actions.
+    let rec = run_once(&sc, PolicyKind::Base, vec![[0.0, 0.85, 0.0]], 0).remove(0);
+    assert_eq!(rec.outcome, Outcome::Timeout, "{rec:?}");
+    assert_eq!(rec.steps, 3);
+    let expected = -(1.0 + g + g * g);
+    assert!(
+        (rec.ret - expected).abs() < 1e-5,
+        "{rec:?}, expected {expected}"
+    );
+}
+
+#[test]
+fn single_arm_base_policy_reaches_goal_with_force_closure() {
+    let sc = load(SINGLE);
+    let goal = single_arm_goal();
+    assert_eq!(goal.outcome, Outcome::Goal);
+    let g = sc.learner.gamma;
+    // Every step before the goal was non-terminal: return = Σ γ^k r_k + γ^(n-1) · 10,
+    // each r_k in [-1, -0.25].
+    let tail = g.powi(goal.steps as i32 - 1) * sc.rewards.goal;
+    let before: f32 = (0..goal.steps - 1).map(|k| g.powi(k as i32)).sum();
+    let (lo, hi) = (tail - before, tail - 0.25 * before);
+    assert!(
+        goal.ret >= lo - 1e-4 && goal.ret <= hi + 1e-4,
+        "{goal:?}: return outside [{lo}, {hi}]"
+    );
+    // The same episode through the batch API: closure with at least two contacts.
+    let b = batch_episode(&sc, [goal.start[0], goal.start[1]], 0);
+    assert_eq!(b.outcome, Some(Outcome::Goal));
+    assert!(b.terminated && !b.truncated);
+    assert!(b.closure, "goal without closure");
+    assert!(
+        b.contacts >= 2,
+        "force closure from {} contacts",
+        b.contacts
+    );
+    assert_eq!(*b.rewards.last().unwrap(), sc.rewards.goal);
+    assert_eq!(b.rewards.len() as u32, goal.steps);
+    let ret = discounted(&b.rewards, g);
+    assert!(
+        (ret - goal.ret).abs() <= 1e-4,
+        "batch return {ret} vs record {}",
+        goal.ret
+    );
+    assert!(
+        (b.obs[3] - goal.final_pose[0]).abs() < 1e-5
+            && (b.obs[4] - goal.final_pose[1]).abs() < 1e-5,
+        "batch final obs {:?} vs record {:?}",
+        b.obs,
+        goal.final_pose
+    );
+}
+
+#[test]
+fn reset_env_is_clean_episodes_do_not_depend_on_the_previous_one() {
+    // Env 0 runs start A then B, env 1 runs B then A, each in its own world: the episode
+    // from a start must be the same whether it is the env's first or follows another.
+    for file in [SINGLE, DUAL] {
+        let sc = load(file);
+        let pts = test_starts(&sc, 0.0);
+        let (a, b) = (pts[44], pts[57]);
+        let plan = StartPlan {
+            starts: vec![a, b],
+            first: vec![0, 1],
+            episodes_per_env: Some(2),
+        };
+        let mut e = engine(&sc, PolicyKind::Base, plan, 1, 1, 0);
+        e.run_until_idle(64, |_| {});
+        let recs = e.drain_episodes();
+        assert_eq!(recs.len(), 4);
+        let strip = |r: &wholearm::engine::EpisodeRecord| {
+            (r.start, r.outcome, r.ret, r.steps, r.final_pose)
+        };
+        assert_eq!(strip(&recs[0]), strip(&recs[3]), "{file}: start A");
+        assert_eq!(strip(&recs[1]), strip(&recs[2]), "{file}: start B");
+    }
+}
