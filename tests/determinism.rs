@@ -7,7 +7,7 @@ use std::path::Path;
 use std::process::Command;
 
 use common::{engine, env_states, load, scenarios_dir, DUAL, SINGLE};
-use wholearm::engine::{Engine, EngineConfig, PolicyKind, StartPlan};
+use wholearm::engine::{Engine, EngineConfig, LearnerPlan, PolicyKind, StartPlan};
 use wholearm::eval::{evaluate, test_starts, write_results, Summary};
 
 fn read(path: &Path) -> Vec<u8> {
@@ -173,6 +173,7 @@ fn pool_probe() {
             policy: PolicyKind::Base,
             plan: StartPlan::each_once(vec![[0.0, 0.5, 0.0]]),
             record_episodes: false,
+            learners: LearnerPlan::None,
         },
     )
     .unwrap();

@@ -4,7 +4,7 @@
 use std::path::{Path, PathBuf};
 
 use wholearm::components::EnvState;
-use wholearm::engine::{Engine, EngineConfig, EpisodeRecord, PolicyKind, StartPlan};
+use wholearm::engine::{Engine, EngineConfig, EpisodeRecord, LearnerPlan, PolicyKind, StartPlan};
 use wholearm::scenario::Scenario;
 
 /// The single-arm reference scenario.
@@ -62,6 +62,7 @@ pub fn engine(
             policy,
             plan,
             record_episodes: true,
+            learners: LearnerPlan::None,
         },
     )
     .expect("engine builds")
