@@ -80,6 +80,8 @@ pub struct BatchEnv {
     terminated: Vec<bool>,
     truncated: Vec<bool>,
     infos: Vec<StepInfo>,
+    /// No step taken since construction: the first `reset` keeps the first starts.
+    fresh: bool,
 }
 
 impl BatchEnv {
@@ -122,6 +124,7 @@ impl BatchEnv {
             terminated: vec![false; num_envs],
             truncated: vec![false; num_envs],
             infos: vec![StepInfo::default(); num_envs],
+            fresh: true,
         };
         env.gather();
         Ok(env)
@@ -147,8 +150,14 @@ impl BatchEnv {
         &self.engine
     }
 
-    /// Resets every env to its next start and returns the observations.
+    /// Resets every env and returns the observations: right after [`BatchEnv::new`] the
+    /// envs are at their first starts (env i at test point i); later, each env moves on to
+    /// its next start.
     pub fn reset(&mut self) -> &[f32] {
+        if self.fresh {
+            self.gather();
+            return &self.obs;
+        }
         for (shard, q) in self.engine.shards.iter_mut().zip(&mut self.queries) {
             for mut e in q.iter_mut(&mut shard.world) {
                 if e.phase != Phase::Idle {
@@ -168,6 +177,7 @@ impl BatchEnv {
     /// If `actions.len()` differs from [`BatchEnv::num_envs`].
     pub fn step(&mut self, actions: &[u16]) -> Step<'_> {
         assert_eq!(actions.len(), self.num_envs(), "one action per env");
+        self.fresh = false;
         let n_actions = self.num_actions() as u16;
         for (shard, q) in self.engine.shards.iter_mut().zip(&mut self.queries) {
             let first = shard.world.resource::<ShardInfo>().first_env as usize;

@@ -11,7 +11,7 @@ use indicatif::{ProgressBar, ProgressStyle};
 
 use wholearm::engine::{Engine, EngineConfig, LearnerPlan, PolicyKind, RunStats, StartPlan};
 use wholearm::eval::{evaluate, test_starts, write_results, Summary};
-use wholearm::learner::FeatureKind;
+use wholearm::learner::{FeatureKind, TraceKind};
 use wholearm::scenario::{scenario_stem, Scenario, TrainingCase};
 use wholearm::train::{
     case_starts, evaluate_learners, load_policy, new_learner, save_policy, train_pass,
@@ -90,6 +90,9 @@ pub struct TrainArgs {
     /// Offset tilings (default: the scenario's `learner.tilings`).
     #[arg(long)]
     pub tilings: Option<usize>,
+    /// Eligibility traces: `accumulating`, `replacing` or `dutch` (true online SARSA(λ)).
+    #[arg(long, value_parser = ["accumulating", "replacing", "dutch"])]
+    pub traces: Option<String>,
     /// Seed.
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
@@ -241,6 +244,13 @@ pub fn train(a: TrainArgs) -> anyhow::Result<()> {
     }
     if let Some(n) = a.tilings {
         spec.tilings = n;
+    }
+    if let Some(t) = &a.traces {
+        spec.traces = match t.as_str() {
+            "replacing" => TraceKind::Replacing,
+            "dutch" => TraceKind::Dutch,
+            _ => TraceKind::Accumulating,
+        };
     }
     if let Some(f) = &a.features {
         spec.features = if f == "rbf" {

@@ -42,7 +42,7 @@ mod reward;
 mod sync;
 mod table_friction;
 
-pub use act::apply_actions;
+pub use act::{apply_actions, set_targets};
 pub use action_done::finish_actions;
 pub use closure::check_force_closure;
 pub use collect_contacts::collect_object_contacts;
@@ -50,7 +50,7 @@ pub use learn::update_learners;
 pub use pd_control::drive_joint_motors;
 pub use physics_step::step_physics_worlds;
 pub use reset::reset_finished_envs;
-pub use reward::score_transitions;
+pub use reward::{classify, observe, score_transitions};
 pub use sync::sync_body_state;
 pub use table_friction::apply_table_friction;
 

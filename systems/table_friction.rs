@@ -10,9 +10,11 @@ use crate::components::{EnvState, Object, Phase};
 use crate::engine::{SimConfig, StageTimes};
 use crate::shard::ShardPhysics;
 
-/// Takes the impulse of one step of table friction off each acting env's object: the
-/// linear speed drops by μ g dt and the spin by μ m g r_f dt / I (r_f the footprint's
-/// mean lever arm), each clamped at zero so friction never reverses the motion.
+/// Takes the impulse of one step of table friction off the object of every env the
+/// coming physics step integrates (when any env of the shard acts, every env that is not
+/// idle is stepped, so every such object slides on the table): the linear speed drops by
+/// μ g dt and the spin by μ m g r_f dt / I (r_f the footprint's mean lever arm), each
+/// clamped at zero so friction never reverses the motion.
 pub fn apply_table_friction(
     cfg: Res<SimConfig>,
     mut times: ResMut<StageTimes>,
@@ -28,8 +30,12 @@ pub fn apply_table_friction(
     let dv = p.mu_table * p.gravity * p.dt;
     let o = &cfg.object;
     let dw = p.mu_table * o.mass * p.gravity * o.friction_radius * p.dt / o.inertia.max(1e-12);
+    if !envs.iter().any(|e| e.phase == Phase::Acting) {
+        times.add(Stage::TableFriction, t0);
+        return;
+    }
     for (env, obj) in envs.iter().zip(objects) {
-        if env.phase != Phase::Acting {
+        if env.phase == Phase::Idle {
             continue;
         }
         let rb = &mut shard.bodies[obj.body];

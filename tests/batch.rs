@@ -40,13 +40,15 @@ fn shapes_match_the_scenario() {
 
 #[test]
 fn reset_observations_are_the_next_start_states() {
-    // `reset` moves every env to its next start: after `new` (env i at test point i),
-    // that is test point i + 1; a second reset moves on to i + 2.
+    // The first `reset` after `new` keeps env i at test point i; every later reset moves
+    // each env on to its next start (i + 1, then i + 2, ...).
     for file in [SINGLE, DUAL] {
         let sc = load(file);
         let n = 4;
         let mut env = BatchEnv::new(&sc, n, 0, 1).unwrap();
         let d = env.obs_dim();
+        env.reset();
+        env.step(&vec![13; n]);
         for round in 1..=2 {
             let obs = env.reset().to_vec();
             for i in 0..n {
@@ -61,9 +63,6 @@ fn reset_observations_are_the_next_start_states() {
 }
 
 #[test]
-#[ignore = "engine bug: batch.rs documents `env i starts at test point i`, but the first \
-            `reset()` (the Gymnasium call order, as in the module's own example) advances \
-            every env to test point i + 1"]
 fn first_reset_starts_env_i_at_test_point_i() {
     let sc = load(SINGLE);
     let n = 3;
@@ -89,7 +88,7 @@ fn run_protocol(
     let obs0 = env.reset().to_vec();
     // Per env: index of its current start, actions in its episode, whether it ended at
     // the previous step.
-    let mut start_idx: Vec<usize> = (0..n).map(|i| i + 1).collect();
+    let mut start_idx: Vec<usize> = (0..n).collect();
     let mut len = vec![0usize; n];
     let mut ended = vec![false; n];
     let mut trajectory = Vec::new();

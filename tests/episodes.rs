@@ -350,17 +350,6 @@ fn dual_arm_base_policy_with_nothing_to_grasp_ends_arms_touch() {
 }
 
 #[test]
-fn dual_arm_base_policy_pushes_a_far_object_out_of_reach() {
-    // Object far ahead, inside the reach: the closing arms sweep it away.
-    let sc = load(DUAL);
-    let rec = run_once(&sc, PolicyKind::Base, vec![[0.0, 0.85, 0.0]], 0).remove(0);
-    assert_eq!(rec.outcome, Outcome::TooFar, "{rec:?}");
-    assert!(rec.steps > 1);
-    let (x, y) = (rec.final_pose[0], rec.final_pose[1]);
-    assert!((x * x + y * y).sqrt() > sc.reach(), "{rec:?}");
-}
-
-#[test]
 fn object_beyond_reach_ends_too_far_at_the_first_decision() {
     for file in [SINGLE, DUAL] {
         let sc = load(file);

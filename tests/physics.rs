@@ -114,10 +114,6 @@ fn free_step_of_each_joint_settles_within_30_steps() {
 }
 
 #[test]
-#[ignore = "scenario bug: with the reference gains the wrist overshoots to 0.159 rad when all \
-            three joints step 0.1 together and stays outside ±0.033 from step 26 to step 43 \
-            (REFERENCE.md: settle within 30 steps without leaving again); wrist kp 4.0, \
-            kd 0.65 (same kd/kp) keeps all three inside from step 17 on"]
 fn free_step_of_all_three_joints_settles_within_30_steps() {
     let mut failures = Vec::new();
     for file in [SINGLE, DUAL] {
@@ -423,9 +419,6 @@ fn spinning_object_decays_to_rest_without_reversing() {
 }
 
 #[test]
-#[ignore = "engine bug: systems/table_friction.rs applies friction only to envs in Phase::Acting, \
-            but physics_step steps the whole shard, so with K > 1 (batch API) an env waiting at \
-            its decision point while a world-mate acts slides on a frictionless table"]
 fn table_friction_acts_on_every_stepped_object() {
     // Two envs in one world (K = 2, batch mode): env 1 acts, env 0 waits at its
     // decision point with its object sliding. The world is stepped for env 1; env 0's

@@ -292,7 +292,7 @@ fn limits_excluding_the_zero_pose_are_refused() {
 
 #[test]
 fn too_many_links_are_refused() {
-    let link = "(length: 0.180, radius: 0.035, mass: 1.2, limits: (-0.3, 2.3),\n             kp: 1.9, kd: 0.31, torque_max: 10.0),";
+    let link = "(length: 0.180, radius: 0.035, mass: 1.2, limits: (-0.3, 2.3),\n             kp: 4.0, kd: 0.65, torque_max: 10.0),";
     let result = parse_edited("dual_arm_large_box.ron", link, &[link; 3].join("\n"));
     expect_invalid(result, "robot.links");
 }
