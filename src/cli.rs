@@ -334,6 +334,18 @@ fn pass_seed(seed: u64, pass: u64) -> u64 {
     wholearm::learner::splitmix64(seed ^ pass.wrapping_mul(0x9e37_79b9_7f4a_7c15))
 }
 
+/// Resident memory of this process, bytes (4 KiB pages; 0 where /proc is unavailable).
+fn resident_bytes() -> u64 {
+    std::fs::read_to_string("/proc/self/statm")
+        .ok()
+        .and_then(|s| {
+            s.split_whitespace()
+                .nth(1)
+                .and_then(|p| p.parse::<u64>().ok())
+        })
+        .map_or(0, |pages| pages * 4096)
+}
+
 /// A progress bar on a terminal, hidden otherwise.
 fn progress(len: u64, unit: &str) -> anyhow::Result<ProgressBar> {
     if std::io::stderr().is_terminal() {
@@ -367,6 +379,7 @@ pub fn run(a: RunArgs) -> anyhow::Result<()> {
         },
     )?;
     let bar = progress(a.episodes, "episodes")?;
+    let rss_start = resident_bytes();
     let t0 = Instant::now();
     while engine.stats().episodes < a.episodes {
         engine.run_ticks(32);
@@ -374,9 +387,10 @@ pub fn run(a: RunArgs) -> anyhow::Result<()> {
     }
     bar.finish_and_clear();
     let secs = t0.elapsed().as_secs_f64();
+    let rss_end = resident_bytes();
     let s: RunStats = engine.stats().clone();
     println!(
-        "{} envs (K = {}), {} episodes in {:.2} s\n  env physics steps/s  {:.0}\n  decisions/s          {:.0}\n  episodes/s           {:.0}\n  outcomes: goal {}, too_far {}, arms_touch {}, timeout {}, non_finite {}",
+        "{} envs (K = {}), {} episodes in {:.2} s\n  env physics steps/s  {:.0}\n  decisions/s          {:.0}\n  episodes/s           {:.0}\n  outcomes: goal {}, too_far {}, arms_touch {}, timeout {}, non_finite {} (tunnelled steps {})\n  resident memory: start {:.1} MiB, end {:.1} MiB ({:.1} KiB per env)",
         a.envs,
         engine.config().k,
         s.episodes,
@@ -388,7 +402,11 @@ pub fn run(a: RunArgs) -> anyhow::Result<()> {
         s.too_far,
         s.arms_touch,
         s.timeout,
-        s.non_finite
+        s.non_finite,
+        s.tunnelled,
+        rss_start as f64 / 1048576.0,
+        rss_end as f64 / 1048576.0,
+        rss_end as f64 / 1024.0 / a.envs as f64
     );
     let times = engine.stage_times();
     let total: f64 = times.0.iter().map(|d| d.as_secs_f64()).sum();
@@ -407,6 +425,7 @@ pub fn run(a: RunArgs) -> anyhow::Result<()> {
             "scenario": sc.name, "envs": a.envs, "envs_per_world": engine.config().k,
             "seconds": secs, "env_steps_per_s": s.env_steps as f64 / secs,
             "decisions_per_s": s.decisions as f64 / secs, "stats": s,
+            "rss_start_bytes": rss_start, "rss_end_bytes": rss_end,
         });
         wholearm::eval::write_atomic(&path, serde_json::to_string_pretty(&v)?.as_bytes())?;
     }

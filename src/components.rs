@@ -109,7 +109,8 @@ pub struct EnvState {
     pub reward: f32,
     /// A right-arm link touched a left-arm link during the current action.
     pub arms_touched: bool,
-    /// The state became non-finite during the current action.
+    /// The state became non-finite, or the object tunnelled into the robot, during the
+    /// current action: the episode ends and the env is reset.
     pub non_finite: bool,
     /// Robot–object contact points at the last decision.
     pub contact_count: u16,
@@ -201,6 +202,10 @@ pub struct Link {
     pub collider: ColliderHandle,
     /// Rapier joint to the parent (torso or previous link).
     pub joint: ImpulseJointHandle,
+    /// Half the capsule's segment length, m.
+    pub half_length: f32,
+    /// Capsule radius, m.
+    pub radius: f32,
     /// Joint limits, rad (hugging positive).
     pub limits: [f32; 2],
     /// Motor stiffness, N·m/rad.

@@ -242,8 +242,10 @@ pub struct RunStats {
     pub arms_touch: u64,
     /// Time-outs.
     pub timeout: u64,
-    /// Envs reset because their state became non-finite.
+    /// Envs reset because their state became non-finite (or the object tunnelled).
     pub non_finite: u64,
+    /// Physics steps at which an object's centre of mass was inside the torso or a link.
+    pub tunnelled: u64,
 }
 
 impl RunStats {
@@ -549,6 +551,7 @@ impl Engine {
             t.arms_touch += r.arms_touch;
             t.timeout += r.timeout;
             t.non_finite += r.non_finite;
+            t.tunnelled += r.tunnelled;
         }
         t
     }
@@ -633,6 +636,8 @@ fn spawn_members(world: &mut World, sim: &SimConfig, phys: &ShardPhysics, envs: 
                     body,
                     collider,
                     joint,
+                    half_length: 0.5 * spec.length,
+                    radius: spec.radius,
                     limits: spec.limits,
                     kp: spec.kp,
                     kd: spec.kd,

@@ -7,7 +7,7 @@ use bevy_ecs::prelude::*;
 
 use super::{table_mut, Stage};
 use crate::components::{EnvState, Link, Object, Phase, Side};
-use crate::engine::{SimConfig, StageTimes};
+use crate::engine::{RunStats, SimConfig, StageTimes};
 use crate::shard::{ColliderTag, ShardPhysics};
 
 /// Copies the measured state of every acting env into its components.
@@ -18,6 +18,7 @@ pub fn sync_body_state(
     mut envs: Query<&mut EnvState>,
     mut links: Query<&mut Link>,
     mut objects: Query<&mut Object>,
+    mut stats: ResMut<RunStats>,
 ) {
     let t0 = Instant::now();
     table_mut!(envs, envs);
@@ -60,7 +61,9 @@ pub fn sync_body_state(
         obj.com = rb.center_of_mass() - env.offset;
         obj.speed = rb.linvel().length();
         finite &= obj.pose.iter().all(|v| v.is_finite()) && obj.speed.is_finite();
-        env.non_finite |= !finite;
+        let tunnelled = finite && tunnelled(&cfg, shard, links, obj.com, env.offset);
+        stats.tunnelled += tunnelled as u64;
+        env.non_finite |= !finite || tunnelled;
         if !env.arms_touched {
             env.arms_touched = arms_touch(shard, slot as u32, links, tol);
         }
@@ -86,5 +89,29 @@ pub fn arms_touch(shard: &ShardPhysics, slot: u32, links: &[Link], tol: f32) -> 
                 .iter()
                 .any(|m| m.points.iter().any(|p| p.dist <= tol))
         })
+    })
+}
+
+/// True when the object's centre of mass (`com`, torso frame of the env at `offset`)
+/// lies inside the torso box or inside a link capsule: it has tunnelled into the robot.
+fn tunnelled(
+    cfg: &SimConfig,
+    shard: &ShardPhysics,
+    links: &[Link],
+    com: glam::Vec2,
+    offset: glam::Vec2,
+) -> bool {
+    let robot = &cfg.scenario.robot;
+    let d = (com - glam::Vec2::from(robot.torso_center)).abs();
+    if d.x < robot.torso_half_extents[0] && d.y < robot.torso_half_extents[1] {
+        return true;
+    }
+    let world = com + offset;
+    links.iter().any(|link| {
+        let rb = &shard.bodies[link.body];
+        let axis = *rb.rotation() * glam::Vec2::X * link.half_length;
+        let (a, ab) = (rb.translation() - axis, 2.0 * axis);
+        let t = ((world - a).dot(ab) / ab.length_squared().max(1e-12)).clamp(0.0, 1.0);
+        (a + ab * t - world).length() < link.radius
     })
 }
