@@ -1,6 +1,7 @@
 //! wholearm: learn whole-arm grasping strategies by SARSA(λ) in a batched planar simulator.
 
 pub mod batch;
+pub mod bench;
 pub mod closure;
 pub mod components;
 pub mod engine;

@@ -1,0 +1,50 @@
+//! `cargo bench --bench throughput`: [`wholearm::bench::run_bench`] on both reference
+//! scenarios at the defaults (4096 envs, K = 64, 2 threads, release), printing the tables
+//! that BENCHMARKS.md records.
+//!
+//! Environment overrides: `WHOLEARM_BENCH_ENVS`, `WHOLEARM_BENCH_K`,
+//! `WHOLEARM_BENCH_THREADS`, `WHOLEARM_BENCH_SECONDS`, `WHOLEARM_BENCH_POLICY`
+//! (`random`, `base`, `learner`), and `WHOLEARM_BENCH_JSON=path` to write the reports
+//! as a JSON array. A positional argument that does not match "throughput" (a criterion
+//! filter meant for the other benches) skips this one.
+
+use std::path::Path;
+
+use wholearm::bench::{run_bench, BenchConfig};
+use wholearm::engine::PolicyKind;
+
+fn env<T: std::str::FromStr>(name: &str) -> Option<T> {
+    std::env::var(name).ok()?.parse().ok()
+}
+
+fn main() -> anyhow::Result<()> {
+    let filters: Vec<String> = std::env::args()
+        .skip(1)
+        .filter(|a| !a.starts_with('-'))
+        .collect();
+    if !filters.is_empty() && !filters.iter().any(|f| "throughput".contains(f.as_str())) {
+        return Ok(());
+    }
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let mut reports = Vec::new();
+    for name in ["dual_arm_large_box.ron", "single_arm_small_box.ron"] {
+        let mut cfg = BenchConfig::load(root.join("scenarios").join(name))?;
+        cfg.envs = env("WHOLEARM_BENCH_ENVS").unwrap_or(cfg.envs);
+        cfg.envs_per_world = env("WHOLEARM_BENCH_K").unwrap_or(cfg.envs_per_world);
+        cfg.threads = env("WHOLEARM_BENCH_THREADS").unwrap_or(cfg.threads);
+        cfg.seconds = env("WHOLEARM_BENCH_SECONDS").unwrap_or(cfg.seconds);
+        cfg.policy = match std::env::var("WHOLEARM_BENCH_POLICY").as_deref() {
+            Ok("base") => PolicyKind::Base,
+            Ok("learner") => PolicyKind::Learner { train: true },
+            _ => cfg.policy,
+        };
+        let r = run_bench(&cfg)?;
+        println!("{}", r.table());
+        reports.push(r.to_json());
+    }
+    if let Ok(path) = std::env::var("WHOLEARM_BENCH_JSON") {
+        std::fs::write(&path, serde_json::to_string_pretty(&reports)?)?;
+        println!("wrote {path}");
+    }
+    Ok(())
+}
