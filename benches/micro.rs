@@ -28,6 +28,7 @@ use glam::Vec2;
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
+use rapier2d::prelude::JointAxesMask;
 use wholearm::closure::{is_force_closure, ContactPoint};
 use wholearm::components::Side;
 use wholearm::engine::{Engine, EngineConfig, PolicyKind, StartPlan};
@@ -152,14 +153,28 @@ fn physics_step(c: &mut Criterion) {
 /// * `retarget_one_env`: one env's motor targets re-sent (unchanged) before each step,
 ///   as a decision does;
 /// * `solver_iterations_2`, `solver_iterations_1`: fewer solver iterations;
-/// * `contact_recycling_on`: rapier's default.
+/// * `contact_recycling_on`: rapier's default;
+/// * `no_joint_limits`: the revolute joints' limit rows removed (targets are clamped to
+///   the limits anyway; only pushes from outside could then carry a joint past them).
 fn physics_variants(c: &mut Criterion) {
     let sc = scenario(DUAL);
     let mut g = c.benchmark_group("physics_variants");
     short(&mut g);
     g.throughput(Throughput::Elements(64));
-    let cases: [(&str, Tweak); 4] = [
+    let cases: [(&str, Tweak); 5] = [
         ("baseline", |_| {}),
+        ("no_joint_limits", |p| {
+            let joints: Vec<_> = p
+                .envs
+                .iter()
+                .flat_map(|h| h.links.iter().map(|l| l.2))
+                .collect();
+            for jh in joints {
+                if let Some(j) = p.joints.get_mut(jh, true) {
+                    j.data.limit_axes = JointAxesMask::empty();
+                }
+            }
+        }),
         ("solver_iterations_2", |p| {
             p.params.num_solver_iterations = 2
         }),
