@@ -71,6 +71,7 @@ fn pipeline_tick(c: &mut Criterion) {
                 policy: PolicyKind::Random,
                 plan,
                 record_episodes: false,
+                learners: wholearm::engine::LearnerPlan::None,
             },
         )
         .unwrap();

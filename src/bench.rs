@@ -37,7 +37,7 @@ use rayon::prelude::*;
 use serde::Serialize;
 
 use crate::components::Side;
-use crate::engine::{env_rng, Engine, EngineConfig, PolicyKind, RunStats, StartPlan};
+use crate::engine::{env_rng, Engine, EngineConfig, LearnerPlan, PolicyKind, RunStats, StartPlan};
 use crate::eval::test_starts;
 use crate::scenario::{ActiveArms, Scenario};
 use crate::shard::{env_offset, object_props, ShardPhysics};
@@ -57,8 +57,9 @@ pub struct BenchConfig {
     pub threads: usize,
     /// Wall time of each of the four measurements, s. Default 4.
     pub seconds: f64,
-    /// Who chooses the pipeline's actions. Default [`PolicyKind::Random`]; use
-    /// `PolicyKind::Learner { train: true }` to include tile-coded SARSA(λ) updates.
+    /// Who chooses the pipeline's actions. Default `PolicyKind::Learner { train: true }`:
+    /// tile-coded SARSA(λ) with ε = 1 (uniformly random actions, as in the bare loop) and
+    /// an update at every decision; [`PolicyKind::Random`] leaves the learner out.
     pub policy: PolicyKind,
     /// Seed of every random stream (pipeline and bare loop). Default 0.
     pub seed: u64,
@@ -79,7 +80,7 @@ impl BenchConfig {
             envs_per_world: 64,
             threads: 2,
             seconds: 4.0,
-            policy: PolicyKind::Random,
+            policy: PolicyKind::Learner { train: true },
             seed: 0,
             warmup_ticks: 300,
             chunk: 32,
@@ -297,6 +298,28 @@ impl BenchReport {
     }
 }
 
+/// The learners of the measured pipeline: with `PolicyKind::Learner`, one tile-coded
+/// SARSA(λ) learner per shard (the scenario's learner settings, one tiling of its n,
+/// hashed into [`BENCH_HASH_SIZE`] weights per action so memory stays per-shard small,
+/// ε = 1 so the actions are uniformly random like the bare loop's), shared by the
+/// shard's envs and updated at every decision.
+fn bench_learners(sc: &Scenario, policy: PolicyKind, shards: usize) -> anyhow::Result<LearnerPlan> {
+    if !matches!(policy, PolicyKind::Learner { .. }) {
+        return Ok(LearnerPlan::None);
+    }
+    let mut spec = sc.learner.clone();
+    spec.features = crate::learner::FeatureKind::Tiles;
+    spec.tilings = 1;
+    spec.hash_size = Some(BENCH_HASH_SIZE);
+    // Random actions, as in the bare loop, with every SARSA(λ) update still applied.
+    spec.epsilon = crate::learner::Epsilon::Constant(1.0);
+    let l = crate::train::new_learner(sc, &spec)?;
+    Ok(LearnerPlan::PerShard(vec![l; shards]))
+}
+
+/// Weights per action of each benchmark learner.
+pub const BENCH_HASH_SIZE: usize = 4096;
+
 /// Runs the benchmark described by `cfg` (see the [module documentation](self)).
 pub fn run_bench(cfg: &BenchConfig) -> anyhow::Result<BenchReport> {
     anyhow::ensure!(cfg.envs > 0, "bench needs at least one env");
@@ -327,6 +350,11 @@ pub fn run_bench(cfg: &BenchConfig) -> anyhow::Result<BenchReport> {
             policy: cfg.policy,
             plan: plan.clone(),
             record_episodes: false,
+            learners: bench_learners(
+                sc,
+                cfg.policy,
+                cfg.envs.div_ceil(cfg.envs_per_world.min(cfg.envs)),
+            )?,
         },
     )?;
     engine.run_ticks(cfg.warmup_ticks);

@@ -104,6 +104,64 @@ pub struct TrainArgs {
     pub threads: usize,
 }
 
+/// `bench` arguments.
+#[derive(Args, Debug)]
+pub struct BenchArgs {
+    /// Scenario files (default: both reference scenarios).
+    pub scenarios: Vec<PathBuf>,
+    /// Number of environments.
+    #[arg(long, default_value_t = 4096)]
+    pub envs: usize,
+    /// Environments per physics world (K).
+    #[arg(long, default_value_t = 64)]
+    pub envs_per_world: usize,
+    /// Threads of the measured runs (the scaling baseline is 1).
+    #[arg(long, default_value_t = 2)]
+    pub threads: usize,
+    /// Seconds per measurement.
+    #[arg(long, default_value_t = 4.0)]
+    pub seconds: f64,
+    /// Leave the SARSA learner out (random actions only).
+    #[arg(long)]
+    pub no_learning: bool,
+    /// Write the figures as JSON (an array, one entry per scenario).
+    #[arg(long)]
+    pub json: Option<PathBuf>,
+}
+
+/// `wholearm bench`.
+pub fn bench(a: BenchArgs) -> anyhow::Result<()> {
+    let scenarios = if a.scenarios.is_empty() {
+        vec![
+            PathBuf::from("scenarios/dual_arm_large_box.ron"),
+            PathBuf::from("scenarios/single_arm_small_box.ron"),
+        ]
+    } else {
+        a.scenarios.clone()
+    };
+    let mut json = Vec::new();
+    for path in &scenarios {
+        let mut cfg = wholearm::bench::BenchConfig::new(load(path)?);
+        cfg.envs = a.envs;
+        cfg.envs_per_world = a.envs_per_world;
+        cfg.threads = a.threads;
+        cfg.seconds = a.seconds;
+        if a.no_learning {
+            cfg.policy = PolicyKind::Random;
+        }
+        let report = wholearm::bench::run_bench(&cfg)?;
+        print!("{}", report.table());
+        println!();
+        json.push(report.to_json());
+        if let Some(p) = &a.json {
+            // Rewritten after every scenario so a later failure keeps what was measured.
+            let text = serde_json::to_string_pretty(&serde_json::Value::Array(json.clone()))?;
+            wholearm::eval::write_atomic(p, text.as_bytes())?;
+        }
+    }
+    Ok(())
+}
+
 /// `experiment` arguments.
 #[derive(Args, Debug)]
 pub struct ExperimentArgs {

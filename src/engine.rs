@@ -92,6 +92,9 @@ pub enum LearnerPlan {
     /// Env i owns learner i (independent runs of a sweep, or one training run); each
     /// is updated online inside its shard. `len()` must equal the number of envs.
     Owned(Vec<Sarsa>),
+    /// Shard s's envs share learner s, updated online in env order (parallel data
+    /// collection inside a shard). `len()` must equal the number of shards.
+    PerShard(Vec<Sarsa>),
     /// Frozen learners read by many envs (greedy evaluation): env i uses
     /// `learners[of_env[i]]`.
     Frozen {
@@ -363,6 +366,12 @@ impl Engine {
                 "{} owned learners for {envs} envs",
                 l.len()
             ),
+            (LearnerPlan::PerShard(l), _) => anyhow::ensure!(
+                l.len() == envs.div_ceil(k),
+                "{} per-shard learners for {} shards",
+                l.len(),
+                envs.div_ceil(k)
+            ),
             (LearnerPlan::Frozen { learners, of_env }, _) => anyhow::ensure!(
                 of_env.len() == envs && of_env.iter().all(|&i| (i as usize) < learners.len()),
                 "frozen learner plan does not cover the {envs} envs"
@@ -371,13 +380,18 @@ impl Engine {
         }
         if let PolicyKind::Learner { train: true } = cfg.policy {
             anyhow::ensure!(
-                matches!(learners, LearnerPlan::Owned(_)),
-                "training needs owned learners"
+                matches!(learners, LearnerPlan::Owned(_) | LearnerPlan::PerShard(_)),
+                "training needs owned or per-shard learners"
             );
         }
         // Per env: its learner, moved (owned) or shared (frozen).
+        let mut per_shard: Vec<Option<Sarsa>> = Vec::new();
         let mut per_env: Vec<Option<LearnerRef>> = match learners {
             LearnerPlan::None => (0..envs).map(|_| None).collect(),
+            LearnerPlan::PerShard(v) => {
+                per_shard = v.into_iter().map(Some).collect();
+                (0..envs).map(|_| None).collect()
+            }
             LearnerPlan::Owned(v) => v.into_iter().map(|l| Some(LearnerRef::Owned(l))).collect(),
             LearnerPlan::Frozen { learners, of_env } => of_env
                 .iter()
@@ -422,6 +436,14 @@ impl Engine {
             let mut world = World::new();
             let mut env_entities = Vec::with_capacity(count);
             let mut slots = Vec::new();
+            let shared = per_shard.get_mut(sh).and_then(Option::take);
+            if let Some(l) = shared {
+                slots.push(LearnerSlot {
+                    phi: l.new_phi(),
+                    phi_next: l.new_phi(),
+                    learner: LearnerRef::Owned(l),
+                });
+            }
             for (slot, e) in (first..first + count).enumerate() {
                 let start = starts[slot];
                 let (learner, traces) = match per_env[e].take() {
@@ -433,6 +455,9 @@ impl Engine {
                             learner: l,
                         });
                         (Some((slots.len() - 1) as u16), Some(traces))
+                    }
+                    None if !slots.is_empty() => {
+                        (Some(0), Some(slots[0].learner.get().new_traces()))
                     }
                     None => (None, None),
                 };
@@ -582,7 +607,7 @@ impl Engine {
         out
     }
 
-    /// Takes the owned learners back, in env order (empty without owned learners).
+    /// Takes the owned (or per-shard) learners back, in env (shard) order; empty without.
     pub fn take_learners(&mut self) -> Vec<Sarsa> {
         let mut out = Vec::new();
         for s in &mut self.shards {

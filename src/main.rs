@@ -25,6 +25,8 @@ enum Command {
     Run(cli::RunArgs),
     /// Reproduce the thesis's simulation experiments (Chapter 4): CSV, SVG and REPORT.md.
     Experiment(cli::ExperimentArgs),
+    /// Measure throughput: the full pipeline against a bare rapier2d loop.
+    Bench(cli::BenchArgs),
     /// Check a scenario file and print what it describes.
     Check {
         /// Scenario file (.ron).
@@ -39,6 +41,7 @@ fn main() -> ExitCode {
         Command::Train(a) => cli::train(a),
         Command::Run(a) => cli::run(a),
         Command::Experiment(a) => cli::experiment(a),
+        Command::Bench(a) => cli::bench(a),
         Command::Check { scenario } => cli::check(&scenario),
     };
     match result {

@@ -231,6 +231,7 @@ fn warm_engine(sc: &Scenario, policy: PolicyKind) -> Engine {
             policy,
             plan,
             record_episodes: false,
+            learners: wholearm::engine::LearnerPlan::None,
         },
     )
     .unwrap();
