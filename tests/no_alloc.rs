@@ -231,7 +231,14 @@ fn warm_engine(sc: &Scenario, policy: PolicyKind) -> Engine {
             policy,
             plan,
             record_episodes: false,
-            learners: wholearm::engine::LearnerPlan::None,
+            learners: if matches!(policy, PolicyKind::Learner { .. }) {
+                let mut spec = sc.learner.clone();
+                spec.hash_size = Some(4096);
+                let l = wholearm::train::new_learner(sc, &spec).unwrap();
+                wholearm::engine::LearnerPlan::PerShard(vec![l; ENVS.div_ceil(4)])
+            } else {
+                wholearm::engine::LearnerPlan::None
+            },
         },
     )
     .unwrap();
