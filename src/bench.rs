@@ -175,6 +175,11 @@ pub struct BenchReport {
     pub bare_1thread: Throughput,
     /// Pipeline env steps/s over bare env steps/s, both at `threads`.
     pub ratio: f64,
+    /// The same ratio per CPU-second (env steps per CPU-second of the process), at
+    /// `threads`: insensitive to time lost to other processes.
+    pub ratio_cpu: f64,
+    /// Pipeline over bare env steps/s, both at 1 thread.
+    pub ratio_1thread: f64,
     /// Pipeline env steps/s at `threads` over at 1 thread.
     pub scaling: f64,
     /// The bare loop's scaling.
@@ -242,7 +247,11 @@ impl BenchReport {
                 r.env_steps_per_cpu_s
             );
         }
-        let _ = writeln!(s, "  ratio pipeline / bare  {:.3}", self.ratio);
+        let _ = writeln!(
+            s,
+            "  ratio pipeline / bare  {:.3} ({t} thr); per CPU-second {:.3}; at 1 thr {:.3}",
+            self.ratio, self.ratio_cpu, self.ratio_1thread
+        );
         let _ = writeln!(
             s,
             "  scaling {t} / 1 thr     {:.2} (bare {:.2}); from CPU time {:.2} (bare {:.2})",
@@ -284,6 +293,8 @@ impl BenchReport {
             "bare": self.bare,
             "bare_1thread": self.bare_1thread,
             "ratio": self.ratio,
+            "ratio_cpu": self.ratio_cpu,
+            "ratio_1thread": self.ratio_1thread,
             "scaling": self.scaling,
             "bare_scaling": self.bare_scaling,
             "scaling_cpu": self.scaling_cpu,
@@ -391,6 +402,8 @@ pub fn run_bench(cfg: &BenchConfig) -> anyhow::Result<BenchReport> {
         cpu: cpu_model(),
         commit: git_commit(),
         ratio: ratio_of(pipeline.env_steps_per_s, bare_n.env_steps_per_s),
+        ratio_cpu: ratio_of(pipeline.env_steps_per_cpu_s, bare_n.env_steps_per_cpu_s),
+        ratio_1thread: ratio_of(pipeline_1.env_steps_per_s, bare_1.env_steps_per_s),
         scaling: ratio_of(pipeline.env_steps_per_s, pipeline_1.env_steps_per_s),
         bare_scaling: ratio_of(bare_n.env_steps_per_s, bare_1.env_steps_per_s),
         scaling_cpu: threads as f64
@@ -852,7 +865,13 @@ mod tests {
                 }
                 assert!(t.episodes_per_s.is_finite() && t.episodes_per_s >= 0.0);
             }
-            for v in [r.ratio, r.scaling, r.bare_scaling, r.stage_coverage] {
+            for v in [
+                r.ratio,
+                r.ratio_1thread,
+                r.scaling,
+                r.bare_scaling,
+                r.stage_coverage,
+            ] {
                 assert!(v.is_finite() && v > 0.0, "{name}: {v}");
             }
             // RSS is process-wide (other tests run alongside): only sane, not positive.
