@@ -7,8 +7,8 @@
 //! the crates in [`OWNERS`] (frames of std, core, alloc and container crates are
 //! skipped). The test asserts that no site outside rapier2d / parry2d allocates when a
 //! shard's schedule runs on the calling thread, that through `Engine::run_ticks` the
-//! only extra is rayon's job-injector block (one per 63 calls), and prints the physics
-//! sites. `engine_ticks_do_not_allocate_at_all` (ignored) asserts
+//! only extra is rayon's queues (a job-injector block per 63 calls, rarely a crossbeam
+//! epoch allocation), and prints the physics sites. `engine_ticks_do_not_allocate_at_all` (ignored) asserts
 //! zero including rapier: run it with `-- --ignored` to see whether rapier still does.
 //! One test counts (the ignored one runs only on request), so that no other test's
 //! thread allocates while counting; a lock guards against running both at once.
@@ -349,16 +349,19 @@ fn engine_ticks_allocate_only_inside_rapier_and_rayon() {
 
 /// Rayon's `install` from outside the pool queues the job on the pool's global injector
 /// (a `crossbeam_deque::Injector`), which allocates a new block of 63 slots every 63
-/// jobs: allocations amortised to 1/63 per `install`, nothing else.
+/// jobs: allocations amortised to 1/63 per `install`. Now and then crossbeam's epoch
+/// reclamation allocates too (`crossbeam_epoch::Owned::init`: a worker deque's buffer
+/// or a garbage bag).
 const INJECTOR_BLOCK: usize = 63;
 
 /// The allowance for `calls` installs from outside the pool.
 fn injector_allowance(calls: usize) -> usize {
-    calls / INJECTOR_BLOCK + 1
+    calls / INJECTOR_BLOCK + 4
 }
 
+/// Rayon's queues (crossbeam).
 fn is_injector(site: &str) -> bool {
-    site.starts_with("crossbeam_deque::deque::Block")
+    site.starts_with("crossbeam_deque::") || site.starts_with("crossbeam_epoch::")
 }
 
 /// Rayon itself: `install` from outside the pool plus a `par_iter_mut` over two items.
