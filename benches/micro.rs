@@ -27,6 +27,7 @@ use criterion::{
 use glam::Vec2;
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
+use wholearm::systems::fill_contacts;
 
 use rapier2d::prelude::JointAxesMask;
 use wholearm::closure::{is_force_closure, ContactPoint};
@@ -35,7 +36,7 @@ use wholearm::engine::{Engine, EngineConfig, PolicyKind, StartPlan};
 use wholearm::eval::test_starts;
 use wholearm::learner::{FeatureMap, Phi, Sarsa, SarsaConfig, Traces};
 use wholearm::scenario::Scenario;
-use wholearm::shard::{ColliderTag, ShardPhysics};
+use wholearm::shard::ShardPhysics;
 
 fn scenario(name: &str) -> Scenario {
     Scenario::load(
@@ -221,58 +222,14 @@ fn physics_variants(c: &mut Criterion) {
     g.finish();
 }
 
-/// The contact reading of `systems/collect_contacts.rs::fill_contacts`, copied: every
-/// tracked point within `tol` between env `slot`'s object and a link or the torso, as
-/// (point on the object, inward normal). Returns how many were stored.
-fn read_contacts(shard: &ShardPhysics, slot: usize, pool: &mut [ContactPoint], tol: f32) -> usize {
-    let mut n = 0;
-    for &obj in &shard.envs[slot].object_colliders {
-        for pair in shard.narrow.contact_pairs_with(obj) {
-            let obj_first = pair.collider1 == obj;
-            let other = if obj_first {
-                pair.collider2
-            } else {
-                pair.collider1
-            };
-            match shard
-                .colliders
-                .get(other)
-                .and_then(|c| ColliderTag::decode(c.user_data))
-            {
-                Some(ColliderTag::Torso { .. } | ColliderTag::Link { .. }) => {}
-                _ => continue,
-            }
-            let obj_pos = shard.colliders[obj].position();
-            for m in pair.manifolds() {
-                let inward = if obj_first {
-                    -m.data.normal
-                } else {
-                    m.data.normal
-                };
-                for p in m.points.iter().filter(|p| p.dist <= tol) {
-                    if n == pool.len() {
-                        return n;
-                    }
-                    let local = if obj_first { p.local_p1 } else { p.local_p2 };
-                    pool[n] = ContactPoint {
-                        point: *obj_pos * local,
-                        normal: inward,
-                    };
-                    n += 1;
-                }
-            }
-        }
-    }
-    n
-}
-
 fn contact_collection(c: &mut Criterion) {
     let sc = scenario(DUAL);
     let tol = sc.physics.contact_tolerance;
     let phys = hugging_world(&sc, 64);
-    let mut pool = [ContactPoint::default(); 14];
+    let mut pool = vec![wholearm::components::Contact::default(); 14];
+    let offset = |s: usize| wholearm::shard::env_offset(&sc, s);
     let found: usize = (0..64)
-        .map(|s| read_contacts(&phys, s, &mut pool, tol))
+        .map(|s| fill_contacts(&phys, s, offset(s), &mut pool, tol))
         .sum();
     println!("contact_collection: {found} contact points over 64 envs");
     assert!(found >= 64, "the hugging pose should touch the object");
@@ -282,7 +239,7 @@ fn contact_collection(c: &mut Criterion) {
     g.bench_function("k64_all_envs", |b| {
         b.iter(|| {
             (0..64)
-                .map(|s| read_contacts(&phys, s, &mut pool, tol))
+                .map(|s| fill_contacts(&phys, s, offset(s), &mut pool, tol))
                 .sum::<usize>()
         })
     });

@@ -29,18 +29,19 @@ pub fn collect_object_contacts(
     let tol = cfg.scenario.physics.contact_tolerance;
     for (slot, (env, pool)) in envs.iter_mut().zip(contacts.chunks_mut(slots)).enumerate() {
         if env.deciding {
-            env.contact_count = fill_contacts(shard, slot, env, pool, tol) as u16;
+            env.contact_count = fill_contacts(shard, slot, env.offset, pool, tol) as u16;
         }
     }
     times.add(Stage::CollectContacts, t0);
 }
 
-/// Fills `pool` with env `slot`'s object contacts; returns how many were found (at most
-/// the pool's size).
-fn fill_contacts(
+/// Fills `pool` with the object contacts of env `slot` (cell origin `offset`) of
+/// `shard`, points and normals in the env's torso frame; returns how many were found (at
+/// most the pool's size).
+pub fn fill_contacts(
     shard: &ShardPhysics,
     slot: usize,
-    env: &EnvState,
+    offset: glam::Vec2,
     pool: &mut [Contact],
     tol: f32,
 ) -> usize {
@@ -81,7 +82,7 @@ fn fill_contacts(
                     pool[n] = Contact {
                         active: true,
                         point: ContactPoint {
-                            point: world - env.offset,
+                            point: world - offset,
                             normal: inward,
                         },
                         toucher,

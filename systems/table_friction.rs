@@ -38,24 +38,28 @@ pub fn apply_table_friction(
         if env.phase == Phase::Idle {
             continue;
         }
-        let rb = &mut shard.bodies[obj.body];
-        let v = rb.linvel();
-        let speed = v.length();
-        if speed > 0.0 {
-            let nv = if speed <= dv {
-                Vector::ZERO
-            } else {
-                v * (1.0 - dv / speed)
-            };
-            rb.set_linvel(nv, true);
+        // Read first and write only what changes: a mutable borrow marks the body
+        // modified, which makes rapier rebuild the world's joint constraints.
+        let Some(rb) = shard.bodies.get(obj.body) else {
+            continue;
+        };
+        let (v, w) = (rb.linvel(), rb.angvel());
+        if v == Vector::ZERO && w == 0.0 {
+            continue;
         }
-        let w = rb.angvel();
-        if w != 0.0 {
-            let nw = if w.abs() <= dw {
-                0.0
-            } else {
-                w - dw * w.signum()
-            };
+        let speed = v.length();
+        let nv = if speed <= dv {
+            Vector::ZERO
+        } else {
+            v * (1.0 - dv / speed)
+        };
+        let nw = if w.abs() <= dw {
+            0.0
+        } else {
+            w - dw * w.signum()
+        };
+        if let Some(rb) = shard.bodies.get_mut(obj.body) {
+            rb.set_linvel(nv, true);
             rb.set_angvel(nw, true);
         }
     }
