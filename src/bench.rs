@@ -721,13 +721,7 @@ impl BareShard {
         {
             let mut settled = true;
             for l in links.iter_mut().filter(|l| l.active) {
-                if let Some(j) = phys.joints.get(l.joint) {
-                    let b1 = &phys.bodies[j.body1()];
-                    let b2 = &phys.bodies[j.body2()];
-                    let angle = j
-                        .data
-                        .as_revolute()
-                        .map_or(0.0, |r| r.angle(b1.rotation(), b2.rotation()));
+                if let Some((angle, _)) = phys.joint_angle(l.joint) {
                     l.angle = l.sign * angle;
                 }
                 settled &= (l.angle - l.target).abs() <= p.tol;

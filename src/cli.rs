@@ -439,16 +439,24 @@ pub fn run(a: RunArgs) -> anyhow::Result<()> {
     let bar = progress(a.episodes, "episodes")?;
     let rss_start = resident_bytes();
     let t0 = Instant::now();
+    // Resident memory once the worlds are warm (a tenth of the run), to compare with the
+    // end: flat memory means no growth per tick or per episode.
+    let mut rss_warm = None;
     while engine.stats().episodes < a.episodes {
         engine.run_ticks(32);
-        bar.set_position(engine.stats().episodes.min(a.episodes));
+        let done = engine.stats().episodes;
+        if rss_warm.is_none() && done * 10 >= a.episodes {
+            rss_warm = Some(resident_bytes());
+        }
+        bar.set_position(done.min(a.episodes));
     }
+    let rss_warm = rss_warm.unwrap_or_else(resident_bytes);
     bar.finish_and_clear();
     let secs = t0.elapsed().as_secs_f64();
     let rss_end = resident_bytes();
     let s: RunStats = engine.stats().clone();
     println!(
-        "{} envs (K = {}), {} episodes in {:.2} s\n  env physics steps/s  {:.0}\n  decisions/s          {:.0}\n  episodes/s           {:.0}\n  outcomes: goal {}, too_far {}, arms_touch {}, timeout {}, non_finite {} (tunnelled steps {})\n  resident memory: start {:.1} MiB, end {:.1} MiB ({:.1} KiB per env)",
+        "{} envs (K = {}), {} episodes in {:.2} s\n  env physics steps/s  {:.0}\n  decisions/s          {:.0}\n  episodes/s           {:.0}\n  outcomes: goal {}, too_far {}, arms_touch {}, timeout {}, non_finite {} (tunnelled steps {})\n  resident memory: built {:.1} MiB, warm (10% of the run) {:.1} MiB, end {:.1} MiB ({:.1} KiB per env)",
         a.envs,
         engine.config().k,
         s.episodes,
@@ -463,6 +471,7 @@ pub fn run(a: RunArgs) -> anyhow::Result<()> {
         s.non_finite,
         s.tunnelled,
         rss_start as f64 / 1048576.0,
+        rss_warm as f64 / 1048576.0,
         rss_end as f64 / 1048576.0,
         rss_end as f64 / 1024.0 / a.envs as f64
     );
@@ -483,7 +492,7 @@ pub fn run(a: RunArgs) -> anyhow::Result<()> {
             "scenario": sc.name, "envs": a.envs, "envs_per_world": engine.config().k,
             "seconds": secs, "env_steps_per_s": s.env_steps as f64 / secs,
             "decisions_per_s": s.decisions as f64 / secs, "stats": s,
-            "rss_start_bytes": rss_start, "rss_end_bytes": rss_end,
+            "rss_start_bytes": rss_start, "rss_warm_bytes": rss_warm, "rss_end_bytes": rss_end,
         });
         wholearm::eval::write_atomic(&path, serde_json::to_string_pretty(&v)?.as_bytes())?;
     }

@@ -409,6 +409,16 @@ impl ShardPhysics {
         rb.set_angvel(0.0, true);
     }
 
+    /// Angle (rapier's convention: child relative to parent, counter-clockwise) and
+    /// relative angular velocity of a revolute joint.
+    pub fn joint_angle(&self, joint: ImpulseJointHandle) -> Option<(f32, f32)> {
+        let j = self.joints.get(joint)?;
+        let b1 = self.bodies.get(j.body1())?;
+        let b2 = self.bodies.get(j.body2())?;
+        let angle = j.data.as_revolute()?.angle(b1.rotation(), b2.rotation());
+        Some((angle, b2.angvel() - b1.angvel()))
+    }
+
     /// One physics step of the whole world.
     pub fn step(&mut self) {
         self.pipeline.step(

@@ -42,17 +42,11 @@ pub fn sync_body_state(
         }
         let mut finite = true;
         for link in links.iter_mut() {
-            let Some(j) = shard.joints.get(link.joint) else {
+            let Some((angle, velocity)) = shard.joint_angle(link.joint) else {
                 continue;
             };
-            let b1 = &shard.bodies[j.body1()];
-            let b2 = &shard.bodies[j.body2()];
-            let angle = j
-                .data
-                .as_revolute()
-                .map_or(0.0, |r| r.angle(b1.rotation(), b2.rotation()));
             link.angle = link.side.sign() * angle;
-            link.velocity = link.side.sign() * (b2.angvel() - b1.angvel());
+            link.velocity = link.side.sign() * velocity;
             finite &= link.angle.is_finite() && link.velocity.is_finite();
         }
         let rb = &shard.bodies[obj.body];
