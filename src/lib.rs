@@ -1,4 +1,5 @@
-//! wholearm: learn whole-arm grasping strategies by SARSA(λ) in a batched planar simulator.
+#![doc = include_str!("../README.md")]
+#![warn(missing_docs)]
 
 pub mod batch;
 pub mod bench;
