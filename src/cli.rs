@@ -11,7 +11,7 @@ use indicatif::{ProgressBar, ProgressStyle};
 
 use wholearm::engine::{Engine, EngineConfig, LearnerPlan, PolicyKind, RunStats, StartPlan};
 use wholearm::eval::{evaluate, test_starts, write_results, Summary};
-use wholearm::learner::{FeatureKind, TraceKind};
+use wholearm::learner::{Epsilon, FeatureKind, TraceKind};
 use wholearm::scenario::{scenario_stem, Scenario, TrainingCase};
 use wholearm::train::{
     case_starts, evaluate_learners, load_policy, new_learner, save_policy, train_pass,
@@ -93,6 +93,24 @@ pub struct TrainArgs {
     /// Eligibility traces: `accumulating`, `replacing` or `dutch` (true online SARSA(λ)).
     #[arg(long, value_parser = ["accumulating", "replacing", "dutch"])]
     pub traces: Option<String>,
+    /// Hash tile indices into this many weights per action.
+    #[arg(long)]
+    pub hash_size: Option<usize>,
+    /// Discount γ.
+    #[arg(long)]
+    pub gamma: Option<f32>,
+    /// Trace decay λ.
+    #[arg(long)]
+    pub lambda: Option<f32>,
+    /// Initial step size α.
+    #[arg(long)]
+    pub alpha: Option<f32>,
+    /// Turn the Dabney–Barto adaptive step-size bound off.
+    #[arg(long)]
+    pub no_adaptive_step: bool,
+    /// Exploration: `inverse-t` (ε = 1/t), `constant:E`, or `linear:START,END,DECISIONS`.
+    #[arg(long)]
+    pub epsilon: Option<String>,
     /// Seed.
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
@@ -310,6 +328,24 @@ pub fn train(a: TrainArgs) -> anyhow::Result<()> {
             _ => TraceKind::Accumulating,
         };
     }
+    if let Some(m) = a.hash_size {
+        spec.hash_size = Some(m);
+    }
+    if let Some(v) = a.gamma {
+        spec.gamma = v;
+    }
+    if let Some(v) = a.lambda {
+        spec.lambda = v;
+    }
+    if let Some(v) = a.alpha {
+        spec.alpha = v;
+    }
+    if a.no_adaptive_step {
+        spec.adaptive_step = false;
+    }
+    if let Some(e) = &a.epsilon {
+        spec.epsilon = parse_epsilon(e)?;
+    }
     if let Some(f) = &a.features {
         spec.features = if f == "rbf" {
             FeatureKind::Rbf
@@ -385,6 +421,31 @@ pub fn train(a: TrainArgs) -> anyhow::Result<()> {
     print!("{}", summary.table());
     println!("wrote         {}", out.display());
     Ok(())
+}
+
+/// Parses `--epsilon`: `inverse-t`, `constant:E` or `linear:START,END,DECISIONS`.
+fn parse_epsilon(text: &str) -> anyhow::Result<Epsilon> {
+    let bad = || {
+        anyhow::anyhow!(
+            "--epsilon `{text}`: expected inverse-t, constant:E or linear:START,END,DECISIONS"
+        )
+    };
+    match text.split_once(':') {
+        None if text == "inverse-t" => Ok(Epsilon::InverseT),
+        Some(("constant", e)) => Ok(Epsilon::Constant(e.trim().parse().map_err(|_| bad())?)),
+        Some(("linear", rest)) => {
+            let v: Vec<&str> = rest.split(',').map(str::trim).collect();
+            let [start, end, n] = v[..] else {
+                return Err(bad());
+            };
+            Ok(Epsilon::Linear {
+                start: start.parse().map_err(|_| bad())?,
+                end: end.parse().map_err(|_| bad())?,
+                decisions: n.parse().map_err(|_| bad())?,
+            })
+        }
+        _ => Err(bad()),
+    }
 }
 
 /// The seed of training pass `pass`: a fresh random stream per pass.
