@@ -78,8 +78,8 @@ impl StartPlan {
 
     /// Start pose of env `env`'s episode number `k`.
     pub fn start(&self, env: usize, k: u32) -> [f32; 3] {
-        let n = self.starts.len() as u32;
-        self.starts[((self.first[env] + k) % n) as usize]
+        let n = self.starts.len() as u64;
+        self.starts[((self.first[env] as u64 + k as u64) % n) as usize]
     }
 }
 
@@ -361,6 +361,11 @@ impl Engine {
             (LearnerPlan::None, PolicyKind::Learner { .. }) => {
                 anyhow::bail!("a learner policy needs learners")
             }
+            (LearnerPlan::Owned(_) | LearnerPlan::PerShard(_) | LearnerPlan::Frozen { .. }, p)
+                if !matches!(p, PolicyKind::Learner { .. }) =>
+            {
+                anyhow::bail!("learners given with the {p:?} policy: use PolicyKind::Learner")
+            }
             (LearnerPlan::Owned(l), _) => anyhow::ensure!(
                 l.len() == envs,
                 "{} owned learners for {envs} envs",
@@ -500,10 +505,12 @@ impl Engine {
                 env_entities.push(id);
             }
             spawn_members(&mut world, &sim, &phys, &env_entities);
-            let log_capacity = if cfg.record_episodes {
-                count.max(64)
-            } else {
-                0
+            // Reserve every record a bounded plan will produce, so the reset stage never
+            // grows the log; unbounded runs are drained by their driver.
+            let log_capacity = match (cfg.record_episodes, cfg.plan.episodes_per_env) {
+                (false, _) => 0,
+                (true, Some(e)) => count * e as usize,
+                (true, None) => count.max(64),
             };
             world.insert_resource(phys);
             world.insert_resource(sim.clone());

@@ -84,7 +84,21 @@ fn mean_std(v: &[f64]) -> (f64, f64) {
     (m, var.sqrt())
 }
 
-/// Trains and evaluates every (case, n, seed) learner of one scenario.
+/// Threads a pool of `threads` has (0: all cores, or `RAYON_NUM_THREADS`).
+fn threads_used(threads: usize) -> usize {
+    if threads > 0 {
+        threads
+    } else {
+        rayon::ThreadPoolBuilder::new()
+            .build()
+            .map_or(1, |p| p.current_num_threads())
+    }
+}
+
+/// Trains and evaluates every (case, n, seed) learner of one scenario. The learners of
+/// one case run as one batch, env i = the i-th (n, seed) pair, so a run's random stream
+/// (seed of the pass, stream = env index) depends on its place in the batch, i.e. on
+/// `--seeds` too; the same command always repeats exactly.
 fn sweep(sc: &Scenario, cfg: &ThesisConfig) -> anyhow::Result<Vec<Run>> {
     let mut runs = Vec::new();
     for case in [TrainingCase::Single, TrainingCase::Multiple] {
@@ -111,8 +125,8 @@ fn sweep(sc: &Scenario, cfg: &ThesisConfig) -> anyhow::Result<Vec<Run>> {
             let seed = crate::learner::splitmix64(pass as u64 + 1);
             let (trained, _) = train_pass(sc, learners, &lists, 1, seed, cfg.threads)?;
             // Per-learner training time: the batch's thread time shared out evenly.
-            elapsed +=
-                t0.elapsed().as_secs_f64() * cfg.threads.max(1) as f64 / trained.len() as f64;
+            elapsed += t0.elapsed().as_secs_f64() * threads_used(cfg.threads) as f64
+                / trained.len() as f64;
             let frozen: Vec<Arc<Sarsa>> = trained.into_iter().map(Arc::new).collect();
             let evals = evaluate_learners(sc, &frozen, sc.test_region.rotation, 0, cfg.threads)?;
             for (i, r) in evals.iter().enumerate() {
@@ -248,11 +262,7 @@ pub fn run_thesis(cfg: &ThesisConfig) -> anyhow::Result<PathBuf> {
         report,
         "\nWall time of this run: {:.1} s on {} thread(s).",
         wall.elapsed().as_secs_f64(),
-        if cfg.threads == 0 {
-            rayon::current_num_threads()
-        } else {
-            cfg.threads
-        }
+        threads_used(cfg.threads)
     )?;
     let path = cfg.out.join("REPORT.md");
     write_atomic(&path, report.as_bytes())?;

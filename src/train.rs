@@ -236,7 +236,10 @@ pub fn load_policy(path: &Path, sc: &Scenario) -> anyhow::Result<Sarsa> {
     let data = &rest[nl + 1..];
     ensure!(data.len() >= 8, "{p}: truncated weights");
     let n = u64::from_le_bytes(data[..8].try_into().expect("8 bytes")) as usize;
-    ensure!(data.len() == 8 + 8 * n, "{p}: truncated weights");
+    ensure!(
+        n.checked_mul(8).and_then(|b| b.checked_add(8)) == Some(data.len()),
+        "{p}: truncated weights"
+    );
     // Fit checks against the scenario.
     let layout = &header.learner.features;
     ensure!(

@@ -12,7 +12,7 @@ use crate::engine::{LearnerRef, Learners, PolicyKind, SimConfig, StageTimes};
 /// transition (s, a, r, s′) just completed and, unless the episode ended, the next
 /// action a′ (ε-greedy while training, greedy otherwise). Terminal states update
 /// towards r; a time-out bootstraps from the greedy value of s′ (a truncation, not a
-/// terminal state).
+/// terminal state). A `NonFinite` ending (the simulation broke) is not learned from.
 pub fn update_learners(
     cfg: Res<SimConfig>,
     mut times: ResMut<StageTimes>,
@@ -44,6 +44,8 @@ pub fn update_learners(
                 l.features().encode(&env.prev_obs[..d], &mut slot.phi);
                 let a = env.action as usize;
                 match env.outcome {
+                    // A broken simulation teaches nothing: no update, traces dropped.
+                    Some(Outcome::NonFinite) => tr.clear(),
                     Some(o) if o.is_terminal() => {
                         l.update(tr, &slot.phi, a, env.reward, None);
                     }
