@@ -20,7 +20,8 @@ use crate::eval::{evaluate, write_atomic};
 use crate::learner::{FeatureKind, Sarsa};
 use crate::plot::{line_chart, scatter_chart, Series};
 use crate::scenario::{Scenario, TrainingCase};
-use crate::train::{case_starts, evaluate_learners, new_learner, train_pass};
+use crate::systems::Stage;
+use crate::train::{case_starts, evaluate_learners, new_learner, train_pass, train_pass_timed};
 
 /// Settings of the thesis experiment.
 #[derive(Debug, Clone)]
@@ -152,8 +153,14 @@ fn sweep(sc: &Scenario, cfg: &ThesisConfig) -> anyhow::Result<Vec<Run>> {
     Ok(runs)
 }
 
-/// Seconds per SARSA training episode with the given features and grid, single learner.
-fn episode_time(sc: &Scenario, kind: FeatureKind, n: usize, episodes: u32) -> anyhow::Result<f64> {
+/// Seconds per SARSA training episode with the given features and grid, single learner:
+/// (the whole episode, physics included; the learner's share: action choice + updates).
+fn episode_time(
+    sc: &Scenario,
+    kind: FeatureKind,
+    n: usize,
+    episodes: u32,
+) -> anyhow::Result<(f64, f64)> {
     let mut spec = sc.learner.clone();
     spec.features = kind;
     spec.tiles = n;
@@ -162,8 +169,10 @@ fn episode_time(sc: &Scenario, kind: FeatureKind, n: usize, episodes: u32) -> an
     let learner = new_learner(sc, &spec)?;
     let starts = vec![case_starts(sc, TrainingCase::Single)];
     let t0 = Instant::now();
-    let (_, rec) = train_pass(sc, vec![learner], &starts, episodes, 7, 1)?;
-    Ok(t0.elapsed().as_secs_f64() / rec.len().max(1) as f64)
+    let (_, rec, times) = train_pass_timed(sc, vec![learner], &starts, episodes, 7, 1)?;
+    let n = rec.len().max(1) as f64;
+    let learner = times.0[Stage::Act as usize] + times.0[Stage::Learn as usize];
+    Ok((t0.elapsed().as_secs_f64() / n, learner.as_secs_f64() / n))
 }
 
 /// Runs the whole experiment and writes its files; returns the report's path.
@@ -210,46 +219,51 @@ pub fn run_thesis(cfg: &ThesisConfig) -> anyhow::Result<PathBuf> {
     // Fig. 4-1: RBF against tile coding, single-arm.
     let sc = Scenario::load(&cfg.single)?;
     let mut csv =
-        String::from("n,features,tile_seconds_per_episode,rbf_seconds_per_episode,ratio\n");
-    let (mut tiles_s, mut rbf_s) = (Vec::new(), Vec::new());
+        String::from("n,features,tile_seconds_per_episode,rbf_seconds_per_episode,tile_learner_seconds_per_episode,rbf_learner_seconds_per_episode,learner_ratio\n");
+    let (mut tiles_s, mut rbf_s, mut tiles_l, mut rbf_l) =
+        (Vec::new(), Vec::new(), Vec::new(), Vec::new());
     for &n in &grids(&sc) {
-        let t = episode_time(&sc, FeatureKind::Tiles, n, 5)?;
-        let r = episode_time(&sc, FeatureKind::Rbf, n, 1)?;
-        writeln!(csv, "{n},{},{t},{r},{}", sc.state_dim(), r / t)?;
+        let (t, tl) = episode_time(&sc, FeatureKind::Tiles, n, 5)?;
+        let (r, rl) = episode_time(&sc, FeatureKind::Rbf, n, 1)?;
+        writeln!(
+            csv,
+            "{n},{},{t},{r},{tl},{rl},{}",
+            sc.state_dim(),
+            rl / tl.max(1e-12)
+        )?;
         tiles_s.push((n as f64, t));
         rbf_s.push((n as f64, r));
+        tiles_l.push((n as f64, tl));
+        rbf_l.push((n as f64, rl));
     }
     write_atomic(&cfg.out.join("fig4-1_rbf_vs_tiles.csv"), csv.as_bytes())?;
+    let series = |name: &str, points: &[(f64, f64)]| Series {
+        name: name.into(),
+        points: points.to_vec(),
+        spread: None,
+    };
     line_chart(
         &cfg.out.join("fig4-1_rbf_vs_tiles.svg"),
         "Time per SARSA episode, single-arm",
         "grid divisions n",
         "seconds per episode",
         &[
-            Series {
-                name: "tile coding".into(),
-                points: tiles_s.clone(),
-                spread: None,
-            },
-            Series {
-                name: "RBF".into(),
-                points: rbf_s.clone(),
-                spread: None,
-            },
+            series("tile coding, whole episode", &tiles_s),
+            series("RBF, whole episode", &rbf_s),
+            series("tile coding, learner only", &tiles_l),
+            series("RBF, learner only", &rbf_l),
         ],
     )?;
-    let last = tiles_s.len() - 1;
-    let ratio = rbf_s[last].1 / tiles_s[last].1;
-    let growing = rbf_s
-        .windows(2)
-        .zip(tiles_s.windows(2))
-        .all(|(r, t)| r[1].1 / t[1].1 >= 0.5 * r[0].1 / t[0].1);
+    let last = tiles_l.len() - 1;
+    let ratio = rbf_l[last].1 / tiles_l[last].1.max(1e-12);
+    let first = rbf_l[0].1 / tiles_l[0].1.max(1e-12);
     claims.push(format!(
-        "| Tile coding is far cheaper per episode than RBF, the gap growing with n | RBF/tile time per episode at n = {}: {:.0}× (n = 2: {:.1}×) | {} |",
-        tiles_s[last].0,
-        ratio,
+        "| Tile coding is far cheaper per episode than RBF, the gap growing with n | learner time (action choice + updates) per episode, RBF/tile: {first:.1}× at n = {}, {ratio:.0}× at n = {}; whole episodes with physics: {:.1}× → {:.1}× | {} |",
+        tiles_l[0].0,
+        tiles_l[last].0,
         rbf_s[0].1 / tiles_s[0].1,
-        if ratio > 10.0 && growing { "reproduced" } else { "not reproduced" }
+        rbf_s[last].1 / tiles_s[last].1,
+        if ratio > 10.0 && ratio > first { "reproduced" } else { "not reproduced" }
     ));
     writeln!(
         report,

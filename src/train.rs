@@ -13,7 +13,9 @@ use std::sync::Arc;
 use anyhow::{bail, ensure, Context};
 use serde::{Deserialize, Serialize};
 
-use crate::engine::{Engine, EngineConfig, EpisodeRecord, LearnerPlan, PolicyKind, StartPlan};
+use crate::engine::{
+    Engine, EngineConfig, EpisodeRecord, LearnerPlan, PolicyKind, StageTimes, StartPlan,
+};
 use crate::eval::{test_starts, write_atomic};
 use crate::learner::{FeatureKind, FeatureMap, Sarsa, SarsaConfig, SarsaMeta};
 use crate::scenario::{LearnerSpec, Scenario, TrainingCase};
@@ -51,6 +53,19 @@ pub fn train_pass(
     seed: u64,
     threads: usize,
 ) -> anyhow::Result<(Vec<Sarsa>, Vec<EpisodeRecord>)> {
+    let (l, r, _) = train_pass_timed(sc, learners, starts, passes, seed, threads)?;
+    Ok((l, r))
+}
+
+/// [`train_pass`], also returning the pipeline's per-stage thread time.
+pub fn train_pass_timed(
+    sc: &Scenario,
+    learners: Vec<Sarsa>,
+    starts: &[Vec<[f32; 3]>],
+    passes: u32,
+    seed: u64,
+    threads: usize,
+) -> anyhow::Result<(Vec<Sarsa>, Vec<EpisodeRecord>, StageTimes)> {
     ensure!(learners.len() == starts.len(), "one start list per learner");
     let len = starts.first().map_or(0, |s| s.len());
     ensure!(
@@ -73,7 +88,8 @@ pub fn train_pass(
     )?;
     engine.run_until_idle(256, |_| {});
     let records = engine.drain_episodes();
-    Ok((engine.take_learners(), records))
+    let times = engine.stage_times();
+    Ok((engine.take_learners(), records, times))
 }
 
 /// A start plan where env i cycles through its own list of starts.

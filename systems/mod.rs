@@ -128,7 +128,7 @@ impl Stage {
 }
 
 /// Builds the tick schedule: single-threaded executor (rayon is the one pool), stages
-/// chained in [`Stage`] order, ambiguities an error.
+/// ordered as [`Stage::ALL`] lists them, ambiguities an error.
 pub fn build_schedule() -> Schedule {
     let mut s = Schedule::new(Tick);
     s.set_executor(SingleThreadedExecutor::new());
@@ -136,22 +136,10 @@ pub fn build_schedule() -> Schedule {
         ambiguity_detection: LogLevel::Error,
         ..Default::default()
     });
-    s.configure_sets(
-        (
-            Stage::Act,
-            Stage::PdControl,
-            Stage::TableFriction,
-            Stage::PhysicsStep,
-            Stage::Sync,
-            Stage::ActionDone,
-            Stage::CollectContacts,
-            Stage::Closure,
-            Stage::Reward,
-            Stage::Learn,
-            Stage::Reset,
-        )
-            .chain(),
-    );
+    // The run order is written once, in `Stage::ALL`.
+    for pair in Stage::ALL.windows(2) {
+        s.configure_sets(pair[0].before(pair[1]));
+    }
     s.add_systems((
         apply_actions.in_set(Stage::Act),
         drive_joint_motors.in_set(Stage::PdControl),
