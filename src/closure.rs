@@ -30,23 +30,30 @@
 //! also a certificate. A facet plane contains two linearly independent wrenches, so
 //! it suffices to try `d = ±(w_i × w_j)` for all pairs `i < j`. Concretely:
 //!
-//! 1. Build the wrenches in `f64`, normalise each to unit length and merge
-//!    duplicates (equal up to [`MERGE_TOLERANCE`] per coordinate): frictionless
-//!    contacts, repeated manifold points and `μ → 0` edges collapse. Fewer than four
-//!    distinct directions can never positively span R³.
-//! 2. Cheap candidate certificates first: the mean wrench direction and the pure
-//!    torque axis (catches "everything on one side" and "all torques of one sign").
-//! 3. For every pair with `|w_i × w_j| > `[`MIN_PAIR_CROSS`], take the unit normal
-//!    `d` and classify all wrenches by `s = d · w`: `|s| ≤ `[`CLOSURE_TOLERANCE`]
-//!    counts as zero (on the boundary). If no wrench is strictly on one side, `d` or
-//!    `−d` is a certificate and the answer is `false`. The scan of one pair stops
-//!    as soon as wrenches on both sides have been seen, so closing sets cost
-//!    `O(m²)` pair set-ups with short scans and non-closing ones usually exit early;
-//!    the worst case is `O(m³)` for `m ≤ 2 ·` [`MAX_CLOSURE_CONTACTS`] wrenches.
-//! 4. If no pair survives the cross-product threshold (all wrenches parallel or
-//!    antiparallel) the rank is ≤ 1 and the answer is `false`; otherwise the absence
-//!    of a certificate means closure. Rank-2 sets are rejected by step 3, since the
-//!    normal of their plane has `s = 0` for every wrench.
+//! 1. Build the wrenches in `f64` and normalise each to unit length (so the
+//!    tolerances below are relative). Fewer than four directions can never
+//!    positively span R³. The distinct wrenches extreme along ±x, ±y, ±z are moved
+//!    to the front so that scans see both sides of a plane early.
+//! 2. Cheap candidate certificates: the mean wrench direction and the pure torque
+//!    axis (catch "everything pushes one way" and "all torques of one sign").
+//! 3. Fast proof of closure: if the convex hull of those (at most six) extreme
+//!    wrenches contains the ball of radius [`CLOSURE_TOLERANCE`] about the origin
+//!    (checked over all planes through three of them), then `max_k d · w_k` exceeds
+//!    the tolerance for every unit `d`, so step 4 could not find a certificate and
+//!    the answer is `true`. This settles most closing grasps in well under a
+//!    microsecond; anything it cannot prove goes to step 4.
+//! 4. Exhaustive test. Near-duplicates (equal up to [`MERGE_TOLERANCE`] per
+//!    coordinate: repeated manifold points, `μ → 0` edges) are merged first. Then,
+//!    for every pair with `|w_i × w_j| > `[`MIN_PAIR_CROSS`],
+//!    classify all wrenches by `s = d · w` with `d` the unit normal of the pair's
+//!    plane: `|s| ≤ `[`CLOSURE_TOLERANCE`] counts as zero (on the boundary). If no
+//!    wrench is strictly on one side, `d` or `−d` is a certificate and the answer is
+//!    `false`. A pair's scan stops as soon as both sides have been seen; the worst
+//!    case is `O(m³)` for `m ≤ 2 ·` [`MAX_CLOSURE_CONTACTS`] wrenches. If no pair
+//!    survives the cross-product threshold (all wrenches parallel or antiparallel)
+//!    the rank is ≤ 1 and the answer is `false`; otherwise the absence of a
+//!    certificate means closure. Rank-2 sets always fail here, since the normal of
+//!    their plane has `s = 0` for every wrench.
 //!
 //! Boundary cases (origin on a face of the hull, e.g. a friction-cone edge exactly
 //! balancing the others) count as *not* in closure, and so do sets within about the
@@ -140,8 +147,8 @@ impl Wrenches {
     /// Zero and non-finite wrenches are ignored.
     pub fn positively_spans(&self) -> bool {
         let mut buf = [[0.0f64; 3]; MAX_CLOSURE_WRENCHES];
-        let m = normalize_dedup(self.as_slice(), &mut buf);
-        positively_spans_unit(&buf[..m])
+        let m = normalize(self.as_slice(), &mut buf);
+        positively_spans_unit(&mut buf[..m])
     }
 }
 
@@ -238,6 +245,11 @@ fn dot(a: Wrench, b: Wrench) -> f64 {
 }
 
 #[inline]
+fn sub(a: Wrench, b: Wrench) -> Wrench {
+    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
+}
+
+#[inline]
 fn cross(a: Wrench, b: Wrench) -> Wrench {
     [
         a[1] * b[2] - a[2] * b[1],
@@ -246,90 +258,183 @@ fn cross(a: Wrench, b: Wrench) -> Wrench {
     ]
 }
 
-/// Writes the unit directions of the finite non-zero wrenches of `ws` into `out`,
-/// merging near-duplicates; returns how many were written.
-fn normalize_dedup(ws: &[Wrench], out: &mut [Wrench; MAX_CLOSURE_WRENCHES]) -> usize {
+/// Writes the unit directions of the finite non-zero wrenches of `ws` into `out`;
+/// returns how many were written.
+fn normalize(ws: &[Wrench], out: &mut [Wrench; MAX_CLOSURE_WRENCHES]) -> usize {
     let mut m = 0;
-    'next: for &w in ws {
-        let n = dot(w, w).sqrt();
-        if !(n.is_finite() && n > 0.0) {
+    for &w in ws {
+        let n2 = dot(w, w);
+        if !(n2.is_finite() && n2 > 0.0) || m == out.len() {
             continue;
         }
-        let u = [w[0] / n, w[1] / n, w[2] / n];
-        for v in &out[..m] {
-            if (u[0] - v[0]).abs() <= MERGE_TOLERANCE
-                && (u[1] - v[1]).abs() <= MERGE_TOLERANCE
-                && (u[2] - v[2]).abs() <= MERGE_TOLERANCE
-            {
-                continue 'next;
-            }
-        }
-        if m == out.len() {
-            break;
-        }
-        out[m] = u;
+        let inv = 1.0 / n2.sqrt();
+        out[m] = [w[0] * inv, w[1] * inv, w[2] * inv];
         m += 1;
     }
     m
 }
 
-/// True when the plane with unit normal `d` has no wrench of `us` strictly on one
-/// of its sides (beyond [`CLOSURE_TOLERANCE`]), so `d` or `−d` is a certificate
-/// that `us` does not positively span R³.
+/// True when two unit wrenches are equal up to [`MERGE_TOLERANCE`] per coordinate.
 #[inline]
-fn is_certificate(us: &[Wrench], d: Wrench) -> bool {
+fn same(u: Wrench, v: Wrench) -> bool {
+    (u[0] - v[0]).abs() <= MERGE_TOLERANCE
+        && (u[1] - v[1]).abs() <= MERGE_TOLERANCE
+        && (u[2] - v[2]).abs() <= MERGE_TOLERANCE
+}
+
+/// Removes near-duplicates in place, keeping first occurrences in order; returns
+/// the new length.
+fn dedup(us: &mut [Wrench]) -> usize {
+    let mut m = 0;
+    for k in 0..us.len() {
+        let u = us[k];
+        if !us[..m].iter().any(|&v| same(u, v)) {
+            us[m] = u;
+            m += 1;
+        }
+    }
+    m
+}
+
+/// True when the plane with normal `d` (any non-zero length, `dn2 = |d|²`) has no
+/// wrench of `us` strictly on one of its sides, i.e. `|d · u| / |d|` never exceeds
+/// [`CLOSURE_TOLERANCE`] with both signs: then `d` or `−d` is a certificate that
+/// `us` does not positively span R³.
+#[inline]
+fn is_certificate(us: &[Wrench], d: Wrench, dn2: f64) -> bool {
+    // s / |d| > tol  <=>  s > 0 and s² > tol² |d|² (no square root or division).
+    let t2 = CLOSURE_TOLERANCE * CLOSURE_TOLERANCE * dn2;
     let (mut pos, mut neg) = (false, false);
     for &u in us {
         let s = dot(d, u);
-        if s > CLOSURE_TOLERANCE {
-            pos = true;
-        } else if s < -CLOSURE_TOLERANCE {
-            neg = true;
-        }
-        if pos && neg {
+        let off_plane = s * s > t2;
+        pos |= off_plane & (s > 0.0);
+        neg |= off_plane & (s < 0.0);
+        if pos & neg {
             return false;
         }
     }
     true
 }
 
-/// [`Wrenches::positively_spans`] for distinct unit wrenches.
-fn positively_spans_unit(us: &[Wrench]) -> bool {
+/// At most how many wrenches [`spread_to_front`] places at the front.
+const SPREAD: usize = 6;
+
+/// Moves distinct wrenches extreme along ±x, ±y and ±z to the front (at most
+/// [`SPREAD`] of them), so that the scans in [`is_certificate`] usually see both
+/// sides of a plane within the first few elements and [`encloses_origin`] gets a
+/// well-spread sample.
+fn spread_to_front(us: &mut [Wrench]) {
+    let mut front = 0;
+    for axis in 0..3 {
+        for sign in [1.0, -1.0] {
+            let mut best = None;
+            for k in front..us.len() {
+                let better = best.is_none_or(|b: usize| sign * us[k][axis] > sign * us[b][axis]);
+                if better && !us[..front].iter().any(|&v| same(us[k], v)) {
+                    best = Some(k);
+                }
+            }
+            let Some(best) = best else { return };
+            us.swap(front, best);
+            front += 1;
+        }
+    }
+}
+
+/// Smallest `|(b − a) × (c − a)|` for a triangle of unit wrenches to count as
+/// non-degenerate in [`encloses_origin`].
+const MIN_TRIANGLE_CROSS: f64 = 1e-6;
+
+/// Sufficient condition for closure: every plane through three points of `ps` that
+/// supports their convex hull has the origin strictly inside, more than
+/// [`CLOSURE_TOLERANCE`] away. Then `max_k d · p_k > tol` for every unit `d`, so
+/// no candidate plane of the exhaustive test can be a certificate for any superset
+/// of `ps`. Gives up (`false`) on nearly collinear triples or flat hulls.
+fn encloses_origin(ps: &[Wrench]) -> bool {
+    if ps.len() < 4 {
+        return false;
+    }
+    let mut any = false;
+    for i in 0..ps.len() {
+        for j in i + 1..ps.len() {
+            let u = sub(ps[j], ps[i]);
+            for k in j + 1..ps.len() {
+                let n = cross(u, sub(ps[k], ps[i]));
+                let nn2 = dot(n, n);
+                if nn2 <= MIN_TRIANGLE_CROSS * MIN_TRIANGLE_CROSS {
+                    return false;
+                }
+                let t = CLOSURE_TOLERANCE * nn2.sqrt();
+                // Plane n · x = off; the origin sits at signed offset −off.
+                let off = dot(n, ps[i]);
+                let (mut above, mut below) = (false, false);
+                for &p in ps {
+                    let s = dot(n, p) - off;
+                    above |= s > t;
+                    below |= s < -t;
+                }
+                match (above, below) {
+                    (true, true) => {}
+                    (false, false) => return false,
+                    // All points on the side n·x ≥ off: need 0 − off > tol.
+                    (true, false) if -off > t => any = true,
+                    (false, true) if off > t => any = true,
+                    _ => return false,
+                }
+            }
+        }
+    }
+    any
+}
+
+/// [`Wrenches::positively_spans`] for unit wrenches (reordered in place).
+fn positively_spans_unit(us: &mut [Wrench]) -> bool {
     // Positively spanning R^d needs at least d + 1 vectors.
     if us.len() < 4 {
         return false;
     }
+    spread_to_front(us);
+    if has_cheap_certificate(us) {
+        return false;
+    }
+    if encloses_origin(&us[..us.len().min(SPREAD)]) {
+        return true;
+    }
+    let m = dedup(us);
+    m >= 4 && no_pair_certificate(&us[..m])
+}
 
-    // Cheap candidates: the mean direction and the torque axis.
+/// Tries the mean direction and the torque axis as certificates.
+fn has_cheap_certificate(us: &[Wrench]) -> bool {
     let mut sum = [0.0; 3];
-    for u in us {
+    for &u in us {
         sum = [sum[0] + u[0], sum[1] + u[1], sum[2] + u[2]];
     }
-    let sn = dot(sum, sum).sqrt();
-    if sn > MIN_PAIR_CROSS && is_certificate(us, [sum[0] / sn, sum[1] / sn, sum[2] / sn]) {
-        return false;
-    }
-    if is_certificate(us, [0.0, 0.0, 1.0]) {
-        return false;
-    }
+    let sn2 = dot(sum, sum);
+    (sn2 > MIN_PAIR_CROSS * MIN_PAIR_CROSS && is_certificate(us, sum, sn2))
+        || is_certificate(us, [0.0, 0.0, 1.0], 1.0)
+}
 
-    // Exhaustive: normals of all planes through two independent wrenches.
+/// The exhaustive test: true when no plane through the origin and two independent
+/// wrenches of `us` is a certificate, and at least one such plane exists (rank ≥ 2;
+/// rank 2 always yields a certificate, so a `true` answer implies rank 3).
+fn no_pair_certificate(us: &[Wrench]) -> bool {
     let mut any_pair = false;
     for (i, &a) in us.iter().enumerate() {
         for &b in &us[i + 1..] {
             // a × (b − a) = a × b, but accurate when a and b are nearly parallel.
-            let d = cross(a, [b[0] - a[0], b[1] - a[1], b[2] - a[2]]);
-            let dn = dot(d, d).sqrt();
-            if dn <= MIN_PAIR_CROSS {
+            let d = cross(a, sub(b, a));
+            let dn2 = dot(d, d);
+            if dn2 <= MIN_PAIR_CROSS * MIN_PAIR_CROSS {
                 continue;
             }
             any_pair = true;
-            if is_certificate(us, [d[0] / dn, d[1] / dn, d[2] / dn]) {
+            if is_certificate(us, d, dn2) {
                 return false;
             }
         }
     }
-    // No independent pair: rank ≤ 1.
     any_pair
 }
 
@@ -388,6 +493,89 @@ mod tests {
     }
 
     #[test]
+    fn nearly_parallel_clusters_have_rank_one() {
+        // Four distinct directions, all within 3e-10 of ±v: no pair defines a plane
+        // and no cheap certificate applies, so the rank guard must reject the set.
+        let k = 1.0 / 3f64.sqrt();
+        let e = 3e-10 * std::f64::consts::FRAC_1_SQRT_2;
+        let ws = [
+            [k, k, k],
+            [-k, -k, -k],
+            [k + e, k - e, k],
+            [-k, -k + e, -k - e],
+        ];
+        let mut buf = [[0.0; 3]; MAX_CLOSURE_WRENCHES];
+        let m = normalize(&ws, &mut buf);
+        assert_eq!(dedup(&mut buf[..m]), 4);
+        assert!(!spans(&ws));
+    }
+
+    /// Random unit vectors from a small xorshift generator.
+    fn random_units(state: &mut u64, n: usize, squash_z: f64) -> Vec<Wrench> {
+        let mut next = || {
+            *state ^= *state << 13;
+            *state ^= *state >> 7;
+            *state ^= *state << 17;
+            (*state >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
+        };
+        (0..n)
+            .map(|_| {
+                let w = [next(), next(), next() * squash_z];
+                let l = dot(w, w).sqrt();
+                [w[0] / l, w[1] / l, w[2] / l]
+            })
+            .collect()
+    }
+
+    #[test]
+    fn enclosing_hull_proof() {
+        let k = 1.0 / 3f64.sqrt();
+        let oct = [
+            [1.0, 0.0, 0.0],
+            [-1.0, 0.0, 0.0],
+            [0.0, 1.0, 0.0],
+            [0.0, -1.0, 0.0],
+            [0.0, 0.0, 1.0],
+            [0.0, 0.0, -1.0],
+        ];
+        assert!(encloses_origin(&oct));
+        let tet = [
+            [1.0, 0.0, 0.0],
+            [0.0, 1.0, 0.0],
+            [0.0, 0.0, 1.0],
+            [-k, -k, -k],
+        ];
+        assert!(encloses_origin(&tet));
+        // Origin on a face, outside, or a flat hull: no proof.
+        assert!(!encloses_origin(&oct[..5]));
+        assert!(!encloses_origin(&[oct[0], oct[2], oct[4], [k, k, k]]));
+        assert!(!encloses_origin(&oct[..4]));
+        assert!(!encloses_origin(&tet[..3]));
+    }
+
+    #[test]
+    fn fast_paths_agree_with_exhaustive_test() {
+        let mut state = 0x2545_F491_4F6C_DD1D;
+        let (mut yes, mut proved) = (0, 0);
+        for trial in 0..4000 {
+            let n = 4 + trial % 37;
+            let squash = if trial % 5 == 0 { 1e-12 } else { 1.0 };
+            let mut us = random_units(&mut state, n, squash);
+            let exhaustive = no_pair_certificate(&us);
+            if encloses_origin(&us[..us.len().min(SPREAD)]) {
+                proved += 1;
+                assert!(exhaustive, "{us:?}");
+            }
+            assert_eq!(positively_spans_unit(&mut us), exhaustive, "{us:?}");
+            if squash < 1.0 {
+                assert!(!exhaustive, "nearly planar set: {us:?}");
+            }
+            yes += exhaustive as usize;
+        }
+        assert!(yes > 500 && proved > 100, "yes {yes} proved {proved}");
+    }
+
+    #[test]
     fn duplicates_are_merged() {
         let mut buf = [[0.0; 3]; MAX_CLOSURE_WRENCHES];
         let ws = [
@@ -397,7 +585,9 @@ mod tests {
             [0.0, 1.0, 0.0],
             [0.0, 0.0, 0.0],
         ];
-        assert_eq!(normalize_dedup(&ws, &mut buf), 2);
+        let m = normalize(&ws, &mut buf);
+        assert_eq!(m, 4);
+        assert_eq!(dedup(&mut buf[..m]), 2);
         assert_eq!(buf[0], [1.0, 0.0, 0.0]);
         assert_eq!(buf[1], [0.0, 1.0, 0.0]);
     }

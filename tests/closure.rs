@@ -501,7 +501,12 @@ fn agrees_with_brute_force_convex_hull() {
     for _ in 0..1500 {
         let h = Vec2::new(rng.range(0.2, 1.5), rng.range(0.2, 1.5));
         let center = Vec2::new(rng.range(-0.3, 0.3), rng.range(-0.3, 0.3)) * h;
-        let n = 2 + rng.below(5);
+        // Mostly small sets (both answers common), some up to 12 contacts.
+        let n = if rng.below(5) == 0 {
+            7 + rng.below(6)
+        } else {
+            2 + rng.below(5)
+        };
         let contacts: Vec<_> = (0..n)
             .map(|_| box_contact(&mut rng, Vec2::ZERO, h))
             .collect();
