@@ -227,8 +227,6 @@ pub struct Link {
 pub struct Object {
     /// Rapier body.
     pub body: RigidBodyHandle,
-    /// Number of convex parts (their colliders are in the shard's env handles).
-    pub parts: u8,
     /// Pose in the torso frame: x, y (the body origin), θ.
     pub pose: [f32; 3],
     /// Centre of mass in the torso frame.

@@ -691,7 +691,6 @@ fn spawn_members(world: &mut World, sim: &SimConfig, phys: &ShardPhysics, envs: 
         world.spawn((
             Object {
                 body: h(e).object,
-                parts: h(e).object_colliders.len() as u8,
                 pose: start,
                 com: glam::Vec2::new(start[0], start[1]),
                 speed: 0.0,

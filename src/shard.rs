@@ -9,7 +9,7 @@ use glam::Vec2;
 use rapier2d::prelude::*;
 
 use crate::components::Side;
-use crate::scenario::{ActiveArms, ConvexPart, Scenario, Shape};
+use crate::scenario::{ConvexPart, Scenario, Shape};
 
 /// Collision group of the torso.
 const G_TORSO: Group = Group::GROUP_1;
@@ -444,9 +444,4 @@ pub fn env_offset(sc: &Scenario, slot: usize) -> Vec2 {
     const ROW: usize = 8;
     let d = sc.physics.env_spacing;
     Vec2::new((slot % ROW) as f32 * d, (slot / ROW) as f32 * d)
-}
-
-/// Whether the left arm is moved by the policy.
-pub fn left_active(sc: &Scenario) -> bool {
-    sc.robot.active_arms == ActiveArms::Both
 }
