@@ -17,12 +17,16 @@
 //!
 //! * **Observation**: per env, `obs_dim()` floats: the active joint angles (right arm
 //!   first), the object's x, y and (unless the scenario drops it) θ wrapped into its
-//!   period. Flat, env-major.
+//!   period, then (with `features.time_left`) the share of the action budget left.
+//!   Flat, env-major.
 //! * **Action**: per env, an index in `0..num_actions()` (3^joints; 0 = every joint +Δ).
 //! * **Step**: every env executes its action until its joints settle (or the step cap);
 //!   `step` returns when every env has reached its next decision point.
 //! * **Reward, termination**: the scenario's reward table. `terminated` is set for goal,
-//!   object too far and arms touching; `truncated` for the action cap (time-out).
+//!   object too far and arms touching, and for a time-out when the scenario makes it a
+//!   failure state (`control.timeout: Failure`, the default, reward `rewards.timeout`);
+//!   `truncated` for a time-out under `control.timeout: Truncate` (a time limit: the
+//!   reward is the contact reward and a learner should bootstrap).
 //! * **Auto-reset (next step)**: an env whose episode ended returns its final
 //!   observation with `terminated`/`truncated` set; at the following `step` its action
 //!   is ignored, it is reset to its next start, and it returns the new episode's first
@@ -62,9 +66,9 @@ pub struct Step<'a> {
     pub obs: &'a [f32],
     /// Rewards.
     pub rewards: &'a [f32],
-    /// Terminal states (goal, too far, arms touch).
+    /// Terminal states (goal, too far, arms touch; time-out as a failure state).
     pub terminated: &'a [bool],
-    /// Time-outs (the action cap).
+    /// Time-outs under `control.timeout: Truncate` (a time limit).
     pub truncated: &'a [bool],
     /// Per-env details.
     pub infos: &'a [StepInfo],
@@ -82,6 +86,8 @@ pub struct BatchEnv {
     infos: Vec<StepInfo>,
     /// No step taken since construction: the first `reset` keeps the first starts.
     fresh: bool,
+    /// The scenario's time-out semantics.
+    timeout: crate::scenario::TimeoutMode,
 }
 
 impl BatchEnv {
@@ -125,6 +131,7 @@ impl BatchEnv {
             truncated: vec![false; num_envs],
             infos: vec![StepInfo::default(); num_envs],
             fresh: true,
+            timeout: scenario.control.timeout,
         };
         env.gather();
         Ok(env)
@@ -229,8 +236,9 @@ impl BatchEnv {
                 let ended = e.phase == Phase::Ended;
                 let outcome = if ended { e.outcome } else { None };
                 self.rewards[i] = e.reward;
-                self.terminated[i] = outcome.is_some_and(|o| o.is_terminal());
-                self.truncated[i] = outcome == Some(Outcome::Timeout);
+                let mode = self.timeout;
+                self.terminated[i] = outcome.is_some_and(|o| o.is_terminal(mode));
+                self.truncated[i] = outcome.is_some_and(|o| !o.is_terminal(mode));
                 self.infos[i] = StepInfo {
                     outcome,
                     contacts: e.contact_count,

@@ -12,9 +12,10 @@ use indicatif::{ProgressBar, ProgressStyle};
 use wholearm::engine::{Engine, EngineConfig, LearnerPlan, PolicyKind, RunStats, StartPlan};
 use wholearm::eval::{evaluate, test_starts, write_results, Summary};
 use wholearm::learner::{Epsilon, FeatureKind, TraceKind};
-use wholearm::scenario::{scenario_stem, Scenario, TrainingCase};
+use wholearm::plot::{line_chart, Series};
+use wholearm::scenario::{scenario_stem, Scenario, TimeoutMode, TrainingCase};
 use wholearm::train::{
-    case_starts, evaluate_learners, load_policy, new_learner, save_policy, train_pass,
+    evaluate_learners, load_policy, save_policy, train_seeds, write_curve, TrainOptions, TrainRun,
 };
 
 /// `eval` arguments.
@@ -70,14 +71,16 @@ pub struct RunArgs {
     pub json: Option<PathBuf>,
 }
 
-/// `train` arguments.
-#[derive(Args, Debug)]
-pub struct TrainArgs {
-    /// Scenario file (.ron).
-    pub scenario: PathBuf,
-    /// Training case: `single` (the region centre) or `multiple` (six starts).
-    #[arg(long, value_parser = ["single", "multiple"])]
+/// Learner and problem settings that override the scenario's (`train` and `sweep`).
+#[derive(Args, Debug, Clone, Default)]
+pub struct Overrides {
+    /// Training case: `single` (the region centre), `multiple` (six starts) or
+    /// `region` (fresh random starts over the test region every pass).
+    #[arg(long, value_parser = ["single", "multiple", "region"])]
     pub case: Option<String>,
+    /// Episodes per pass of the `region` case (default: the scenario's `training.region`).
+    #[arg(long)]
+    pub region_starts: Option<usize>,
     /// Passes over the training starts (default: the scenario's `learner.episodes`).
     #[arg(long)]
     pub episodes: Option<usize>,
@@ -111,6 +114,102 @@ pub struct TrainArgs {
     /// Exploration: `inverse-t` (ε = 1/t), `constant:E`, or `linear:START,END,DECISIONS`.
     #[arg(long)]
     pub epsilon: Option<String>,
+    /// Time-out semantics: `failure` (terminal, `rewards.timeout`) or `truncate` (a time
+    /// limit: the learner bootstraps).
+    #[arg(long, value_parser = ["failure", "truncate"])]
+    pub timeout: Option<String>,
+    /// Put the share of the action budget left into the state (`features.time_left`):
+    /// `on` or `off`.
+    #[arg(long, value_parser = ["on", "off"])]
+    pub time_left: Option<String>,
+}
+
+impl Overrides {
+    /// Applies the overrides to `sc` and validates the result.
+    pub fn apply(&self, sc: &mut Scenario, file: &Path) -> anyhow::Result<()> {
+        let spec = &mut sc.learner;
+        if let Some(c) = &self.case {
+            spec.case = TrainingCase::parse(c).context("unknown --case")?;
+        }
+        if let Some(n) = self.episodes {
+            spec.episodes = n;
+        }
+        if let Some(n) = self.tiles {
+            spec.tiles = n;
+        }
+        if let Some(n) = self.tilings {
+            spec.tilings = n;
+        }
+        if let Some(t) = &self.traces {
+            spec.traces = match t.as_str() {
+                "replacing" => TraceKind::Replacing,
+                "dutch" => TraceKind::Dutch,
+                _ => TraceKind::Accumulating,
+            };
+        }
+        if let Some(m) = self.hash_size {
+            spec.hash_size = Some(m);
+        }
+        if let Some(v) = self.gamma {
+            spec.gamma = v;
+        }
+        if let Some(v) = self.lambda {
+            spec.lambda = v;
+        }
+        if let Some(v) = self.alpha {
+            spec.alpha = v;
+        }
+        if self.no_adaptive_step {
+            spec.adaptive_step = false;
+        }
+        if let Some(e) = &self.epsilon {
+            spec.epsilon = parse_epsilon(e)?;
+        }
+        if let Some(f) = &self.features {
+            spec.features = if f == "rbf" {
+                FeatureKind::Rbf
+            } else {
+                FeatureKind::Tiles
+            };
+        }
+        if let Some(n) = self.region_starts {
+            sc.training.region = n;
+        }
+        if let Some(t) = &self.timeout {
+            sc.control.timeout = if t == "truncate" {
+                TimeoutMode::Truncate
+            } else {
+                TimeoutMode::Failure
+            };
+        }
+        if let Some(t) = &self.time_left {
+            sc.features.time_left = t == "on";
+        }
+        // Overrides go through the same validation as the file.
+        sc.validate().map_err(|(field, reason)| {
+            anyhow::anyhow!(
+                "{}: field `{field}` (from the command line): {reason}",
+                file.display()
+            )
+        })
+    }
+}
+
+/// `train` arguments.
+#[derive(Args, Debug)]
+pub struct TrainArgs {
+    /// Scenario file (.ron).
+    pub scenario: PathBuf,
+    #[command(flatten)]
+    pub overrides: Overrides,
+    /// Warm start from a saved policy (resume training: its step size and decision
+    /// count carry on).
+    #[arg(long)]
+    pub init: Option<PathBuf>,
+    /// Evaluate the greedy policy over the test points after every N passes for the
+    /// curve (0: only after the last pass).
+    #[arg(long, default_value_t = 1)]
+    pub eval_every: usize,
     /// Seed.
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
@@ -120,6 +219,109 @@ pub struct TrainArgs {
     /// Worker threads (default: all cores).
     #[arg(long, default_value_t = 0)]
     pub threads: usize,
+}
+
+/// `sweep` arguments.
+#[derive(Args, Debug)]
+pub struct SweepArgs {
+    /// Scenario file (.ron).
+    pub scenario: PathBuf,
+    #[command(flatten)]
+    pub overrides: Overrides,
+    /// Seeds: a range `A..B` (B excluded), `A..=B`, or a list `1,5,9`.
+    #[arg(long, default_value = "0..10")]
+    pub seeds: String,
+    /// Evaluate the greedy policy after every N passes for the mean curve (0: only
+    /// after the last pass).
+    #[arg(long, default_value_t = 1)]
+    pub eval_every: usize,
+    /// Output folder (default: runs/<scenario>-sweep-<case>/).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Worker threads (default: all cores); seeds run in parallel.
+    #[arg(long, default_value_t = 0)]
+    pub threads: usize,
+}
+
+/// Most seeds in one sweep.
+const MAX_SEEDS: usize = 10_000;
+
+/// Parses `--seeds`: `A..B`, `A..=B` or `a,b,c`.
+pub fn parse_seeds(text: &str) -> anyhow::Result<Vec<u64>> {
+    let bad = || anyhow::anyhow!("--seeds `{text}`: expected A..B, A..=B or a list 1,2,3");
+    let seeds: Vec<u64> = if let Some((a, b)) = text.split_once("..=") {
+        let (a, b): (u64, u64) = (
+            a.trim().parse().map_err(|_| bad())?,
+            b.trim().parse().map_err(|_| bad())?,
+        );
+        anyhow::ensure!(
+            a <= b && b - a < MAX_SEEDS as u64,
+            "--seeds `{text}`: empty or more than {MAX_SEEDS} seeds"
+        );
+        (a..=b).collect()
+    } else if let Some((a, b)) = text.split_once("..") {
+        let (a, b): (u64, u64) = (
+            a.trim().parse().map_err(|_| bad())?,
+            b.trim().parse().map_err(|_| bad())?,
+        );
+        anyhow::ensure!(
+            a < b && b - a <= MAX_SEEDS as u64,
+            "--seeds `{text}`: empty or more than {MAX_SEEDS} seeds"
+        );
+        (a..b).collect()
+    } else {
+        text.split(',')
+            .map(|s| s.trim().parse().map_err(|_| bad()))
+            .collect::<anyhow::Result<_>>()?
+    };
+    anyhow::ensure!(
+        !seeds.is_empty() && seeds.len() <= MAX_SEEDS,
+        "--seeds `{text}`: 1 to {MAX_SEEDS} seeds"
+    );
+    let mut sorted = seeds.clone();
+    sorted.sort_unstable();
+    sorted.dedup();
+    anyhow::ensure!(
+        sorted.len() == seeds.len(),
+        "--seeds `{text}`: a seed is listed twice"
+    );
+    Ok(seeds)
+}
+
+/// `wholearm sweep`.
+pub fn sweep(a: SweepArgs) -> anyhow::Result<()> {
+    let mut sc = load(&a.scenario)?;
+    a.overrides.apply(&mut sc, &a.scenario)?;
+    check_threads(a.threads)?;
+    let seeds = parse_seeds(&a.seeds)?;
+    let out = a.out.clone().unwrap_or_else(|| {
+        PathBuf::from("runs").join(format!(
+            "{}-sweep-{}",
+            scenario_stem(&a.scenario),
+            sc.learner.case.name()
+        ))
+    });
+    let total = (seeds.len() * sc.learner.episodes) as u64;
+    let bar = progress(total, "passes")?;
+    let t0 = Instant::now();
+    let opts = TrainOptions {
+        eval_every: a.eval_every,
+        init: None,
+        threads: a.threads,
+    };
+    let result = wholearm::sweep::run_sweep(&sc, &seeds, &opts, &|| bar.inc(1))?;
+    bar.finish_and_clear();
+    let secs = t0.elapsed().as_secs_f64();
+    let summary = result.write(&out)?;
+    print!("{}", summary.table());
+    println!("wall time {secs:.1} s\nwrote     {}", out.display());
+    Ok(())
+}
+
+/// Refuses thread counts beyond what a machine could have.
+fn check_threads(threads: usize) -> anyhow::Result<()> {
+    anyhow::ensure!(threads <= 1024, "--threads {threads}: at most 1024");
+    Ok(())
 }
 
 /// `bench` arguments.
@@ -304,123 +506,128 @@ pub fn eval(a: EvalArgs) -> anyhow::Result<()> {
 /// `wholearm train`.
 pub fn train(a: TrainArgs) -> anyhow::Result<()> {
     let mut sc = load(&a.scenario)?;
-    let spec = &mut sc.learner;
-    if let Some(c) = &a.case {
-        spec.case = if c == "single" {
-            TrainingCase::Single
-        } else {
-            TrainingCase::Multiple
-        };
-    }
-    if let Some(n) = a.episodes {
-        spec.episodes = n;
-    }
-    if let Some(n) = a.tiles {
-        spec.tiles = n;
-    }
-    if let Some(n) = a.tilings {
-        spec.tilings = n;
-    }
-    if let Some(t) = &a.traces {
-        spec.traces = match t.as_str() {
-            "replacing" => TraceKind::Replacing,
-            "dutch" => TraceKind::Dutch,
-            _ => TraceKind::Accumulating,
-        };
-    }
-    if let Some(m) = a.hash_size {
-        spec.hash_size = Some(m);
-    }
-    if let Some(v) = a.gamma {
-        spec.gamma = v;
-    }
-    if let Some(v) = a.lambda {
-        spec.lambda = v;
-    }
-    if let Some(v) = a.alpha {
-        spec.alpha = v;
-    }
-    if a.no_adaptive_step {
-        spec.adaptive_step = false;
-    }
-    if let Some(e) = &a.epsilon {
-        spec.epsilon = parse_epsilon(e)?;
-    }
-    if let Some(f) = &a.features {
-        spec.features = if f == "rbf" {
-            FeatureKind::Rbf
-        } else {
-            FeatureKind::Tiles
-        };
-    }
-    // Overrides go through the same validation as the file.
-    sc.validate().map_err(|(field, reason)| {
-        anyhow::anyhow!(
-            "{}: field `{field}` (from the command line): {reason}",
-            a.scenario.display()
-        )
-    })?;
+    a.overrides.apply(&mut sc, &a.scenario)?;
+    check_threads(a.threads)?;
     let case = sc.learner.case;
-    let case_name = if case == TrainingCase::Single {
-        "single"
-    } else {
-        "multiple"
-    };
     let out = a.out.clone().unwrap_or_else(|| {
-        PathBuf::from("runs").join(format!("{}-train-{case_name}", scenario_stem(&a.scenario)))
+        PathBuf::from("runs").join(format!(
+            "{}-train-{}",
+            scenario_stem(&a.scenario),
+            case.name()
+        ))
     });
     std::fs::create_dir_all(&out).with_context(|| format!("creating {}", out.display()))?;
     wholearm::eval::write_atomic(&out.join("config.ron"), sc.to_ron_string().as_bytes())?;
-    let starts = case_starts(&sc, case);
+    let init = match &a.init {
+        Some(p) => Some(load_policy(p, &sc)?),
+        None => None,
+    };
+    let rotation = sc.test_region.rotation;
+    let base_records = evaluate(&sc, PolicyKind::Base, rotation, 0, 1, a.threads)?;
+    let base = Summary::from_records(&sc.name, "base", &base_records, rotation, 0, 1);
     let passes = sc.learner.episodes;
     let bar = progress(passes as u64, "passes")?;
+    let opts = TrainOptions {
+        eval_every: a.eval_every,
+        init,
+        threads: a.threads,
+    };
     let t0 = Instant::now();
-    let mut learner = new_learner(&sc, &sc.learner)?;
-    let mut curve = String::from("episode,pass,start_x,start_y,start_theta,outcome,return,steps\n");
-    let mut episode = 0;
-    for pass in 0..passes {
-        let (mut l, records) = train_pass(
-            &sc,
-            vec![learner],
-            std::slice::from_ref(&starts),
-            1,
-            pass_seed(a.seed, pass as u64),
-            a.threads,
-        )?;
-        learner = l.remove(0);
-        for r in &records {
-            curve.push_str(&format!(
-                "{episode},{pass},{},{},{},{},{},{}\n",
-                r.start[0],
-                r.start[1],
-                r.start[2],
-                r.outcome.as_str(),
-                r.ret,
-                r.steps
-            ));
-            episode += 1;
-        }
-        bar.inc(1);
-    }
+    let run = train_seeds(&sc, &[a.seed], &opts, &|| bar.inc(1))?.remove(0);
     bar.finish_and_clear();
-    let train_secs = t0.elapsed().as_secs_f64();
-    wholearm::eval::write_atomic(&out.join("curve.csv"), curve.as_bytes())?;
-    save_policy(&out.join("policy.bin"), &sc, &learner)?;
-    let learner = Arc::new(learner);
-    let rotation = sc.test_region.rotation;
-    let mut records = evaluate_learners(&sc, &[learner], rotation, a.seed, a.threads)?;
-    let records = records.remove(0);
-    let label = format!("sarsa-{case_name}");
-    let summary = Summary::from_records(&sc.name, &label, &records, rotation, a.seed, 1);
-    write_results(&out, &summary, &records)?;
+    let wall = t0.elapsed().as_secs_f64();
+    write_curve(&out, &run)?;
+    save_policy(&out.join("policy.bin"), &sc, &run.learner)?;
+    write_results(&out, &run.summary, &run.records)?;
+    write_train_plot(&out, &run, &base)?;
+    let train_secs = run.passes.last().map_or(0.0, |p| p.train_secs);
     println!(
-        "trained {} passes over {} start(s) ({episode} episodes) in {train_secs:.2} s",
-        passes,
-        starts.len()
+        "trained {passes} passes ({} episodes, case {}) in {train_secs:.2} s ({wall:.2} s with evaluations)",
+        run.episodes.len(),
+        case.name()
     );
-    print!("{}", summary.table());
+    print!("{}", side_by_side(&run.summary, &base));
     println!("wrote         {}", out.display());
     Ok(())
+}
+
+/// The learned policy's figures beside the base policy's.
+fn side_by_side(l: &Summary, b: &Summary) -> String {
+    let f = |s: &Summary| {
+        format!(
+            "{:.1}% ({})|{}/{}/{}|{:.3}|{:.2}",
+            100.0 * s.success_rate,
+            s.successes,
+            s.failures.timeout,
+            s.failures.arms_touch,
+            s.failures.too_far,
+            s.mean_return,
+            s.mean_steps
+        )
+    };
+    let (lv, bv) = (f(l), f(b));
+    let rows = [
+        "success rate",
+        "timeout/arms/far",
+        "mean return",
+        "mean steps",
+    ];
+    let mut t = format!(
+        "scenario      {}\n{:<17} {:>16} {:>16}\n",
+        l.scenario, "", l.policy, "base"
+    );
+    for ((name, x), y) in rows.iter().zip(lv.split('|')).zip(bv.split('|')) {
+        t.push_str(&format!("{name:<17} {x:>16} {y:>16}\n"));
+    }
+    t
+}
+
+/// `curve.svg`: greedy success and return after each evaluated pass, base beside.
+fn write_train_plot(out: &Path, run: &TrainRun, base: &Summary) -> anyhow::Result<()> {
+    let pts: Vec<(f64, &Summary)> = run
+        .passes
+        .iter()
+        .filter_map(|p| p.greedy.as_ref().map(|g| (p.pass as f64, g)))
+        .collect();
+    if pts.len() < 2 {
+        return Ok(());
+    }
+    let series = |f: &dyn Fn(&Summary) -> f64, name: &str| Series {
+        name: name.into(),
+        points: pts.iter().map(|(x, g)| (*x, f(g))).collect(),
+        spread: None,
+    };
+    let flat = |v: f64| Series {
+        name: "base policy".into(),
+        points: pts.iter().map(|(x, _)| (*x, v)).collect(),
+        spread: None,
+    };
+    line_chart(
+        &out.join("curve_success.svg"),
+        &format!(
+            "{}: greedy success after each pass (seed {})",
+            base.scenario, run.seed
+        ),
+        "pass",
+        "success over the test points (%)",
+        &[
+            series(&|g| 100.0 * g.success_rate, "learned (greedy)"),
+            flat(100.0 * base.success_rate),
+        ],
+    )?;
+    line_chart(
+        &out.join("curve_return.svg"),
+        &format!(
+            "{}: greedy mean return after each pass (seed {})",
+            base.scenario, run.seed
+        ),
+        "pass",
+        "mean discounted return",
+        &[
+            series(&|g| g.mean_return, "learned (greedy)"),
+            flat(base.mean_return),
+        ],
+    )
 }
 
 /// Parses `--epsilon`: `inverse-t`, `constant:E` or `linear:START,END,DECISIONS`.
@@ -446,11 +653,6 @@ fn parse_epsilon(text: &str) -> anyhow::Result<Epsilon> {
         }
         _ => Err(bad()),
     }
-}
-
-/// The seed of training pass `pass`: a fresh random stream per pass.
-fn pass_seed(seed: u64, pass: u64) -> u64 {
-    wholearm::learner::splitmix64(seed ^ pass.wrapping_mul(0x9e37_79b9_7f4a_7c15))
 }
 
 /// Resident memory of this process, bytes (4 KiB pages; 0 where /proc is unavailable).

@@ -26,8 +26,8 @@ use rapier2d::prelude::{ColliderHandle, ImpulseJointHandle, RigidBodyHandle};
 use crate::closure::ContactPoint;
 use crate::learner::Traces;
 
-/// Longest state vector: two arms of at most 4 links, x, y, θ.
-pub const MAX_STATE: usize = 11;
+/// Longest state vector: two arms of at most 4 links, x, y, θ, time left.
+pub const MAX_STATE: usize = 12;
 
 /// A fixed-size state vector (only the first `state_dim` entries are used).
 pub type StateVec = [f32; MAX_STATE];
@@ -56,7 +56,8 @@ pub enum Outcome {
     TooFar,
     /// A right-arm link touched a left-arm link.
     ArmsTouch,
-    /// The action cap ran out (a truncation, not a terminal state).
+    /// The action cap ran out: a failure state (`control.timeout: Failure`) or a time
+    /// limit (`Truncate`).
     Timeout,
     /// The simulation produced a non-finite state; the env was reset.
     NonFinite,
@@ -74,9 +75,10 @@ impl Outcome {
         }
     }
 
-    /// True for a terminal state of the MDP (time-out is a truncation).
-    pub fn is_terminal(self) -> bool {
-        !matches!(self, Outcome::Timeout)
+    /// True for a terminal state of the MDP: every outcome but a time-out, and a
+    /// time-out too when the scenario makes it a failure state.
+    pub fn is_terminal(self, timeout: crate::scenario::TimeoutMode) -> bool {
+        !matches!(self, Outcome::Timeout) || timeout == crate::scenario::TimeoutMode::Failure
     }
 }
 

@@ -342,6 +342,9 @@ pub fn start_state(sc: &Scenario, start: [f32; 3]) -> StateVec {
     if let Some(p) = sc.features.theta_period {
         s[j + 2] = start[2].rem_euclid(p);
     }
+    if sc.features.time_left {
+        s[sc.state_dim() - 1] = 1.0;
+    }
     s
 }
 

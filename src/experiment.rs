@@ -50,10 +50,7 @@ fn grids(sc: &Scenario) -> Vec<usize> {
 }
 
 fn case_name(c: TrainingCase) -> &'static str {
-    match c {
-        TrainingCase::Single => "single",
-        TrainingCase::Multiple => "multiple",
-    }
+    c.name()
 }
 
 /// One learner's results after each pass.

@@ -12,6 +12,8 @@ pub mod learner;
 pub mod plot;
 pub mod scenario;
 pub mod shard;
+pub mod stats;
+pub mod sweep;
 #[path = "../systems/mod.rs"]
 pub mod systems;
 pub mod train;

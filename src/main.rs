@@ -21,6 +21,8 @@ enum Command {
     Eval(cli::EvalArgs),
     /// Train a SARSA(λ) policy, save it, and evaluate it greedily over the test points.
     Train(cli::TrainArgs),
+    /// Train over a list of seeds: per-seed results and mean ± 95% CI beside the base policy.
+    Sweep(cli::SweepArgs),
     /// Run a large batch of episodes headless and report throughput.
     Run(cli::RunArgs),
     /// Reproduce the thesis's simulation experiments (Chapter 4): CSV, SVG and REPORT.md.
@@ -39,6 +41,7 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Command::Eval(a) => cli::eval(a),
         Command::Train(a) => cli::train(a),
+        Command::Sweep(a) => cli::sweep(a),
         Command::Run(a) => cli::run(a),
         Command::Experiment(a) => cli::experiment(a),
         Command::Bench(a) => cli::bench(a),

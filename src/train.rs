@@ -11,13 +11,16 @@ use std::path::Path;
 use std::sync::Arc;
 
 use anyhow::{bail, ensure, Context};
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use crate::engine::{
     Engine, EngineConfig, EpisodeRecord, LearnerPlan, PolicyKind, StageTimes, StartPlan,
 };
-use crate::eval::{test_starts, write_atomic};
-use crate::learner::{FeatureKind, FeatureMap, Sarsa, SarsaConfig, SarsaMeta};
+use crate::eval::{test_starts, write_atomic, Summary};
+use crate::learner::{splitmix64, FeatureKind, FeatureMap, Sarsa, SarsaConfig, SarsaMeta};
 use crate::scenario::{LearnerSpec, Scenario, TrainingCase};
 
 /// Policy file format version.
@@ -160,12 +163,227 @@ pub fn evaluate_learners(
     Ok(out)
 }
 
-/// The training start poses of a case.
+/// The listed training start poses of a case (empty for `Region`: see [`pass_starts`]).
 pub fn case_starts(sc: &Scenario, case: TrainingCase) -> Vec<[f32; 3]> {
     sc.training_starts(case)
         .iter()
         .map(|p| [p[0], p[1], sc.test_region.rotation])
         .collect()
+}
+
+/// The start poses of training pass `pass` (0-based) of a run with `seed`: the listed
+/// starts of `single` and `multiple`; for `region`, `training.region` starts drawn
+/// uniformly over the test region's square, fresh for every pass (a ChaCha8 stream of
+/// its own, never the test grid).
+pub fn pass_starts(sc: &Scenario, case: TrainingCase, seed: u64, pass: u64) -> Vec<[f32; 3]> {
+    if case != TrainingCase::Region {
+        return case_starts(sc, case);
+    }
+    let mut rng = ChaCha8Rng::seed_from_u64(splitmix64(seed ^ 0x5245_4749_4f4e));
+    rng.set_stream(pass);
+    let t = &sc.test_region;
+    let half = 0.5 * t.size;
+    (0..sc.training.region)
+        .map(|_| {
+            let u: f32 = rng.random();
+            let v: f32 = rng.random();
+            [
+                t.center[0] - half + u * t.size,
+                t.center[1] - half + v * t.size,
+                t.rotation,
+            ]
+        })
+        .collect()
+}
+
+/// The seed of training pass `pass` of a run with `seed`: a fresh stream per pass.
+pub fn pass_seed(seed: u64, pass: u64) -> u64 {
+    splitmix64(seed ^ pass.wrapping_mul(0x9e37_79b9_7f4a_7c15))
+}
+
+/// What a training run reports after one pass.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct PassReport {
+    /// Pass number, 1-based.
+    pub pass: usize,
+    /// Training episodes so far.
+    pub episodes: usize,
+    /// Success rate of this pass's (exploring) training episodes.
+    pub train_success: f64,
+    /// Mean return of this pass's training episodes.
+    pub train_return: f64,
+    /// Training wall time so far (evaluations excluded), s.
+    pub train_secs: f64,
+    /// The greedy policy over the test points after this pass, when evaluated.
+    pub greedy: Option<Summary>,
+}
+
+/// A finished training run of one seed.
+#[derive(Debug, Clone)]
+pub struct TrainRun {
+    /// The run's seed.
+    pub seed: u64,
+    /// The trained learner.
+    pub learner: Sarsa,
+    /// Every training episode, in order, with its pass (0-based).
+    pub episodes: Vec<(usize, EpisodeRecord)>,
+    /// One report per pass.
+    pub passes: Vec<PassReport>,
+    /// The greedy evaluation after the last pass, in test-point order.
+    pub records: Vec<EpisodeRecord>,
+    /// Its summary.
+    pub summary: Summary,
+}
+
+/// How to run training.
+#[derive(Debug, Clone)]
+pub struct TrainOptions {
+    /// Evaluate the greedy policy over the test points after every this many passes
+    /// (0: only after the last).
+    pub eval_every: usize,
+    /// Warm start: the runs begin from this learner instead of a fresh one (its step
+    /// size, decision count and weights carry on).
+    pub init: Option<Sarsa>,
+    /// Worker threads (0: all cores).
+    pub threads: usize,
+}
+
+/// Trains one learner per seed on `sc` (its `learner` section: case, passes and
+/// settings), the seeds in parallel, each exactly as a run of that seed alone; calls
+/// `on_pass` after every pass of every run. Results are in seed order.
+pub fn train_seeds(
+    sc: &Scenario,
+    seeds: &[u64],
+    opts: &TrainOptions,
+    on_pass: &(dyn Fn() + Sync),
+) -> anyhow::Result<Vec<TrainRun>> {
+    ensure!(!seeds.is_empty(), "no seeds to train");
+    if seeds.len() == 1 {
+        return Ok(vec![train_run(sc, seeds[0], opts, opts.threads, on_pass)?]);
+    }
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(opts.threads)
+        .build()?;
+    pool.install(|| {
+        seeds
+            .par_iter()
+            .map(|&seed| train_run(sc, seed, opts, 1, on_pass))
+            .collect()
+    })
+}
+
+/// One training run: `sc.learner.episodes` passes over the case's starts, greedy
+/// evaluations as `opts.eval_every` says, engines on `threads` threads.
+fn train_run(
+    sc: &Scenario,
+    seed: u64,
+    opts: &TrainOptions,
+    threads: usize,
+    on_pass: &(dyn Fn() + Sync),
+) -> anyhow::Result<TrainRun> {
+    let case = sc.learner.case;
+    let mut learner = match &opts.init {
+        Some(l) => l.clone(),
+        None => new_learner(sc, &sc.learner)?,
+    };
+    let passes = sc.learner.episodes;
+    let rotation = sc.test_region.rotation;
+    let label = format!("sarsa-{}", case.name());
+    let mut episodes = Vec::new();
+    let mut reports = Vec::with_capacity(passes);
+    let mut train_secs = 0.0;
+    let mut last: Option<(Vec<EpisodeRecord>, Summary)> = None;
+    for pass in 0..passes {
+        let starts = pass_starts(sc, case, seed, pass as u64);
+        let t0 = std::time::Instant::now();
+        let (mut l, records) = train_pass(
+            sc,
+            vec![learner],
+            std::slice::from_ref(&starts),
+            1,
+            pass_seed(seed, pass as u64),
+            threads,
+        )?;
+        train_secs += t0.elapsed().as_secs_f64();
+        learner = l.remove(0);
+        let n = records.len().max(1) as f64;
+        let train_success = records
+            .iter()
+            .filter(|r| r.outcome == crate::components::Outcome::Goal)
+            .count() as f64
+            / n;
+        let train_return = records.iter().map(|r| r.ret as f64).sum::<f64>() / n;
+        let is_last = pass + 1 == passes;
+        let evaluate = is_last || (opts.eval_every > 0 && (pass + 1) % opts.eval_every == 0);
+        let greedy = if evaluate {
+            let frozen = Arc::new(learner.clone());
+            let recs = evaluate_learners(sc, &[frozen], rotation, seed, threads)?.remove(0);
+            let summary = Summary::from_records(&sc.name, &label, &recs, rotation, seed, 1);
+            last = Some((recs, summary.clone()));
+            Some(summary)
+        } else {
+            None
+        };
+        episodes.extend(records.into_iter().map(|r| (pass, r)));
+        reports.push(PassReport {
+            pass: pass + 1,
+            episodes: episodes.len(),
+            train_success,
+            train_return,
+            train_secs,
+            greedy,
+        });
+        on_pass();
+    }
+    let (records, summary) = last.context("a run has at least one pass")?;
+    Ok(TrainRun {
+        seed,
+        learner,
+        episodes,
+        passes: reports,
+        records,
+        summary,
+    })
+}
+
+/// Writes a run's per-pass curve (`curve.csv`: training episodes' success and return,
+/// and the greedy evaluation where one was made) and its training episodes
+/// (`train_episodes.csv`) into `dir`.
+pub fn write_curve(dir: &Path, run: &TrainRun) -> anyhow::Result<()> {
+    let mut csv = String::from(
+        "pass,episodes,train_success,train_return,train_secs,greedy_success,greedy_return,greedy_timeout,greedy_arms_touch,greedy_too_far\n",
+    );
+    for p in &run.passes {
+        csv.push_str(&format!(
+            "{},{},{},{},{}",
+            p.pass, p.episodes, p.train_success, p.train_return, p.train_secs
+        ));
+        match &p.greedy {
+            Some(g) => csv.push_str(&format!(
+                ",{},{},{},{},{}\n",
+                g.success_rate,
+                g.mean_return,
+                g.failures.timeout,
+                g.failures.arms_touch,
+                g.failures.too_far
+            )),
+            None => csv.push_str(",,,,,\n"),
+        }
+    }
+    write_atomic(&dir.join("curve.csv"), csv.as_bytes())?;
+    let mut eps = String::from("episode,pass,start_x,start_y,start_theta,outcome,return,steps\n");
+    for (i, (pass, r)) in run.episodes.iter().enumerate() {
+        eps.push_str(&format!(
+            "{i},{pass},{},{},{},{},{},{}\n",
+            r.start[0],
+            r.start[1],
+            r.start[2],
+            r.outcome.as_str(),
+            r.ret,
+            r.steps
+        ));
+    }
+    write_atomic(&dir.join("train_episodes.csv"), eps.as_bytes())
 }
 
 /// The JSON header of a policy file.

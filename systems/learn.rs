@@ -11,8 +11,10 @@ use crate::engine::{LearnerRef, Learners, PolicyKind, SimConfig, StageTimes};
 /// For every deciding, learner-driven env, in env order: the SARSA(λ) update of the
 /// transition (s, a, r, s′) just completed and, unless the episode ended, the next
 /// action a′ (ε-greedy while training, greedy otherwise). Terminal states update
-/// towards r; a time-out bootstraps from the greedy value of s′ (a truncation, not a
-/// terminal state). A `NonFinite` ending (the simulation broke) is not learned from.
+/// towards r (a time-out too, when it is a failure state); a time-out under
+/// `control.timeout: Truncate` bootstraps from the greedy value of s′ (a time limit,
+/// not a state of the MDP). A `NonFinite` ending (the simulation broke) is not learned
+/// from.
 pub fn update_learners(
     cfg: Res<SimConfig>,
     mut times: ResMut<StageTimes>,
@@ -32,6 +34,7 @@ pub fn update_learners(
     let learners = learners.bypass_change_detection();
     let train = matches!(cfg.policy, PolicyKind::Learner { train: true });
     let d = cfg.state_dim;
+    let timeout = cfg.scenario.control.timeout;
     for ((env, rng), tr) in envs.iter_mut().zip(rngs.iter_mut()).zip(traces.iter_mut()) {
         let (Some(li), true) = (env.learner, env.deciding) else {
             continue;
@@ -46,7 +49,7 @@ pub fn update_learners(
                 match env.outcome {
                     // A broken simulation teaches nothing: no update, traces dropped.
                     Some(Outcome::NonFinite) => tr.clear(),
-                    Some(o) if o.is_terminal() => {
+                    Some(o) if o.is_terminal(timeout) => {
                         l.update(tr, &slot.phi, a, env.reward, None);
                     }
                     Some(Outcome::Timeout) => {

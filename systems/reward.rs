@@ -7,11 +7,12 @@ use bevy_ecs::prelude::*;
 use super::{table_mut, table_ref, Stage};
 use crate::components::{EnvState, Link, Object, Outcome, Phase, StateVec, MAX_STATE};
 use crate::engine::{SimConfig, StageTimes};
-use crate::scenario::{RewardSpec, Scenario};
+use crate::scenario::{RewardSpec, Scenario, TimeoutMode};
 
 /// The state vector: active joint angles (right arm first), object x, y and θ wrapped
-/// into the orientation period (omitted when the period is `None`).
-pub fn observe(sc: &Scenario, links: &[Link], obj: &Object) -> StateVec {
+/// into the orientation period (omitted when the period is `None`), then, with
+/// `features.time_left`, 1 − actions/action_cap.
+pub fn observe(sc: &Scenario, links: &[Link], obj: &Object, actions_taken: u32) -> StateVec {
     let mut s = [0.0; MAX_STATE];
     let mut i = 0;
     for l in links.iter().filter(|l| l.active) {
@@ -20,14 +21,27 @@ pub fn observe(sc: &Scenario, links: &[Link], obj: &Object) -> StateVec {
     }
     s[i] = obj.pose[0];
     s[i + 1] = obj.pose[1];
+    i += 2;
     if let Some(p) = sc.features.theta_period {
-        s[i + 2] = obj.pose[2].rem_euclid(p);
+        s[i] = obj.pose[2].rem_euclid(p);
+        i += 1;
+    }
+    if sc.features.time_left {
+        s[i] = time_left(actions_taken, sc.control.action_cap);
     }
     s
 }
 
+/// Share of the action budget left after `actions_taken` actions, in [0, 1].
+pub fn time_left(actions_taken: u32, action_cap: u32) -> f32 {
+    1.0 - actions_taken.min(action_cap) as f32 / action_cap.max(1) as f32
+}
+
 /// Classifies a decision point. Precedence: non-finite, arms touch, goal, too far,
-/// time out; otherwise the contact-shaped step reward.
+/// time out; otherwise the contact-shaped step reward. A time-out gets
+/// `rewards.timeout` when it is a failure state and the contact reward when it is a
+/// time limit (`truncate`).
+#[allow(clippy::too_many_arguments)]
 pub fn classify(
     rewards: &RewardSpec,
     non_finite: bool,
@@ -35,6 +49,7 @@ pub fn classify(
     closure: bool,
     too_far: bool,
     out_of_actions: bool,
+    truncate: bool,
     contacts: u16,
 ) -> (f32, Option<Outcome>) {
     let step = match contacts {
@@ -51,7 +66,8 @@ pub fn classify(
     } else if too_far {
         (rewards.too_far, Some(Outcome::TooFar))
     } else if out_of_actions {
-        (step, Some(Outcome::Timeout))
+        let r = if truncate { step } else { rewards.timeout };
+        (r, Some(Outcome::Timeout))
     } else {
         (step, None)
     }
@@ -73,6 +89,7 @@ pub fn score_transitions(
     let sc = &cfg.scenario;
     let (reach, gamma, batch) = (cfg.reach, cfg.gamma, cfg.batch);
     let cap = sc.control.action_cap;
+    let truncate = sc.control.timeout == TimeoutMode::Truncate;
     for ((env, links), obj) in envs
         .iter_mut()
         .zip(links.chunks(cfg.links_per_env))
@@ -82,8 +99,8 @@ pub fn score_transitions(
             continue;
         }
         env.prev_obs = env.obs;
-        env.obs = observe(sc, links, obj);
         env.actions_taken += 1;
+        env.obs = observe(sc, links, obj, env.actions_taken);
         let (r, outcome) = classify(
             &sc.rewards,
             env.non_finite,
@@ -91,10 +108,18 @@ pub fn score_transitions(
             env.closure,
             obj.com.length() > reach,
             env.actions_taken >= cap,
+            truncate,
             env.contact_count,
         );
         env.reward = r;
-        env.ret += env.discount * r;
+        // The reported return scores a time-out as the failure it is, whatever the
+        // learner was told: returns of policies trained either way compare.
+        let scored = if outcome == Some(Outcome::Timeout) {
+            sc.rewards.timeout
+        } else {
+            r
+        };
+        env.ret += env.discount * scored;
         env.discount *= gamma;
         env.outcome = outcome;
         env.phase = match (outcome, batch) {

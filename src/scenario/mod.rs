@@ -204,8 +204,24 @@ pub struct ControlSpec {
     pub joint_tolerance: f32,
     /// An action ends after at most this many physics steps. Default 60.
     pub step_cap: u32,
-    /// An episode is truncated after this many actions. Default 35.
+    /// An episode times out after this many actions without a terminal state. Default 35.
     pub action_cap: u32,
+    /// What a time-out is: a failure state (the thesis, §4.1.2) or a time limit.
+    /// Default `Failure`.
+    pub timeout: TimeoutMode,
+}
+
+/// What running out of actions means for the MDP.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+pub enum TimeoutMode {
+    /// A terminal failure state with the reward `rewards.timeout` (the thesis: failure
+    /// mode 1, −100). The batch API reports `terminated`.
+    #[default]
+    Failure,
+    /// A time limit: not a state of the MDP. The last transition gets its contact
+    /// reward and the learner bootstraps from the state reached; the batch API reports
+    /// `truncated`. Evaluation still scores the time-out with `rewards.timeout`.
+    Truncate,
 }
 
 impl Default for ControlSpec {
@@ -215,6 +231,7 @@ impl Default for ControlSpec {
             joint_tolerance: 0.033,
             step_cap: 60,
             action_cap: 35,
+            timeout: TimeoutMode::Failure,
         }
     }
 }
@@ -235,6 +252,10 @@ pub struct RewardSpec {
     pub one_contact: f32,
     /// No contact. Default -1.0.
     pub no_contact: f32,
+    /// `control.action_cap` actions without a terminal state (a failure state with
+    /// `control.timeout: Failure`; the score of a time-out in evaluation either way).
+    /// Default -100.
+    pub timeout: f32,
 }
 
 impl Default for RewardSpec {
@@ -246,6 +267,7 @@ impl Default for RewardSpec {
             multi_contact: -0.25,
             one_contact: -0.5,
             no_contact: -1.0,
+            timeout: -100.0,
         }
     }
 }
@@ -261,6 +283,9 @@ pub struct FeatureSpec {
     /// Orientation period, rad: θ is wrapped into [0, period). `None` drops the
     /// orientation feature (a circle). Default 2π.
     pub theta_period: Option<f32>,
+    /// Append the share of the action budget still left, 1 − actions/action_cap in
+    /// [0, 1], to the state (the clock a time-out depends on). Default false.
+    pub time_left: bool,
 }
 
 impl Default for FeatureSpec {
@@ -269,6 +294,7 @@ impl Default for FeatureSpec {
             x: [-0.45, 0.45],
             y: [0.0, 0.9],
             theta_period: Some(2.0 * PI),
+            time_left: false,
         }
     }
 }
@@ -326,6 +352,14 @@ pub struct TrainingSpec {
     pub single: Vec<[f32; 2]>,
     /// The multiple training case (six points in the thesis), m.
     pub multiple: Vec<[f32; 2]>,
+    /// The region case: episodes per pass, each from a start drawn uniformly over the
+    /// test region's square (from the run's seed; a fresh draw every pass). Default 36.
+    #[serde(default = "default_region_starts")]
+    pub region: usize,
+}
+
+fn default_region_starts() -> usize {
+    36
 }
 
 /// Which training case `train` uses by default.
@@ -335,6 +369,29 @@ pub enum TrainingCase {
     Single,
     /// Train from `training.multiple`.
     Multiple,
+    /// Train from `training.region` random starts per pass over the test region.
+    Region,
+}
+
+impl TrainingCase {
+    /// Lower-case name (`single`, `multiple`, `region`), as on the command line.
+    pub fn name(self) -> &'static str {
+        match self {
+            TrainingCase::Single => "single",
+            TrainingCase::Multiple => "multiple",
+            TrainingCase::Region => "region",
+        }
+    }
+
+    /// Parses [`TrainingCase::name`].
+    pub fn parse(name: &str) -> Option<TrainingCase> {
+        match name {
+            "single" => Some(TrainingCase::Single),
+            "multiple" => Some(TrainingCase::Multiple),
+            "region" => Some(TrainingCase::Region),
+            _ => None,
+        }
+    }
 }
 
 /// Learner parameters.
@@ -447,7 +504,10 @@ impl Scenario {
             ActiveArms::Right => 1,
             ActiveArms::Both => 2,
         };
-        arms * self.robot.links.len() + 2 + self.features.theta_period.is_some() as usize
+        arms * self.robot.links.len()
+            + 2
+            + self.features.theta_period.is_some() as usize
+            + self.features.time_left as usize
     }
 
     /// Lower and upper bound of every state dimension, in state order.
@@ -467,14 +527,19 @@ impl Scenario {
         if let Some(p) = self.features.theta_period {
             b.push([0.0, p]);
         }
+        if self.features.time_left {
+            b.push([0.0, 1.0]);
+        }
         b
     }
 
-    /// Start positions of a training case.
+    /// Listed start positions of a training case (empty for `Region`, whose starts are
+    /// drawn per pass: see [`crate::train::pass_starts`]).
     pub fn training_starts(&self, case: TrainingCase) -> &[[f32; 2]] {
         match case {
             TrainingCase::Single => &self.training.single,
             TrainingCase::Multiple => &self.training.multiple,
+            TrainingCase::Region => &[],
         }
     }
 }

@@ -329,7 +329,8 @@ fn check_rewards(r: &RewardSpec) -> Check {
     finite("rewards.arms_touch", r.arms_touch)?;
     finite("rewards.multi_contact", r.multi_contact)?;
     finite("rewards.one_contact", r.one_contact)?;
-    finite("rewards.no_contact", r.no_contact)
+    finite("rewards.no_contact", r.no_contact)?;
+    finite("rewards.timeout", r.timeout)
 }
 
 fn check_features(f: &FeatureSpec) -> Check {
@@ -350,8 +351,18 @@ fn check_test_region(t: &TestRegion) -> Check {
 
 fn check_training(t: &TrainingSpec) -> Check {
     check_starts_listed("training.single", &t.single)?;
-    check_starts_listed("training.multiple", &t.multiple)
+    check_starts_listed("training.multiple", &t.multiple)?;
+    at_least("training.region", t.region as u64, 1)?;
+    ensure(t.region <= MAX_REGION_STARTS, "training.region", || {
+        format!(
+            "{} episodes per pass is more than {MAX_REGION_STARTS} (a pass is one batch)",
+            t.region
+        )
+    })
 }
+
+/// Most episodes per pass of the region case.
+pub const MAX_REGION_STARTS: usize = 100_000;
 
 fn check_starts_listed(at: &str, starts: &[[f32; 2]]) -> Check {
     ensure(!starts.is_empty(), at, || {
