@@ -111,6 +111,10 @@ pub struct Overrides {
     /// Turn the Dabney–Barto adaptive step-size bound off.
     #[arg(long)]
     pub no_adaptive_step: bool,
+    /// Prior for the base action (`learner.default_prior`): other actions start this
+    /// far below it.
+    #[arg(long)]
+    pub prior: Option<f32>,
     /// Exploration: `inverse-t` (ε = 1/t), `constant:E`, or `linear:START,END,DECISIONS`.
     #[arg(long)]
     pub epsilon: Option<String>,
@@ -161,6 +165,9 @@ impl Overrides {
         }
         if self.no_adaptive_step {
             spec.adaptive_step = false;
+        }
+        if let Some(v) = self.prior {
+            spec.default_prior = v;
         }
         if let Some(e) = &self.epsilon {
             spec.epsilon = parse_epsilon(e)?;

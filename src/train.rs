@@ -13,7 +13,6 @@ use std::sync::Arc;
 use anyhow::{bail, ensure, Context};
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use crate::engine::{
@@ -41,7 +40,8 @@ pub fn new_learner(sc: &Scenario, spec: &LearnerSpec) -> anyhow::Result<Sarsa> {
         spec.adaptive_step,
         spec.traces,
         spec.epsilon.clone(),
-    );
+    )
+    .with_default_prior(spec.default_prior);
     Ok(Sarsa::new(config, features, sc.action_count())?)
 }
 
@@ -261,15 +261,35 @@ pub fn train_seeds(
     if seeds.len() == 1 {
         return Ok(vec![train_run(sc, seeds[0], opts, opts.threads, on_pass)?]);
     }
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(opts.threads)
-        .build()?;
-    pool.install(|| {
-        seeds
-            .par_iter()
-            .map(|&seed| train_run(sc, seed, opts, 1, on_pass))
-            .collect()
-    })
+    // Plain OS threads taking seeds from a shared counter: a rayon worker waiting on an
+    // engine's own pool would steal other seeds' runs meanwhile and skew their timing.
+    let workers = if opts.threads == 0 {
+        std::thread::available_parallelism().map_or(1, |n| n.get())
+    } else {
+        opts.threads
+    }
+    .min(seeds.len());
+    let next = std::sync::atomic::AtomicUsize::new(0);
+    let slots: Vec<std::sync::Mutex<Option<anyhow::Result<TrainRun>>>> =
+        seeds.iter().map(|_| std::sync::Mutex::new(None)).collect();
+    std::thread::scope(|scope| {
+        for _ in 0..workers {
+            scope.spawn(|| loop {
+                let i = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                let Some(&seed) = seeds.get(i) else { break };
+                let r = train_run(sc, seed, opts, 1, on_pass);
+                *slots[i].lock().unwrap_or_else(|e| e.into_inner()) = Some(r);
+            });
+        }
+    });
+    slots
+        .into_iter()
+        .map(|m| {
+            m.into_inner()
+                .unwrap_or_else(|e| e.into_inner())
+                .context("a training thread panicked")?
+        })
+        .collect()
 }
 
 /// One training run: `sc.learner.episodes` passes over the case's starts, greedy

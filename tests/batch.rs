@@ -10,7 +10,7 @@ use wholearm::batch::BatchEnv;
 use wholearm::components::Outcome;
 use wholearm::engine::start_state;
 use wholearm::eval::test_starts;
-use wholearm::scenario::Scenario;
+use wholearm::scenario::{Scenario, TimeoutMode};
 
 /// The start state (obs_dim floats) of test point `k mod 100`.
 fn start_obs(sc: &Scenario, k: usize) -> Vec<f32> {
@@ -141,7 +141,15 @@ fn run_protocol(
                     );
                 }
                 Some(Outcome::Timeout) => {
-                    assert!(trunc && !term, "{what}: time-out flags");
+                    match sc.control.timeout {
+                        TimeoutMode::Failure => {
+                            assert!(term && !trunc, "{what}: time-out flags");
+                            assert_eq!(s.rewards[i], sc.rewards.timeout, "{what}");
+                        }
+                        TimeoutMode::Truncate => {
+                            assert!(trunc && !term, "{what}: time-out flags")
+                        }
+                    }
                     assert_eq!(len[i], cap, "{what}: time-out before the cap");
                 }
                 Some(o) => {
@@ -166,10 +174,15 @@ fn run_protocol(
 
 #[test]
 fn episode_end_is_flagged_once_then_auto_reset() {
-    for file in [SINGLE, DUAL] {
+    for (file, mode) in [
+        (SINGLE, TimeoutMode::Failure),
+        (DUAL, TimeoutMode::Failure),
+        (SINGLE, TimeoutMode::Truncate),
+    ] {
         let mut sc = load(file);
         // Short episodes: time-outs as well as terminal states.
         sc.control.action_cap = 6;
+        sc.control.timeout = mode;
         let mut env = BatchEnv::new(&sc, 6, 0, 1).unwrap();
         let mut rng = ChaCha8Rng::seed_from_u64(1);
         let (_, episodes) = run_protocol(&sc, &mut env, 30, |_, i| {

@@ -11,7 +11,7 @@ use wholearm::batch::BatchEnv;
 use wholearm::components::{EnvState, Outcome, Phase};
 use wholearm::engine::{start_state, ActionBuffer, Engine, EpisodeRecord, PolicyKind, StartPlan};
 use wholearm::eval::{evaluate, test_starts};
-use wholearm::scenario::{RewardSpec, Scenario, Shape};
+use wholearm::scenario::{RewardSpec, Scenario, Shape, TimeoutMode};
 
 /// Action 13 = digits (1, 1, 1): every joint holds.
 const HOLD: u16 = 13;
@@ -34,6 +34,7 @@ fn distinct_rewards() -> RewardSpec {
         multi_contact: 0.125,
         one_contact: -0.0625,
         no_contact: -2.0,
+        timeout: -11.0,
     }
 }
 
@@ -119,11 +120,20 @@ fn too_far_beats_timeout() {
         let s = Harness::new(&sc, [0.0, 0.95, 0.0]).act_once(|_| {});
         assert_eq!(s.outcome, Some(Outcome::TooFar), "{file}");
         assert_eq!(s.reward, -7.0, "{file}");
-        // Just inside the reach: a time-out with the no-contact reward.
+        // Just inside the reach: a time-out, a failure state with its own reward.
+        let s = Harness::new(&sc, [0.0, 0.85, 0.0]).act_once(|_| {});
+        assert_eq!(s.outcome, Some(Outcome::Timeout), "{file}");
+        assert_eq!(s.reward, -11.0, "{file}");
+        assert_eq!(s.ret, -11.0, "{file}");
+        assert_eq!(s.contact_count, 0);
+        // As a time limit: the learner's reward is the no-contact reward, the reported
+        // return still scores the failure.
+        let mut sc = sc.clone();
+        sc.control.timeout = TimeoutMode::Truncate;
         let s = Harness::new(&sc, [0.0, 0.85, 0.0]).act_once(|_| {});
         assert_eq!(s.outcome, Some(Outcome::Timeout), "{file}");
         assert_eq!(s.reward, -2.0, "{file}");
-        assert_eq!(s.contact_count, 0);
+        assert_eq!(s.ret, -11.0, "{file}");
     }
 }
 
@@ -136,9 +146,11 @@ fn non_finite_state_beats_everything() {
     });
     assert_eq!(s.outcome, Some(Outcome::NonFinite));
     assert_eq!(s.reward, 0.0);
-    assert!(!Outcome::Timeout.is_terminal());
+    assert!(!Outcome::Timeout.is_terminal(TimeoutMode::Truncate));
+    assert!(Outcome::Timeout.is_terminal(TimeoutMode::Failure));
     for o in [Outcome::Goal, Outcome::TooFar, Outcome::ArmsTouch] {
-        assert!(o.is_terminal(), "{o:?}");
+        assert!(o.is_terminal(TimeoutMode::Truncate), "{o:?}");
+        assert!(o.is_terminal(TimeoutMode::Failure), "{o:?}");
     }
 }
 
@@ -279,6 +291,8 @@ struct BatchEpisode {
     contacts: u16,
     closure: bool,
     obs: Vec<f32>,
+    /// The last observation entry at every step (the time-left feature when it is on).
+    time_left: Vec<f32>,
 }
 
 fn batch_episode(sc: &Scenario, start: [f32; 2], action: u16) -> BatchEpisode {
@@ -290,9 +304,11 @@ fn batch_episode(sc: &Scenario, start: [f32; 2], action: u16) -> BatchEpisode {
         start_state(&sc, [start[0], start[1], 0.0])[..sc.state_dim()]
     );
     let mut rewards = Vec::new();
+    let mut time_left = Vec::new();
     for _ in 0..sc.control.action_cap + 1 {
         let s = env.step(&[action]);
         rewards.push(s.rewards[0]);
+        time_left.push(*s.obs.last().expect("an observation"));
         if s.terminated[0] || s.truncated[0] {
             return BatchEpisode {
                 rewards,
@@ -302,6 +318,7 @@ fn batch_episode(sc: &Scenario, start: [f32; 2], action: u16) -> BatchEpisode {
                 contacts: s.infos[0].contacts,
                 closure: s.infos[0].closure,
                 obs: s.obs.to_vec(),
+                time_left,
             };
         }
         assert!(s.infos[0].outcome.is_none(), "outcome without a flag");
@@ -368,15 +385,17 @@ fn object_beyond_reach_ends_too_far_at_the_first_decision() {
 }
 
 #[test]
-fn action_cap_ends_in_timeout_with_the_last_step_reward() {
+fn action_cap_ends_in_a_timeout_failure_by_default() {
     let mut sc = load(SINGLE);
     sc.control.action_cap = 3;
+    assert_eq!(sc.control.timeout, TimeoutMode::Failure);
     let g = sc.learner.gamma;
-    // Batch API: every joint holds, nothing touches, nothing terminates.
+    // Batch API: every joint holds, nothing touches; the third action times out, a
+    // terminal failure state with rewards.timeout.
     let b = batch_episode(&sc, [0.0, 0.85], HOLD);
     assert_eq!(b.outcome, Some(Outcome::Timeout));
-    assert!(b.truncated && !b.terminated, "time-out is a truncation");
-    assert_eq!(b.rewards, vec![-1.0, -1.0, -1.0]);
+    assert!(b.terminated && !b.truncated, "time-out is a failure state");
+    assert_eq!(b.rewards, vec![-1.0, -1.0, -100.0]);
     assert_eq!(b.contacts, 0);
     // The observation at the end is the (unmoved) start state.
     let s0 = start_state(&sc, [0.0, 0.85, 0.0]);
@@ -387,11 +406,46 @@ fn action_cap_ends_in_timeout_with_the_last_step_reward() {
     let rec = run_once(&sc, PolicyKind::Base, vec![[0.0, 0.85, 0.0]], 0).remove(0);
     assert_eq!(rec.outcome, Outcome::Timeout, "{rec:?}");
     assert_eq!(rec.steps, 3);
-    let expected = -(1.0 + g + g * g);
+    let expected = -(1.0 + g) - 100.0 * g * g;
     assert!(
-        (rec.ret - expected).abs() < 1e-5,
+        (rec.ret - expected).abs() < 1e-4,
         "{rec:?}, expected {expected}"
     );
+}
+
+#[test]
+fn action_cap_as_a_time_limit_truncates_with_the_last_step_reward() {
+    let mut sc = load(SINGLE);
+    sc.control.action_cap = 3;
+    sc.control.timeout = TimeoutMode::Truncate;
+    let g = sc.learner.gamma;
+    let b = batch_episode(&sc, [0.0, 0.85], HOLD);
+    assert_eq!(b.outcome, Some(Outcome::Timeout));
+    assert!(b.truncated && !b.terminated, "a time limit truncates");
+    assert_eq!(b.rewards, vec![-1.0, -1.0, -1.0]);
+    // The reported return scores the time-out as a failure all the same, so policies
+    // trained either way compare.
+    let rec = run_once(&sc, PolicyKind::Base, vec![[0.0, 0.85, 0.0]], 0).remove(0);
+    assert_eq!(rec.outcome, Outcome::Timeout, "{rec:?}");
+    let expected = -(1.0 + g) - 100.0 * g * g;
+    assert!(
+        (rec.ret - expected).abs() < 1e-4,
+        "{rec:?}, expected {expected}"
+    );
+}
+
+#[test]
+fn time_left_feature_counts_down_the_action_budget() {
+    let mut sc = load(SINGLE);
+    sc.control.action_cap = 4;
+    sc.features.time_left = true;
+    assert_eq!(sc.state_dim(), 7);
+    assert_eq!(sc.state_bounds()[6], [0.0, 1.0]);
+    assert_eq!(start_state(&sc, [0.0, 0.85, 0.0])[6], 1.0);
+    let b = batch_episode(&sc, [0.0, 0.85], HOLD);
+    assert_eq!(b.outcome, Some(Outcome::Timeout));
+    // Every step's observation ends in the budget left after it: 3/4, 2/4, 1/4, 0.
+    assert_eq!(b.time_left, vec![0.75, 0.5, 0.25, 0.0]);
 }
 
 #[test]

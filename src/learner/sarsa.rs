@@ -32,6 +32,12 @@ pub struct SarsaConfig {
     pub traces: TraceKind,
     /// Exploration schedule.
     pub epsilon: Epsilon,
+    /// Prior for the default action 0: every other action's Q-value is offset by −prior
+    /// (a fixed bias outside the weights, so Q(s, a) = θ_a·φ(s) − prior·[a ≠ 0]). With
+    /// weights at 0 the learner then keeps action 0 until its learned value falls
+    /// `prior` below an alternative's. 0 (the default) is plain SARSA(λ).
+    #[serde(default)]
+    pub default_prior: f32,
 }
 
 impl Default for SarsaConfig {
@@ -45,6 +51,7 @@ impl Default for SarsaConfig {
             adaptive_step: true,
             traces: TraceKind::Accumulating,
             epsilon: Epsilon::InverseT,
+            default_prior: 0.0,
         }
     }
 }
@@ -66,7 +73,14 @@ impl SarsaConfig {
             adaptive_step,
             traces,
             epsilon,
+            default_prior: 0.0,
         }
+    }
+
+    /// The same configuration with [`Self::default_prior`] set.
+    pub fn with_default_prior(mut self, prior: f32) -> Self {
+        self.default_prior = prior;
+        self
     }
 
     /// Checks γ, λ ∈ [0, 1], α finite and > 0, and ε values in [0, 1].
@@ -88,6 +102,12 @@ impl SarsaConfig {
             return Err(LearnerError::BadConfig(format!(
                 "alpha {} must be finite and > 0",
                 self.alpha
+            )));
+        }
+        if !(self.default_prior.is_finite() && self.default_prior >= 0.0) {
+            return Err(LearnerError::BadConfig(format!(
+                "default_prior {} must be finite and ≥ 0",
+                self.default_prior
             )));
         }
         let ok = match self.epsilon {
@@ -296,11 +316,22 @@ impl Sarsa {
         self.features.new_phi()
     }
 
+    /// The fixed part of Q(·, a): −default_prior for every action but 0.
+    fn bias(&self, a: usize) -> f32 {
+        if a == 0 {
+            0.0
+        } else {
+            -self.config.default_prior
+        }
+    }
+
     /// Q-values of actions `a0 .. a0 + out.len()`.
     fn q_range(&self, phi: &Phi, a0: usize, out: &mut [f32]) {
         let na = self.n_actions;
         let len = out.len();
-        out.fill(0.0);
+        for (k, o) in out.iter_mut().enumerate() {
+            *o = self.bias(a0 + k);
+        }
         match phi.repr() {
             PhiRepr::Sparse(active) => {
                 for &f in active {
@@ -324,7 +355,7 @@ impl Sarsa {
         }
     }
 
-    /// Q(s, a) = θ_a·φ(s).
+    /// Q(s, a) = θ_a·φ(s) (− default_prior for a ≠ 0).
     pub fn q(&self, phi: &Phi, a: usize) -> f32 {
         assert!(a < self.n_actions, "action {a} out of range");
         let mut out = [0.0];
@@ -483,9 +514,10 @@ impl Sarsa {
         if let Some((next_active, an)) = next {
             st.xn.extend(next_active.iter().map(|&f| f * na + an));
         }
+        let (b, b_next) = (self.bias(a), next.map_or(0.0, |(_, an)| self.bias(an)));
         let w = &self.weights;
-        let q: f32 = st.x.iter().map(|&i| w[i]).sum();
-        let q_next: f32 = st.xn.iter().map(|&i| w[i]).sum();
+        let q: f32 = b + st.x.iter().map(|&i| w[i]).sum::<f32>();
+        let q_next: f32 = b_next + st.xn.iter().map(|&i| w[i]).sum::<f32>();
         let delta = reward + gamma * q_next - q;
 
         // Pass 1: decay by γλ, prune, locate x's entries; collect e_{t−1}·x and the part
@@ -590,6 +622,7 @@ impl Sarsa {
         let gamma = self.config.gamma;
         let gl = gamma * self.config.lambda;
         let kind = self.config.traces;
+        let (b, b_next) = (self.bias(a), next.map_or(0.0, |(_, an)| self.bias(an)));
         let w = &self.weights;
         let dot_block = |v: &[f32], b: usize, src: &[f32]| -> f32 {
             v.iter()
@@ -597,8 +630,8 @@ impl Sarsa {
                 .map(|(f, &p)| p * src[f * na + b])
                 .sum()
         };
-        let q = dot_block(phi, a, w);
-        let q_next = next.map_or(0.0, |(pn, an)| dot_block(pn, an, w));
+        let q = b + dot_block(phi, a, w);
+        let q_next = next.map_or(0.0, |(pn, an)| b_next + dot_block(pn, an, w));
         let delta = reward + gamma * q_next - q;
         let dutch_inc = if kind == TraceKind::Dutch {
             1.0 - self.alpha * gl * dot_block(phi, a, e)

@@ -422,6 +422,10 @@ pub struct LearnerSpec {
     pub episodes: usize,
     /// Default training case. Default `Multiple`.
     pub case: TrainingCase,
+    /// Prior for the base action: every other action starts `default_prior` below it
+    /// (Q(s, a) = θ_a·φ(s) − default_prior for a ≠ 0), so the learner keeps the base
+    /// policy where it has not found better. Default 0 (plain SARSA(λ), the thesis).
+    pub default_prior: f32,
 }
 
 impl Default for LearnerSpec {
@@ -439,6 +443,7 @@ impl Default for LearnerSpec {
             epsilon: Epsilon::InverseT,
             episodes: 1,
             case: TrainingCase::Multiple,
+            default_prior: 0.0,
         }
     }
 }
