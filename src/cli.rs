@@ -213,6 +213,10 @@ pub struct TrainArgs {
     /// count carry on).
     #[arg(long)]
     pub init: Option<PathBuf>,
+    /// With `--init`: the passes the saved policy has done, so the passes continue its
+    /// numbering (starts and random streams) and the result equals an uninterrupted run.
+    #[arg(long, default_value_t = 0)]
+    pub first_pass: usize,
     /// Evaluate the greedy policy over the test points after every N passes for the
     /// curve (0: only after the last pass).
     #[arg(long, default_value_t = 1)]
@@ -311,11 +315,7 @@ pub fn sweep(a: SweepArgs) -> anyhow::Result<()> {
     let total = (seeds.len() * sc.learner.episodes) as u64;
     let bar = progress(total, "passes")?;
     let t0 = Instant::now();
-    let opts = TrainOptions {
-        eval_every: a.eval_every,
-        init: None,
-        threads: a.threads,
-    };
+    let opts = TrainOptions::new(a.eval_every, a.threads);
     let result = wholearm::sweep::run_sweep(&sc, &seeds, &opts, &|| bar.inc(1))?;
     bar.finish_and_clear();
     let secs = t0.elapsed().as_secs_f64();
@@ -537,6 +537,7 @@ pub fn train(a: TrainArgs) -> anyhow::Result<()> {
     let opts = TrainOptions {
         eval_every: a.eval_every,
         init,
+        first_pass: a.first_pass,
         threads: a.threads,
     };
     let t0 = Instant::now();

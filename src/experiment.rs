@@ -40,6 +40,17 @@ pub struct ThesisConfig {
     pub threads: usize,
 }
 
+/// The thesis's problem and learner (§3.2, Figure 2-4): a time-out is a −100 failure
+/// state, accumulating traces, ε = 1/t, no prior for the base action, whatever the
+/// scenario's `train` defaults are.
+fn thesis_problem(mut sc: Scenario) -> Scenario {
+    sc.control.timeout = crate::scenario::TimeoutMode::Failure;
+    sc.learner.traces = crate::learner::TraceKind::Accumulating;
+    sc.learner.epsilon = crate::learner::Epsilon::InverseT;
+    sc.learner.default_prior = 0.0;
+    sc
+}
+
 /// Grid sizes of Table 4.1.
 fn grids(sc: &Scenario) -> Vec<usize> {
     if sc.state_dim() > 6 {
@@ -190,7 +201,7 @@ pub fn run_thesis(cfg: &ThesisConfig) -> anyhow::Result<PathBuf> {
         cfg.seeds
     )?;
     for (label, path) in [("dual", &cfg.dual), ("single", &cfg.single)] {
-        let sc = Scenario::load(path)?;
+        let sc = thesis_problem(Scenario::load(path)?);
         let base = evaluate(
             &sc,
             PolicyKind::Base,
@@ -214,7 +225,7 @@ pub fn run_thesis(cfg: &ThesisConfig) -> anyhow::Result<PathBuf> {
         )?;
     }
     // Fig. 4-1: RBF against tile coding, single-arm.
-    let sc = Scenario::load(&cfg.single)?;
+    let sc = thesis_problem(Scenario::load(&cfg.single)?);
     let mut csv =
         String::from("n,features,tile_seconds_per_episode,rbf_seconds_per_episode,tile_learner_seconds_per_episode,rbf_learner_seconds_per_episode,learner_ratio\n");
     let (mut tiles_s, mut rbf_s, mut tiles_l, mut rbf_l) =

@@ -244,8 +244,23 @@ pub struct TrainOptions {
     /// Warm start: the runs begin from this learner instead of a fresh one (its step
     /// size, decision count and weights carry on).
     pub init: Option<Sarsa>,
+    /// Number the passes from here (a resumed run: with `init` the learner saved after
+    /// `first_pass` passes, the continuation repeats the uninterrupted run exactly).
+    pub first_pass: usize,
     /// Worker threads (0: all cores).
     pub threads: usize,
+}
+
+impl TrainOptions {
+    /// Greedy evaluation after every `eval_every` passes, a fresh learner, pass 0 first.
+    pub fn new(eval_every: usize, threads: usize) -> TrainOptions {
+        TrainOptions {
+            eval_every,
+            init: None,
+            first_pass: 0,
+            threads,
+        }
+    }
 }
 
 /// Trains one learner per seed on `sc` (its `learner` section: case, passes and
@@ -314,14 +329,15 @@ fn train_run(
     let mut train_secs = 0.0;
     let mut last: Option<(Vec<EpisodeRecord>, Summary)> = None;
     for pass in 0..passes {
-        let starts = pass_starts(sc, case, seed, pass as u64);
+        let numbered = (opts.first_pass + pass) as u64;
+        let starts = pass_starts(sc, case, seed, numbered);
         let t0 = std::time::Instant::now();
         let (mut l, records) = train_pass(
             sc,
             vec![learner],
             std::slice::from_ref(&starts),
             1,
-            pass_seed(seed, pass as u64),
+            pass_seed(seed, numbered),
             threads,
         )?;
         train_secs += t0.elapsed().as_secs_f64();
@@ -344,9 +360,9 @@ fn train_run(
         } else {
             None
         };
-        episodes.extend(records.into_iter().map(|r| (pass, r)));
+        episodes.extend(records.into_iter().map(|r| (opts.first_pass + pass, r)));
         reports.push(PassReport {
-            pass: pass + 1,
+            pass: opts.first_pass + pass + 1,
             episodes: episodes.len(),
             train_success,
             train_return,

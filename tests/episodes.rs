@@ -97,6 +97,7 @@ fn scenario_with(file: &str, cap: u32) -> Scenario {
     let mut sc = load(file);
     sc.rewards = distinct_rewards();
     sc.control.action_cap = cap;
+    sc.control.timeout = TimeoutMode::Failure;
     sc
 }
 
@@ -385,10 +386,15 @@ fn object_beyond_reach_ends_too_far_at_the_first_decision() {
 }
 
 #[test]
-fn action_cap_ends_in_a_timeout_failure_by_default() {
+fn action_cap_ends_in_a_timeout_failure() {
     let mut sc = load(SINGLE);
     sc.control.action_cap = 3;
-    assert_eq!(sc.control.timeout, TimeoutMode::Failure);
+    sc.control.timeout = TimeoutMode::Failure;
+    assert_eq!(
+        wholearm::scenario::ControlSpec::default().timeout,
+        TimeoutMode::Failure,
+        "the reference problem's time-out is a failure state"
+    );
     let g = sc.learner.gamma;
     // Batch API: every joint holds, nothing touches; the third action times out, a
     // terminal failure state with rewards.timeout.

@@ -107,6 +107,7 @@ fn chain_config(
         adaptive_step,
         traces,
         epsilon,
+        default_prior: 0.0,
     }
 }
 
@@ -259,6 +260,7 @@ fn updates_match_full_vector_reference() {
                     adaptive_step: adaptive,
                     traces,
                     epsilon: Epsilon::Constant(1.0),
+                    default_prior: 0.0,
                 };
                 let mut l = Sarsa::new(config.clone(), map.clone(), n_actions).unwrap();
                 let len = l.weights().len();
@@ -515,6 +517,7 @@ fn random_run(map: FeatureMap, traces: TraceKind, adaptive: bool, steps: usize, 
         adaptive_step: adaptive,
         traces,
         epsilon: Epsilon::Constant(0.3),
+        default_prior: 0.0,
     };
     let d = map.dim();
     let mut l = Sarsa::new(config, map, n_actions).unwrap();
@@ -858,4 +861,79 @@ fn constructors_reject_bad_input() {
         ..SarsaConfig::default()
     };
     assert!(Sarsa::new(bad, map, 2).is_err());
+}
+
+/// A default-action prior κ is the same learner as plain SARSA(λ) whose weights for
+/// every action but 0 start at −κ / tilings (tile coding: one active tile per tiling),
+/// update for update; and an untrained learner with a prior keeps action 0 until its
+/// value falls κ below the others'.
+#[test]
+fn default_prior_equals_pessimistic_initial_weights() {
+    let (tilings, kappa) = (4, 5.0f32);
+    let map = tiles(vec![[0.0, 1.0], [0.0, 1.0]], 3, tilings, None);
+    for traces in [
+        TraceKind::Accumulating,
+        TraceKind::Replacing,
+        TraceKind::Dutch,
+    ] {
+        let config = cfg(traces);
+        let mut prior =
+            Sarsa::new(config.clone().with_default_prior(kappa), map.clone(), 4).unwrap();
+        let mut plain = Sarsa::new(config, map.clone(), 4).unwrap();
+        let na = plain.n_actions();
+        for (i, w) in plain.weights_mut().iter_mut().enumerate() {
+            if i % na != 0 {
+                *w = -kappa / tilings as f32;
+            }
+        }
+        let mut rng = ChaCha8Rng::seed_from_u64(3);
+        let (mut tp, mut tq) = (prior.new_traces(), plain.new_traces());
+        let (mut phi, mut phi2) = (map.new_phi(), map.new_phi());
+        let mut q = vec![0.0; na];
+        let mut q2 = vec![0.0; na];
+        for episode in 0..40 {
+            prior.start_episode(&mut tp);
+            plain.start_episode(&mut tq);
+            let mut s = [rng.random::<f32>(), rng.random::<f32>()];
+            map.encode(&s, &mut phi);
+            let mut a = rng.random_range(0..na);
+            for step in 0..12 {
+                let s2 = [rng.random::<f32>(), rng.random::<f32>()];
+                map.encode(&s2, &mut phi2);
+                let r = -(s2[0] + a as f32);
+                let end = step == 11;
+                let a2 = rng.random_range(0..na);
+                let next = (!end).then_some((&phi2, a2));
+                prior.update(&mut tp, &phi, a, r, next);
+                plain.update(&mut tq, &phi, a, r, next);
+                prior.q_all(&phi2, &mut q);
+                plain.q_all(&phi2, &mut q2);
+                for (x, y) in q.iter().zip(&q2) {
+                    assert!(
+                        (x - y).abs() < 1e-4,
+                        "{traces:?} episode {episode}: {q:?} vs {q2:?}"
+                    );
+                }
+                assert_eq!(prior.greedy(&phi2), plain.greedy(&phi2));
+                s = s2;
+                a = a2;
+                std::mem::swap(&mut phi, &mut phi2);
+            }
+            let _ = s;
+        }
+    }
+    // Untrained: action 0 is greedy and κ ahead of the rest.
+    let l = Sarsa::new(
+        SarsaConfig::default().with_default_prior(kappa),
+        map.clone(),
+        4,
+    )
+    .unwrap();
+    let mut phi = map.new_phi();
+    map.encode(&[0.5, 0.5], &mut phi);
+    assert_eq!(l.greedy(&phi), 0);
+    assert_eq!(l.q(&phi, 0), 0.0);
+    assert_eq!(l.q(&phi, 3), -kappa);
+    // A negative prior is refused.
+    assert!(Sarsa::new(SarsaConfig::default().with_default_prior(-1.0), map, 4).is_err());
 }

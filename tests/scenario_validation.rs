@@ -411,7 +411,7 @@ fn a_start_exactly_touching_the_torso_is_allowed() {
     // arms, which sit 0.188 m out to the side) touches the torso without penetrating.
     let text = edit(
         "single_arm_circle.ron",
-        "single: [(0.15, 0.42)]",
+        "single: [(0.25, 0.6)]",
         "single: [(0.0, 0.12)]",
     );
     Scenario::from_ron_str(&text, Path::new(BAD_FILE)).unwrap_or_else(|e| panic!("{e}"));

@@ -20,11 +20,7 @@ fn short_scenario() -> wholearm::scenario::Scenario {
 }
 
 fn opts(threads: usize) -> TrainOptions {
-    TrainOptions {
-        eval_every: 1,
-        init: None,
-        threads,
-    }
+    TrainOptions::new(1, threads)
 }
 
 fn json(path: &std::path::Path) -> serde_json::Value {
@@ -63,7 +59,9 @@ fn aggregate_matches_the_per_seed_files() {
     assert!((agg["success"]["mean"].as_f64().unwrap() - mean).abs() < 1e-12);
     let sd = (success.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / 2.0).sqrt();
     assert!((e.ci95 - t_975(2) * sd / 3f64.sqrt()).abs() < 1e-12);
-    assert!((agg["mean_return"]["mean"].as_f64().unwrap() - ret.iter().sum::<f64>() / 3.0).abs() < 1e-9);
+    assert!(
+        (agg["mean_return"]["mean"].as_f64().unwrap() - ret.iter().sum::<f64>() / 3.0).abs() < 1e-9
+    );
     let base = json(&dir.path().join("base").join("summary.json"));
     assert_eq!(agg["base_success"], base["success_rate"]);
     let above = success
@@ -102,9 +100,21 @@ fn region_starts_are_fresh_per_pass_inside_the_region_and_off_the_grid() {
     let grid = t.points();
     let a = pass_starts(&sc, TrainingCase::Region, 1, 0);
     assert_eq!(a.len(), sc.training.region);
-    assert_eq!(a, pass_starts(&sc, TrainingCase::Region, 1, 0), "not repeatable");
-    assert_ne!(a, pass_starts(&sc, TrainingCase::Region, 1, 1), "same every pass");
-    assert_ne!(a, pass_starts(&sc, TrainingCase::Region, 2, 0), "same every seed");
+    assert_eq!(
+        a,
+        pass_starts(&sc, TrainingCase::Region, 1, 0),
+        "not repeatable"
+    );
+    assert_ne!(
+        a,
+        pass_starts(&sc, TrainingCase::Region, 1, 1),
+        "same every pass"
+    );
+    assert_ne!(
+        a,
+        pass_starts(&sc, TrainingCase::Region, 2, 0),
+        "same every seed"
+    );
     for p in &a {
         for k in 0..2 {
             assert!((p[k] - t.center[k]).abs() <= 0.5 * t.size + 1e-6, "{p:?}");
@@ -141,4 +151,26 @@ fn sign_test_and_interval() {
     assert!((t_975(100_000) - 1.960).abs() < 1e-3);
     let e = Estimate::of(&[0.5]);
     assert_eq!((e.mean, e.ci95, e.min, e.max), (0.5, 0.0, 0.5, 0.5));
+}
+
+#[test]
+fn a_resumed_run_equals_the_uninterrupted_run() {
+    let mut sc = short_scenario();
+    sc.learner.episodes = 3;
+    let whole = train_seeds(&sc, &[4], &opts(1), &|| {}).unwrap().remove(0);
+    sc.learner.episodes = 1;
+    let first = train_seeds(&sc, &[4], &opts(1), &|| {}).unwrap().remove(0);
+    // Through a policy file, as `train --init policy.bin --first-pass 1` does.
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("policy.bin");
+    wholearm::train::save_policy(&file, &sc, &first.learner).unwrap();
+    let saved = wholearm::train::load_policy(&file, &sc).unwrap();
+    sc.learner.episodes = 2;
+    let mut o = opts(1);
+    o.init = Some(saved);
+    o.first_pass = 1;
+    let rest = train_seeds(&sc, &[4], &o, &|| {}).unwrap().remove(0);
+    assert_eq!(rest.learner.weights(), whole.learner.weights());
+    assert_eq!(rest.records, whole.records);
+    assert_eq!(rest.passes.last().unwrap().pass, 3);
 }

@@ -9,7 +9,8 @@ use wholearm::eval::evaluate;
 use wholearm::learner::Sarsa;
 use wholearm::scenario::{Scenario, TrainingCase};
 use wholearm::train::{
-    case_starts, evaluate_learners, load_policy, new_learner, save_policy, train_pass,
+    case_starts, evaluate_learners, load_policy, new_learner, save_policy, train_pass, train_seeds,
+    TrainOptions,
 };
 
 fn scenario(name: &str) -> Scenario {
@@ -44,18 +45,26 @@ fn mean_return(r: &[wholearm::engine::EpisodeRecord]) -> f32 {
 }
 
 #[test]
-fn short_training_beats_the_base_policy_on_mean_return() {
+fn default_training_beats_the_base_policy() {
+    // The scenario's own `train` defaults (region case, 50 passes, prior), seed 0.
     let sc = scenario("single_arm_small_box.ron");
     let base = evaluate(&sc, PolicyKind::Base, 0.0, 0, 1, 0).unwrap();
-    let learner = Arc::new(trained(&sc, 10, 0));
-    let learned = evaluate_learners(&sc, &[learner], 0.0, 0, 0)
+    let run = train_seeds(&sc, &[0], &TrainOptions::new(0, 0), &|| {})
         .unwrap()
         .remove(0);
-    assert_eq!(learned.len(), 100);
+    assert_eq!(run.records.len(), 100);
+    let successes = |r: &[wholearm::engine::EpisodeRecord]| {
+        r.iter()
+            .filter(|e| e.outcome == wholearm::components::Outcome::Goal)
+            .count()
+    };
     assert!(
-        mean_return(&learned) > mean_return(&base),
-        "learned {} vs base {}",
-        mean_return(&learned),
+        successes(&run.records) > successes(&base)
+            && mean_return(&run.records) > mean_return(&base),
+        "learned {} successes, return {}; base {}, {}",
+        successes(&run.records),
+        mean_return(&run.records),
+        successes(&base),
         mean_return(&base)
     );
 }

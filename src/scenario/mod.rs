@@ -402,7 +402,7 @@ pub struct LearnerSpec {
     pub features: FeatureKind,
     /// Grid divisions per state dimension, n. Default 4.
     pub tiles: usize,
-    /// Number of offset tilings (1 = the thesis's single grid). Default 1.
+    /// Number of offset tilings (1 = the thesis's single grid). Default 4.
     pub tilings: usize,
     /// Hash the tile indices into a table of this many weights per action. Default none.
     pub hash_size: Option<usize>,
@@ -418,22 +418,24 @@ pub struct LearnerSpec {
     pub traces: TraceKind,
     /// Exploration. Default `InverseT`.
     pub epsilon: Epsilon,
-    /// Training passes over the start states. Default 1.
+    /// Training passes over the start states. Default 50.
     pub episodes: usize,
-    /// Default training case. Default `Multiple`.
+    /// Default training case. Default `Region`.
     pub case: TrainingCase,
     /// Prior for the base action: every other action starts `default_prior` below it
     /// (Q(s, a) = θ_a·φ(s) − default_prior for a ≠ 0), so the learner keeps the base
-    /// policy where it has not found better. Default 0 (plain SARSA(λ), the thesis).
+    /// policy where it has not found better. Default 5 (0: plain SARSA(λ), the thesis).
     pub default_prior: f32,
 }
 
 impl Default for LearnerSpec {
+    /// The `train` defaults measured across seeds (scenarios/README.md): 4 offset
+    /// tilings of n = 4, accumulating traces, 50 passes of the region case, prior 5.
     fn default() -> Self {
         Self {
             features: FeatureKind::Tiles,
             tiles: 4,
-            tilings: 1,
+            tilings: 4,
             hash_size: None,
             gamma: 0.99,
             lambda: 0.9,
@@ -441,9 +443,9 @@ impl Default for LearnerSpec {
             adaptive_step: true,
             traces: TraceKind::Accumulating,
             epsilon: Epsilon::InverseT,
-            episodes: 1,
-            case: TrainingCase::Multiple,
-            default_prior: 0.0,
+            episodes: 50,
+            case: TrainingCase::Region,
+            default_prior: 5.0,
         }
     }
 }
