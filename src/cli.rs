@@ -395,18 +395,30 @@ pub struct ExperimentArgs {
     /// Which experiment: `thesis`.
     #[arg(value_parser = ["thesis"])]
     pub which: String,
-    /// Seeds per configuration.
-    #[arg(long, default_value_t = 5)]
+    /// Seeds per configuration (0..S), at least 2.
+    #[arg(long, default_value_t = 20)]
     pub seeds: u64,
-    /// Passes (episode counts 1..=N).
+    /// Passes of the thesis configuration (episode counts 1..=N).
     #[arg(long, default_value_t = 10)]
     pub passes: u32,
+    /// Passes of the wholearm-defaults configuration (default: each scenario's).
+    #[arg(long)]
+    pub wholearm_passes: Option<usize>,
+    /// Tile grids of the thesis configuration, e.g. `2,3,4` (default: Table 4.1's).
+    #[arg(long, value_delimiter = ',')]
+    pub grids: Option<Vec<usize>>,
+    /// Test points per side of the test region (default: the scenarios' 10).
+    #[arg(long)]
+    pub test_grid: Option<usize>,
     /// Dual-arm scenario.
     #[arg(long, default_value = "scenarios/dual_arm_large_box.ron")]
     pub dual: PathBuf,
     /// Single-arm scenario.
     #[arg(long, default_value = "scenarios/single_arm_small_box.ron")]
     pub single: PathBuf,
+    /// Scenario of the extra rotated test.
+    #[arg(long, default_value = "scenarios/dual_arm_long_rectangle.ron")]
+    pub long_rectangle: PathBuf,
     /// Output folder (default runs/thesis/).
     #[arg(long)]
     pub out: Option<PathBuf>,
@@ -418,19 +430,39 @@ pub struct ExperimentArgs {
 /// `wholearm experiment`.
 pub fn experiment(a: ExperimentArgs) -> anyhow::Result<()> {
     anyhow::ensure!(
-        a.seeds >= 1 && a.passes >= 1,
-        "--seeds and --passes must be at least 1"
+        a.seeds >= 2 && a.passes >= 1,
+        "--seeds must be at least 2 and --passes at least 1"
     );
+    anyhow::ensure!(a.seeds <= MAX_SEEDS as u64, "--seeds: at most {MAX_SEEDS}");
+    check_threads(a.threads)?;
+    if let Some(g) = &a.grids {
+        anyhow::ensure!(
+            !g.is_empty() && g.iter().all(|&n| (1..=64).contains(&n)),
+            "--grids: 1 to 64 divisions each"
+        );
+    }
+    if let Some(g) = a.test_grid {
+        anyhow::ensure!(
+            (1..=100).contains(&g),
+            "--test-grid: 1 to 100 points per side"
+        );
+    }
     let cfg = wholearm::experiment::ThesisConfig {
         dual: a.dual,
         single: a.single,
+        long_rectangle: a.long_rectangle,
         seeds: a.seeds,
         passes: a.passes,
+        wholearm_passes: a.wholearm_passes,
+        grids: a.grids,
+        test_grid: a.test_grid,
         out: a.out.unwrap_or_else(wholearm::experiment::default_out),
         threads: a.threads,
     };
+    let bar = progress(wholearm::experiment::planned_passes(&cfg)?, "passes")?;
     let t0 = Instant::now();
-    let report = wholearm::experiment::run_thesis(&cfg)?;
+    let report = wholearm::experiment::run_thesis(&cfg, &|| bar.inc(1))?;
+    bar.finish_and_clear();
     println!(
         "wrote {} in {:.1} s",
         report.display(),
@@ -535,17 +567,17 @@ pub fn train(a: TrainArgs) -> anyhow::Result<()> {
     let passes = sc.learner.episodes;
     let bar = progress(passes as u64, "passes")?;
     let opts = TrainOptions {
-        eval_every: a.eval_every,
         init,
         first_pass: a.first_pass,
-        threads: a.threads,
+        ..TrainOptions::new(a.eval_every, a.threads)
     };
     let t0 = Instant::now();
     let run = train_seeds(&sc, &[a.seed], &opts, &|| bar.inc(1))?.remove(0);
     bar.finish_and_clear();
     let wall = t0.elapsed().as_secs_f64();
     write_curve(&out, &run)?;
-    save_policy(&out.join("policy.bin"), &sc, &run.learner)?;
+    let learner = run.learner.as_ref().context("train keeps its learner")?;
+    save_policy(&out.join("policy.bin"), &sc, learner)?;
     write_results(&out, &run.summary, &run.records)?;
     write_train_plot(&out, &run, &base)?;
     let train_secs = run.passes.last().map_or(0.0, |p| p.train_secs);

@@ -116,6 +116,8 @@ pub struct EnvState {
     pub non_finite: bool,
     /// Robot–object contact points at the last decision.
     pub contact_count: u16,
+    /// Which robot parts touched the object at the last decision ([`Toucher::bit`]).
+    pub touchers: u16,
     /// Force closure at the last decision.
     pub closure: bool,
     /// How the episode ended, once it has.
@@ -251,6 +253,31 @@ pub enum Toucher {
         index: u8,
     },
 }
+
+impl Toucher {
+    /// This toucher's bit in a contact-owner mask: bit 0 the torso, bits 1–4 the right
+    /// arm's links 0–3, bits 5–8 the left arm's links 0–3.
+    pub fn bit(self) -> u16 {
+        match self {
+            Toucher::Torso => 1,
+            Toucher::Link {
+                side: Side::Right,
+                index,
+            } => 1 << (1 + index.min(3)),
+            Toucher::Link {
+                side: Side::Left,
+                index,
+            } => 1 << (5 + index.min(3)),
+        }
+    }
+}
+
+/// Bit of the torso in a contact-owner mask.
+pub const TORSO_BIT: u16 = 1;
+/// Bits of the right arm's links in a contact-owner mask.
+pub const RIGHT_ARM_BITS: u16 = 0b1_1110;
+/// Bits of the left arm's links in a contact-owner mask.
+pub const LEFT_ARM_BITS: u16 = 0b1_1110_0000;
 
 /// One slot of an environment's contact pool, refilled in place at each decision.
 #[derive(Component, Debug, Clone, Default)]

@@ -214,6 +214,9 @@ pub struct EpisodeRecord {
     pub steps: u32,
     /// Final object pose (x, y, θ).
     pub final_pose: [f32; 3],
+    /// Which robot parts touched the object at the last decision (for a goal: the
+    /// closing contact set), as a [`crate::components::Toucher::bit`] mask.
+    pub touchers: u16,
 }
 
 /// Finished episodes, in (tick, env) order; the capacity is reserved up front and the
@@ -485,6 +488,7 @@ impl Engine {
                     arms_touched: false,
                     non_finite: false,
                     contact_count: 0,
+                    touchers: 0,
                     closure: false,
                     outcome: None,
                     episodes_done: 0,

@@ -163,12 +163,12 @@ pub fn write_results(
     let mut csv = Vec::with_capacity(128 * records.len());
     writeln!(
         csv,
-        "point,start_x,start_y,start_theta,outcome,return,steps,final_x,final_y,final_theta"
+        "point,start_x,start_y,start_theta,outcome,return,steps,final_x,final_y,final_theta,touchers"
     )?;
     for r in records {
         writeln!(
             csv,
-            "{},{},{},{},{},{},{},{},{},{}",
+            "{},{},{},{},{},{},{},{},{},{},{}",
             r.env,
             r.start[0],
             r.start[1],
@@ -178,11 +178,29 @@ pub fn write_results(
             r.steps,
             r.final_pose[0],
             r.final_pose[1],
-            r.final_pose[2]
+            r.final_pose[2],
+            touchers_name(r.touchers)
         )?;
     }
     write_atomic(&dir.join("episodes.csv"), &csv)?;
     Ok(())
+}
+
+/// A contact-owner mask as text: `torso`, `r0`…`r3` (right arm links from the shoulder),
+/// `l0`…`l3`, joined by `+`; empty for no contact.
+pub fn touchers_name(mask: u16) -> String {
+    let mut parts = Vec::new();
+    if mask & 1 != 0 {
+        parts.push("torso".to_string());
+    }
+    for (side, first) in [("r", 1), ("l", 5)] {
+        for i in 0..4 {
+            if mask & (1 << (first + i)) != 0 {
+                parts.push(format!("{side}{i}"));
+            }
+        }
+    }
+    parts.join("+")
 }
 
 /// Writes `bytes` to `path` through a temporary file in the same folder and a rename,

@@ -188,7 +188,9 @@ impl Sweep {
             let d = dir.join(format!("seed-{}", r.seed));
             write_results(&d, &r.summary, &r.records)?;
             write_curve(&d, r)?;
-            save_policy(&d.join("policy.bin"), &self.scenario, &r.learner)?;
+            if let Some(l) = &r.learner {
+                save_policy(&d.join("policy.bin"), &self.scenario, l)?;
+            }
         }
         let s = self.summary();
         let mut csv = String::from(

@@ -223,8 +223,8 @@ pub struct PassReport {
 pub struct TrainRun {
     /// The run's seed.
     pub seed: u64,
-    /// The trained learner.
-    pub learner: Sarsa,
+    /// The trained learner (`None` when [`TrainOptions::keep_learner`] is off).
+    pub learner: Option<Sarsa>,
     /// Every training episode, in order, with its pass (0-based).
     pub episodes: Vec<(usize, EpisodeRecord)>,
     /// One report per pass.
@@ -233,6 +233,9 @@ pub struct TrainRun {
     pub records: Vec<EpisodeRecord>,
     /// Its summary.
     pub summary: Summary,
+    /// Greedy evaluations at [`TrainOptions::rotations`] after the last pass: rotation,
+    /// summary, records.
+    pub rotated: Vec<(f32, Summary, Vec<EpisodeRecord>)>,
 }
 
 /// How to run training.
@@ -247,6 +250,12 @@ pub struct TrainOptions {
     /// Number the passes from here (a resumed run: with `init` the learner saved after
     /// `first_pass` passes, the continuation repeats the uninterrupted run exactly).
     pub first_pass: usize,
+    /// Keep each run's learner in [`TrainRun::learner`] (off: dropped after the last
+    /// evaluation, so many large learners never live at once).
+    pub keep_learner: bool,
+    /// After the last pass, also evaluate the greedy policy with the object at each of
+    /// these rotations, rad.
+    pub rotations: Vec<f32>,
     /// Worker threads (0: all cores).
     pub threads: usize,
 }
@@ -258,6 +267,8 @@ impl TrainOptions {
             eval_every,
             init: None,
             first_pass: 0,
+            keep_learner: true,
+            rotations: Vec::new(),
             threads,
         }
     }
@@ -328,6 +339,7 @@ fn train_run(
     let mut reports = Vec::with_capacity(passes);
     let mut train_secs = 0.0;
     let mut last: Option<(Vec<EpisodeRecord>, Summary)> = None;
+    let mut rotated = Vec::new();
     for pass in 0..passes {
         let numbered = (opts.first_pass + pass) as u64;
         let starts = pass_starts(sc, case, seed, numbered);
@@ -352,8 +364,19 @@ fn train_run(
         let is_last = pass + 1 == passes;
         let evaluate = is_last || (opts.eval_every > 0 && (pass + 1) % opts.eval_every == 0);
         let greedy = if evaluate {
-            let frozen = Arc::new(learner.clone());
-            let recs = evaluate_learners(sc, &[frozen], rotation, seed, threads)?.remove(0);
+            let frozen = Arc::new(learner);
+            let recs =
+                evaluate_learners(sc, &[Arc::clone(&frozen)], rotation, seed, threads)?.remove(0);
+            if is_last {
+                for &rot in &opts.rotations {
+                    let r = evaluate_learners(sc, &[Arc::clone(&frozen)], rot, seed, threads)?
+                        .remove(0);
+                    let s = Summary::from_records(&sc.name, &label, &r, rot, seed, 1);
+                    rotated.push((rot, s, r));
+                }
+            }
+            learner = Arc::try_unwrap(frozen)
+                .map_err(|_| anyhow::anyhow!("an evaluation kept its learner"))?;
             let summary = Summary::from_records(&sc.name, &label, &recs, rotation, seed, 1);
             last = Some((recs, summary.clone()));
             Some(summary)
@@ -374,11 +397,12 @@ fn train_run(
     let (records, summary) = last.context("a run has at least one pass")?;
     Ok(TrainRun {
         seed,
-        learner,
+        learner: opts.keep_learner.then_some(learner),
         episodes,
         passes: reports,
         records,
         summary,
+        rotated,
     })
 }
 

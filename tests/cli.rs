@@ -58,7 +58,7 @@ fn eval_writes_summary_json_and_episodes_csv() {
     let mut lines = csv.lines();
     assert_eq!(
         lines.next(),
-        Some("point,start_x,start_y,start_theta,outcome,return,steps,final_x,final_y,final_theta")
+        Some("point,start_x,start_y,start_theta,outcome,return,steps,final_x,final_y,final_theta,touchers")
     );
     let rows: Vec<&str> = lines.collect();
     assert_eq!(rows.len(), 100);
@@ -66,7 +66,19 @@ fn eval_writes_summary_json_and_episodes_csv() {
     let mut steps_sum = 0.0;
     for (i, row) in rows.iter().enumerate() {
         let cols: Vec<&str> = row.split(',').collect();
-        assert_eq!(cols.len(), 10, "row {i}: {row}");
+        assert_eq!(cols.len(), 11, "row {i}: {row}");
+        // Touchers: `torso`, `r0`…, `l0`… joined by `+`; a goal has contacts.
+        assert!(
+            cols[10].is_empty()
+                || cols[10]
+                    .split('+')
+                    .all(|t| t == "torso"
+                        || t.len() == 2 && (t.starts_with('r') || t.starts_with('l'))),
+            "row {i}: {row}"
+        );
+        if cols[4] == "goal" {
+            assert!(!cols[10].is_empty(), "a goal without contacts: {row}");
+        }
         assert_eq!(cols[0], i.to_string(), "rows in test-point order");
         for c in [1, 2, 3, 5, 7, 8, 9] {
             let v: f64 = cols[c].parse().unwrap_or_else(|_| panic!("row {i}: {row}"));

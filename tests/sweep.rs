@@ -85,12 +85,18 @@ fn a_seed_in_a_sweep_runs_as_it_does_alone() {
     let all = train_seeds(&sc, &[5, 6], &opts(2), &|| {}).unwrap();
     let alone = train_seeds(&sc, &[6], &opts(1), &|| {}).unwrap();
     assert_eq!(all[1].records, alone[0].records);
-    assert_eq!(all[1].learner.weights(), alone[0].learner.weights());
+    assert_eq!(
+        all[1].learner.as_ref().unwrap().weights(),
+        alone[0].learner.as_ref().unwrap().weights()
+    );
     assert_eq!(
         all[1].episodes, alone[0].episodes,
         "training episodes differ"
     );
-    assert_ne!(all[0].learner.weights(), all[1].learner.weights());
+    assert_ne!(
+        all[0].learner.as_ref().unwrap().weights(),
+        all[1].learner.as_ref().unwrap().weights()
+    );
 }
 
 #[test]
@@ -163,14 +169,17 @@ fn a_resumed_run_equals_the_uninterrupted_run() {
     // Through a policy file, as `train --init policy.bin --first-pass 1` does.
     let dir = tempfile::tempdir().unwrap();
     let file = dir.path().join("policy.bin");
-    wholearm::train::save_policy(&file, &sc, &first.learner).unwrap();
+    wholearm::train::save_policy(&file, &sc, first.learner.as_ref().unwrap()).unwrap();
     let saved = wholearm::train::load_policy(&file, &sc).unwrap();
     sc.learner.episodes = 2;
     let mut o = opts(1);
     o.init = Some(saved);
     o.first_pass = 1;
     let rest = train_seeds(&sc, &[4], &o, &|| {}).unwrap().remove(0);
-    assert_eq!(rest.learner.weights(), whole.learner.weights());
+    assert_eq!(
+        rest.learner.unwrap().weights(),
+        whole.learner.unwrap().weights()
+    );
     assert_eq!(rest.records, whole.records);
     assert_eq!(rest.passes.last().unwrap().pass, 3);
 }
