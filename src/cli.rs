@@ -119,8 +119,9 @@ pub struct Overrides {
     #[arg(long)]
     pub epsilon: Option<String>,
     /// Time-out semantics: `failure` (terminal, `rewards.timeout`) or `truncate` (a time
-    /// limit: the learner bootstraps).
-    #[arg(long, value_parser = ["failure", "truncate"])]
+    /// limit: the learner bootstraps). `sweep` also takes `both`: the sweep once with
+    /// each, side by side, with a paired test between them.
+    #[arg(long, value_parser = ["failure", "truncate", "both"])]
     pub timeout: Option<String>,
     /// Put the share of the action budget left into the state (`features.time_left`):
     /// `on` or `off`.
@@ -182,12 +183,11 @@ impl Overrides {
         if let Some(n) = self.region_starts {
             sc.training.region = n;
         }
-        if let Some(t) = &self.timeout {
-            sc.control.timeout = if t == "truncate" {
-                TimeoutMode::Truncate
-            } else {
-                TimeoutMode::Failure
-            };
+        match self.timeout.as_deref() {
+            Some("truncate") => sc.control.timeout = TimeoutMode::Truncate,
+            Some("failure") => sc.control.timeout = TimeoutMode::Failure,
+            Some(_) => anyhow::bail!("--timeout both: only `sweep` runs both semantics"),
+            None => {}
         }
         if let Some(t) = &self.time_left {
             sc.features.time_left = t == "on";
@@ -301,8 +301,13 @@ pub fn parse_seeds(text: &str) -> anyhow::Result<Vec<u64>> {
 
 /// `wholearm sweep`.
 pub fn sweep(a: SweepArgs) -> anyhow::Result<()> {
+    let both = a.overrides.timeout.as_deref() == Some("both");
+    let mut overrides = a.overrides.clone();
+    if both {
+        overrides.timeout = None;
+    }
     let mut sc = load(&a.scenario)?;
-    a.overrides.apply(&mut sc, &a.scenario)?;
+    overrides.apply(&mut sc, &a.scenario)?;
     check_threads(a.threads)?;
     let seeds = parse_seeds(&a.seeds)?;
     let out = a.out.clone().unwrap_or_else(|| {
@@ -312,15 +317,40 @@ pub fn sweep(a: SweepArgs) -> anyhow::Result<()> {
             sc.learner.case.name()
         ))
     });
-    let total = (seeds.len() * sc.learner.episodes) as u64;
+    let modes: Vec<(Option<&str>, TimeoutMode)> = if both {
+        vec![
+            (Some("failure"), TimeoutMode::Failure),
+            (Some("truncate"), TimeoutMode::Truncate),
+        ]
+    } else {
+        vec![(None, sc.control.timeout)]
+    };
+    let total = (modes.len() * seeds.len() * sc.learner.episodes) as u64;
     let bar = progress(total, "passes")?;
     let t0 = Instant::now();
     let opts = TrainOptions::new(a.eval_every, a.threads);
-    let result = wholearm::sweep::run_sweep(&sc, &seeds, &opts, &|| bar.inc(1))?;
+    let mut summaries = Vec::new();
+    for (sub, mode) in &modes {
+        sc.control.timeout = *mode;
+        let result = wholearm::sweep::run_sweep(&sc, &seeds, &opts, &|| bar.inc(1))?;
+        let dir = sub.map_or_else(|| out.clone(), |s| out.join(s));
+        // Written before the next sweep starts: a later failure keeps it.
+        summaries.push(result.write(&dir)?);
+    }
     bar.finish_and_clear();
     let secs = t0.elapsed().as_secs_f64();
-    let summary = result.write(&out)?;
-    print!("{}", summary.table());
+    for s in &summaries {
+        print!("{}", s.table());
+    }
+    if let [f, t] = &summaries[..] {
+        let fs: Vec<f64> = f.per_seed.iter().map(|r| r.success).collect();
+        let ts: Vec<f64> = t.per_seed.iter().map(|r| r.success).collect();
+        let test = wholearm::stats::SignTest::of(&ts, &fs);
+        println!(
+            "truncate vs failure (success, paired by seed): {}–{} (ties {}), sign test p = {:.3}",
+            test.wins, test.losses, test.ties, test.p_value
+        );
+    }
     println!("wall time {secs:.1} s\nwrote     {}", out.display());
     Ok(())
 }

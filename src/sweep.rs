@@ -261,7 +261,11 @@ impl Sweep {
                 "success over the test points (%)",
                 &[
                     Series {
-                        name: format!("learned ({})", s.case),
+                        name: format!(
+                            "learned ({}), bars: ±95% CI over {} seeds",
+                            s.case,
+                            s.seeds.len()
+                        ),
                         points: p,
                         spread: Some(ci),
                     },
@@ -280,7 +284,11 @@ impl Sweep {
                 "mean discounted return",
                 &[
                     Series {
-                        name: format!("learned ({})", s.case),
+                        name: format!(
+                            "learned ({}), bars: ±95% CI over {} seeds",
+                            s.case,
+                            s.seeds.len()
+                        ),
                         points: p,
                         spread: Some(ci),
                     },

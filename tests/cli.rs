@@ -212,3 +212,93 @@ fn unknown_policy_is_refused_without_panic() {
     assert!(!stderr.contains("panicked"), "{stderr}");
     assert!(stderr.contains("greedy"), "{stderr}");
 }
+
+#[test]
+fn train_and_sweep_write_their_files_and_compare_both_time_out_semantics() {
+    let out = tempfile::tempdir().unwrap();
+    let short = ["--episodes", "2", "--region-starts", "2"];
+    let mut args = vec!["train", "scenarios/single_arm_small_box.ron", "--seed", "3"];
+    args.extend(short);
+    args.push("--out");
+    let o = wholearm(&args, &[&out.path().join("t")]);
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    // The learned figures beside the base policy's.
+    assert!(
+        stdout.contains("base") && stdout.contains("success rate"),
+        "{stdout}"
+    );
+    for f in [
+        "policy.bin",
+        "config.ron",
+        "curve.csv",
+        "train_episodes.csv",
+        "summary.json",
+        "episodes.csv",
+        "curve_success.svg",
+    ] {
+        assert!(out.path().join("t").join(f).is_file(), "train wrote no {f}");
+    }
+    let curve = std::fs::read_to_string(out.path().join("t/curve.csv")).unwrap();
+    assert_eq!(curve.lines().count(), 3, "a row per pass: {curve}");
+    // Warm start from the saved policy, continuing the pass numbering.
+    let policy = out.path().join("t/policy.bin");
+    let t2 = out.path().join("t2");
+    let mut args = vec![
+        "train",
+        "scenarios/single_arm_small_box.ron",
+        "--seed",
+        "3",
+        "--first-pass",
+        "2",
+        "--init",
+        policy.to_str().unwrap(),
+        "--out",
+        t2.to_str().unwrap(),
+    ];
+    args.extend(short);
+    let o = wholearm(&args, &[]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let curve = std::fs::read_to_string(t2.join("curve.csv")).unwrap();
+    assert!(curve.lines().nth(1).unwrap().starts_with("3,"), "{curve}");
+    // A sweep with both semantics: one folder each, both tables, the paired test.
+    let mut args = vec![
+        "sweep",
+        "scenarios/single_arm_small_box.ron",
+        "--seeds",
+        "0..2",
+        "--timeout",
+        "both",
+    ];
+    args.extend(short);
+    args.push("--out");
+    let o = wholearm(&args, &[&out.path().join("s")]);
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(
+        stdout.contains("time-out failure") && stdout.contains("time-out truncate"),
+        "{stdout}"
+    );
+    assert!(stdout.contains("truncate vs failure"), "{stdout}");
+    for mode in ["failure", "truncate"] {
+        let j: serde_json::Value = serde_json::from_str(
+            &std::fs::read_to_string(out.path().join("s").join(mode).join("sweep.json")).unwrap(),
+        )
+        .unwrap();
+        assert_eq!(j["timeout"], mode);
+        assert_eq!(j["per_seed"].as_array().unwrap().len(), 2);
+    }
+    // `both` is for sweeps only.
+    let o = wholearm(
+        &[
+            "train",
+            "scenarios/single_arm_small_box.ron",
+            "--timeout",
+            "both",
+            "--out",
+        ],
+        &[&out.path().join("x")],
+    );
+    assert!(!o.status.success());
+    assert!(String::from_utf8_lossy(&o.stderr).contains("only `sweep`"));
+}
