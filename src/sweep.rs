@@ -235,65 +235,47 @@ impl Sweep {
             serde_json::to_string_pretty(&s)?.as_bytes(),
         )?;
         if s.curve.len() >= 2 {
-            let pts = |f: &dyn Fn(&CurvePoint) -> (f64, f64)| -> (Vec<(f64, f64)>, Vec<f64>) {
-                s.curve
+            let chart = |file: &str,
+                         what: &str,
+                         y_label: &str,
+                         f: &dyn Fn(&CurvePoint) -> (f64, f64),
+                         base: f64|
+             -> anyhow::Result<()> {
+                let (points, ci) = s
+                    .curve
                     .iter()
                     .map(|c| {
                         let (m, ci) = f(c);
                         ((c.pass as f64, m), ci)
                     })
-                    .unzip()
+                    .unzip();
+                let n = s.seeds.len();
+                let learned = Series {
+                    name: format!("learned ({}), bars: ±95% CI over {n} seeds", s.case),
+                    points,
+                    spread: Some(ci),
+                };
+                let base = Series {
+                    name: "base policy".into(),
+                    points: s.curve.iter().map(|c| (c.pass as f64, base)).collect(),
+                    spread: None,
+                };
+                let title = format!("{}: {what}, mean ± 95% CI over {n} seeds", s.scenario);
+                line_chart(&dir.join(file), &title, "pass", y_label, &[learned, base])
             };
-            let flat = |v: f64| Series {
-                name: "base policy".into(),
-                points: s.curve.iter().map(|c| (c.pass as f64, v)).collect(),
-                spread: None,
-            };
-            let (p, ci) = pts(&|c| (100.0 * c.success.mean, 100.0 * c.success.ci95));
-            line_chart(
-                &dir.join("sweep_success.svg"),
-                &format!(
-                    "{}: greedy success, mean ± 95% CI over {} seeds",
-                    s.scenario,
-                    s.seeds.len()
-                ),
-                "pass",
+            chart(
+                "sweep_success.svg",
+                "greedy success",
                 "success over the test points (%)",
-                &[
-                    Series {
-                        name: format!(
-                            "learned ({}), bars: ±95% CI over {} seeds",
-                            s.case,
-                            s.seeds.len()
-                        ),
-                        points: p,
-                        spread: Some(ci),
-                    },
-                    flat(100.0 * s.base_success),
-                ],
+                &|c| (100.0 * c.success.mean, 100.0 * c.success.ci95),
+                100.0 * s.base_success,
             )?;
-            let (p, ci) = pts(&|c| (c.mean_return.mean, c.mean_return.ci95));
-            line_chart(
-                &dir.join("sweep_return.svg"),
-                &format!(
-                    "{}: greedy mean return, mean ± 95% CI over {} seeds",
-                    s.scenario,
-                    s.seeds.len()
-                ),
-                "pass",
+            chart(
+                "sweep_return.svg",
+                "greedy mean return",
                 "mean discounted return",
-                &[
-                    Series {
-                        name: format!(
-                            "learned ({}), bars: ±95% CI over {} seeds",
-                            s.case,
-                            s.seeds.len()
-                        ),
-                        points: p,
-                        spread: Some(ci),
-                    },
-                    flat(s.base_return),
-                ],
+                &|c| (c.mean_return.mean, c.mean_return.ci95),
+                s.base_return,
             )?;
         }
         Ok(s)
