@@ -315,8 +315,8 @@ pub fn run_thesis(cfg: &ThesisConfig, on_pass: &(dyn Fn() + Sync)) -> anyhow::Re
     std::fs::create_dir_all(&cfg.out).with_context(|| format!("creating {}", cfg.out.display()))?;
     let mut report = String::new();
     let mut claims = Vec::new();
-    writeln!(report, "# wholearm: the thesis's simulation experiments\n")?;
     writeln!(report, "Reproduce with `{}`.\n", cfg.command())?;
+    writeln!(report, "# wholearm: the thesis's simulation experiments\n")?;
     writeln!(
         report,
         "Two learner configurations side by side, each over seeds 0–{} ({} seeds):\n\n\
@@ -607,6 +607,75 @@ fn scenario_section(
         cfg.seeds,
         if 2 * both >= beats.len() { "reproduced" } else if both + ret_only > 0 { "partly" } else { "not reproduced" }
     ));
+    // Failure modes: the thesis's dual-arm base failed only by links touching, its
+    // learned policies only by time-outs; single-arm failures were time-outs and
+    // pushing the object out of reach.
+    let modes = |g: &Group| {
+        let k = g.runs.len().max(1) as f64;
+        let f = |m: &dyn Fn(&Summary) -> u32| {
+            g.runs.iter().map(|r| m(&r.summary) as f64).sum::<f64>() / k
+        };
+        (
+            f(&|s| s.failures.timeout),
+            f(&|s| s.failures.arms_touch),
+            f(&|s| s.failures.too_far),
+        )
+    };
+    let learned: Vec<String> = thesis
+        .iter()
+        .map(|g| {
+            let (t, a, f) = modes(g);
+            format!("{} n={}: {t:.0}/{a:.0}/{f:.0}", g.case.name(), g.n)
+        })
+        .collect();
+    let (lt, la, lf) = thesis.iter().fold((0.0, 0.0, 0.0), |acc, g| {
+        let (t, a, f) = modes(g);
+        (acc.0 + t, acc.1 + a, acc.2 + f)
+    });
+    let (reported, ok) = if label == "dual" {
+        (
+            "base fails only by links touching; learned policies only by time-outs; never too far (§4.1.3)",
+            base.failures.timeout == 0 && base.failures.too_far == 0 && lt > la && lf == 0.0,
+        )
+    } else {
+        (
+            "time-outs and object too far; base mostly too far (§4.1.3)",
+            base.failures.too_far > 0 && lf > 0.0,
+        )
+    };
+    claims.push(format!(
+        "| {}: failure modes | {reported} | base time-out/arms/too-far {}/{}/{}; thesis configuration, mean per seed: {} | {} |",
+        sc.name,
+        base.failures.timeout,
+        base.failures.arms_touch,
+        base.failures.too_far,
+        learned.join("; "),
+        verdict(ok)
+    ));
+    if label == "dual" {
+        let above = |g: &Group| Estimate::of(&g.final_success()).mean > base.success_rate;
+        let two: Vec<&&Group> = thesis.iter().filter(|g| g.n == 2).collect();
+        let more: Vec<&&Group> = thesis.iter().filter(|g| g.n > 2).collect();
+        let txt: Vec<String> = thesis
+            .iter()
+            .map(|g| {
+                format!(
+                    "{} n={} {:.0} %",
+                    g.case.name(),
+                    g.n,
+                    100.0 * Estimate::of(&g.final_success()).mean
+                )
+            })
+            .collect();
+        claims.push(format!(
+            "| {}: n = 2 never beats the base policy, n > 2 does | Fig 4-6 | mean success after {} passes (base {:.0} %): {} | {} |",
+            sc.name,
+            cfg.passes,
+            100.0 * base.success_rate,
+            txt.join("; "),
+            verdict(!two.is_empty() && two.iter().all(|g| !above(g)) && more.iter().all(|g| above(g)))
+        ));
+    }
     if let Some(w) = groups.iter().find(|g| g.config == Config::Wholearm) {
         let s = Estimate::of(&w.final_success());
         let above = w
@@ -881,6 +950,24 @@ fn scene(sc: &Scenario) -> Scene {
     }
 }
 
+/// Where one policy's successful grasps end (a row of the report's table).
+struct GraspRow {
+    name: String,
+    grasps: usize,
+    /// Share with the torso in the closing contact set.
+    torso: f64,
+    /// Mean displacement of the object, m.
+    moved: f64,
+    /// Share ending nearer the torso (smaller y) than they started.
+    closer: f64,
+    /// Mean final y, m.
+    final_y: f64,
+    /// Share ending outside the test region.
+    outside: f64,
+    /// The most frequent closing contact sets with their shares.
+    sets: String,
+}
+
 /// Figs 4-2 … 4-4 and the torso-contact claim.
 #[allow(clippy::too_many_arguments)]
 fn grasp_section(
@@ -982,15 +1069,37 @@ fn grasp_section(
                     })
                     .count() as f64
                     / k;
-                torso_rows.push((
-                    name.to_string(),
-                    goals.len(),
+                // The most frequent closing contact sets.
+                let mut sets: Vec<(u16, usize)> = Vec::new();
+                for r in &goals {
+                    match sets.iter_mut().find(|s| s.0 == r.touchers) {
+                        Some(s) => s.1 += 1,
+                        None => sets.push((r.touchers, 1)),
+                    }
+                }
+                sets.sort_by(|a, b| b.1.cmp(&a.1).then(a.0.cmp(&b.0)));
+                let sets = sets
+                    .iter()
+                    .take(3)
+                    .map(|(m, c)| {
+                        format!(
+                            "{} {:.0} %",
+                            crate::eval::touchers_name(*m),
+                            100.0 * *c as f64 / k
+                        )
+                    })
+                    .collect::<Vec<_>>()
+                    .join(", ");
+                torso_rows.push(GraspRow {
+                    name: name.to_string(),
+                    grasps: goals.len(),
                     torso,
                     moved,
                     closer,
                     final_y,
                     outside,
-                ));
+                    sets,
+                });
             }
             Ok(())
         };
@@ -1029,30 +1138,37 @@ fn grasp_section(
     )?;
     writeln!(
         report,
-        "### Where grasps end\n\nOver every seed's successful grasps (thesis configuration at n = {n0}; the torso's front face is y = 0):\n\n| policy | grasps | torso in the closing contacts | mean displacement (m) | end nearer the torso than the start | mean final y (m) | end outside the test region |\n|---|---|---|---|---|---|---|"
+        "### Where grasps end\n\nOver every seed's successful grasps (thesis configuration at n = {n0}; the torso's front face is y = 0; contact owners: `torso`, `r0`…`r2` right upper arm to wrist, `l0`…`l2` left):\n\n| policy | grasps | torso in the closing contacts | most frequent closing contact sets | mean displacement (m) | end nearer the torso than the start | mean final y (m) | end outside the test region |\n|---|---|---|---|---|---|---|---|"
     )?;
-    for (name, k, torso, moved, closer, y, outside) in &torso_rows {
+    for g in &torso_rows {
         writeln!(
             report,
-            "| {name} | {k} | {:.0} % | {moved:.3} | {:.0} % | {y:.3} | {:.0} % |",
-            100.0 * torso,
-            100.0 * closer,
-            100.0 * outside
+            "| {} | {} | {:.0} % | {} | {:.3} | {:.0} % | {:.3} | {:.0} % |",
+            g.name,
+            g.grasps,
+            100.0 * g.torso,
+            g.sets,
+            g.moved,
+            100.0 * g.closer,
+            g.final_y,
+            100.0 * g.outside
         )?;
     }
     writeln!(report)?;
-    if let Some((_, _, torso, moved, closer, _, outside)) = torso_rows
+    if let Some(g) = torso_rows
         .iter()
-        .find(|r| r.0.starts_with("thesis multiple"))
+        .find(|r| r.name.starts_with("thesis multiple"))
     {
         claims.push(format!(
-            "| {}: the robot pushes the object into its torso to use it as a contact | successful grasps end close together, the object moved to the torso (Figs 4-3, 4-4){} | thesis multiple case, n = {n0}, all seeds: torso in the closing contact set of {:.0} % of successful grasps; mean displacement {moved:.3} m; {:.0} % end nearer the torso; {:.0} % end outside the test region | {} |",
+            "| {}: the robot pushes the object into its torso to use it as a contact | successful grasps end close together, the object moved to the torso (Figs 4-3, 4-4){} | thesis multiple case, n = {n0}, all seeds: torso in the closing contact set of {:.0} % of successful grasps (most frequent sets: {}); mean displacement {:.3} m; {:.0} % end nearer the torso; {:.0} % end outside the test region | {} |",
             sc.name,
             if label == "single" { "; single-arm grasps mostly end outside the test region" } else { "" },
-            100.0 * torso,
-            100.0 * closer,
-            100.0 * outside,
-            verdict(*torso > 0.5 && *closer > 0.5)
+            100.0 * g.torso,
+            g.sets,
+            g.moved,
+            100.0 * g.closer,
+            100.0 * g.outside,
+            verdict(g.torso > 0.5 && g.closer > 0.5)
         ));
     }
     Ok(())
