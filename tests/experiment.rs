@@ -43,8 +43,12 @@ fn tiny_thesis_experiment_writes_a_consistent_report() {
         "progress count"
     );
     let text = std::fs::read_to_string(&report).unwrap();
-    assert!(text.starts_with("# wholearm"), "{text}");
-    assert!(text.contains(&format!("Reproduce with `{}`", cfg.command())));
+    // The first line is the command that reproduces the report, every option written.
+    assert_eq!(
+        text.lines().next(),
+        Some(format!("Reproduce with `{}`.", cfg.command()).as_str())
+    );
+    assert!(text.contains("# wholearm: the thesis's simulation experiments"));
     assert!(cfg.command().contains("--seeds 2 --passes 2"));
     assert!(text.contains("## Claims"));
     for label in ["dual", "single"] {
