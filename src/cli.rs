@@ -217,9 +217,9 @@ pub struct TrainArgs {
     /// numbering (starts and random streams) and the result equals an uninterrupted run.
     #[arg(long, default_value_t = 0)]
     pub first_pass: usize,
-    /// Evaluate the greedy policy over the test points after every N passes for the
+    /// Evaluate the greedy policy over the test points after every N passes (and the last) for the
     /// curve (0: only after the last pass).
-    #[arg(long, default_value_t = 1)]
+    #[arg(long, default_value_t = 5)]
     pub eval_every: usize,
     /// Seed.
     #[arg(long, default_value_t = 0)]
@@ -244,7 +244,7 @@ pub struct SweepArgs {
     pub seeds: String,
     /// Evaluate the greedy policy after every N passes for the mean curve (0: only
     /// after the last pass).
-    #[arg(long, default_value_t = 1)]
+    #[arg(long, default_value_t = 5)]
     pub eval_every: usize,
     /// Output folder (default: runs/<scenario>-sweep-<case>/).
     #[arg(long)]

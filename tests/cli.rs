@@ -216,7 +216,14 @@ fn unknown_policy_is_refused_without_panic() {
 #[test]
 fn train_and_sweep_write_their_files_and_compare_both_time_out_semantics() {
     let out = tempfile::tempdir().unwrap();
-    let short = ["--episodes", "2", "--region-starts", "2"];
+    let short = [
+        "--episodes",
+        "2",
+        "--region-starts",
+        "2",
+        "--eval-every",
+        "1",
+    ];
     let mut args = vec!["train", "scenarios/single_arm_small_box.ron", "--seed", "3"];
     args.extend(short);
     args.push("--out");
