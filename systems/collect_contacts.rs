@@ -29,7 +29,9 @@ pub fn collect_object_contacts(
     let tol = cfg.scenario.physics.contact_tolerance;
     for (slot, (env, pool)) in envs.iter_mut().zip(contacts.chunks_mut(slots)).enumerate() {
         if env.deciding {
-            env.contact_count = fill_contacts(shard, slot, env.offset, pool, tol) as u16;
+            let n = fill_contacts(shard, slot, env.offset, pool, tol);
+            env.contact_count = n as u16;
+            env.touchers = pool[..n].iter().fold(0, |m, c| m | c.toucher.bit());
         }
     }
     times.add(Stage::CollectContacts, t0);

@@ -53,6 +53,7 @@ pub fn reset_finished_envs(
                         ret: env.ret,
                         steps: env.actions_taken,
                         final_pose: obj.pose,
+                        touchers: env.touchers,
                     });
                 }
                 env.episodes_done += 1;
@@ -107,6 +108,7 @@ pub fn begin_episode(
     env.arms_touched = false;
     env.non_finite = false;
     env.contact_count = 0;
+    env.touchers = 0;
     env.closure = false;
     env.outcome = None;
 }
