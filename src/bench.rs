@@ -340,11 +340,7 @@ pub fn run_bench(cfg: &BenchConfig) -> anyhow::Result<BenchReport> {
         "seconds must be finite and positive"
     );
     anyhow::ensure!(cfg.chunk > 0, "chunk must be at least 1 tick");
-    let threads = if cfg.threads == 0 {
-        std::thread::available_parallelism().map_or(1, |n| n.get())
-    } else {
-        cfg.threads
-    };
+    let threads = crate::engine::resolve_threads(cfg.threads);
     let rounds = cfg.rounds.max(1);
     let sc = &cfg.scenario;
     let plan = StartPlan::cycle(test_starts(sc, sc.test_region.rotation), cfg.envs);

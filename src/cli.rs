@@ -592,8 +592,7 @@ pub fn train(a: TrainArgs) -> anyhow::Result<()> {
         None => None,
     };
     let rotation = sc.test_region.rotation;
-    let base_records = evaluate(&sc, PolicyKind::Base, rotation, 0, 1, a.threads)?;
-    let base = Summary::from_records(&sc.name, "base", &base_records, rotation, 0, 1);
+    let (_, base) = wholearm::eval::evaluate_base(&sc, rotation, a.threads)?;
     let passes = sc.learner.episodes;
     let bar = progress(passes as u64, "passes")?;
     let opts = TrainOptions {

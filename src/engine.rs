@@ -324,6 +324,16 @@ pub struct Engine {
     pool: rayon::ThreadPool,
 }
 
+/// The worker threads a `threads` setting means: itself, or for 0 the default of a rayon
+/// pool (`RAYON_NUM_THREADS` if set, else every core).
+pub fn resolve_threads(threads: usize) -> usize {
+    if threads > 0 {
+        threads
+    } else {
+        rayon::current_num_threads()
+    }
+}
+
 /// The per-env random stream: ChaCha8 seeded with `seed`, stream = env index.
 pub fn env_rng(seed: u64, env: u64) -> ChaCha8Rng {
     let mut r = ChaCha8Rng::seed_from_u64(seed);

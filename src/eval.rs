@@ -150,6 +150,18 @@ pub fn evaluate(
     Ok(records)
 }
 
+/// The base policy (action 0 always: deterministic, so one evaluation is its rate) from
+/// every test point at `rotation`: its records in test-point order and their summary.
+pub fn evaluate_base(
+    sc: &Scenario,
+    rotation: f32,
+    threads: usize,
+) -> anyhow::Result<(Vec<EpisodeRecord>, Summary)> {
+    let records = evaluate(sc, PolicyKind::Base, rotation, 0, 1, threads)?;
+    let summary = Summary::from_records(&sc.name, "base", &records, rotation, 0, 1);
+    Ok((records, summary))
+}
+
 /// Writes `summary.json` and `episodes.csv` into `dir` (created if needed); each file
 /// is written to a temporary name and renamed into place.
 pub fn write_results(

@@ -25,8 +25,8 @@ use std::time::Instant;
 use anyhow::Context;
 
 use crate::components::{Outcome, TORSO_BIT};
-use crate::engine::{EpisodeRecord, PolicyKind};
-use crate::eval::{evaluate, write_atomic, Summary};
+use crate::engine::EpisodeRecord;
+use crate::eval::{evaluate_base, write_atomic, Summary};
 use crate::learner::{Epsilon, FeatureKind, TraceKind};
 use crate::plot::{
     line_chart_with, outcome_panels, terminal_poses, ChartOpts, Mark, OutcomePanel, Scene, Series,
@@ -384,20 +384,11 @@ pub fn run_thesis(cfg: &ThesisConfig, on_pass: &(dyn Fn() + Sync)) -> anyhow::Re
         report,
         "\nWall time of this run: {:.0} s on {} thread(s).",
         wall.elapsed().as_secs_f64(),
-        threads_used(cfg.threads)
+        crate::engine::resolve_threads(cfg.threads)
     )?;
     let path = cfg.out.join("REPORT.md");
     write_atomic(&path, report.as_bytes())?;
     Ok(path)
-}
-
-/// Threads a pool of `threads` has (0: all cores).
-fn threads_used(threads: usize) -> usize {
-    if threads > 0 {
-        threads
-    } else {
-        std::thread::available_parallelism().map_or(1, |n| n.get())
-    }
 }
 
 fn pm(e: &Estimate, scale: f64, digits: usize) -> String {
@@ -412,15 +403,6 @@ fn verdict(ok: bool) -> &'static str {
     }
 }
 
-/// Base-policy evaluation at `rotation`.
-fn base_records(
-    sc: &Scenario,
-    rotation: f32,
-    threads: usize,
-) -> anyhow::Result<Vec<EpisodeRecord>> {
-    evaluate(sc, PolicyKind::Base, rotation, 0, 1, threads)
-}
-
 #[allow(clippy::too_many_lines)]
 fn scenario_section(
     sc: &Scenario,
@@ -432,8 +414,7 @@ fn scenario_section(
     claims: &mut Vec<String>,
 ) -> anyhow::Result<()> {
     let out = &cfg.out;
-    let base_recs = base_records(sc, sc.test_region.rotation, cfg.threads)?;
-    let base = Summary::from_records(&sc.name, "base", &base_recs, sc.test_region.rotation, 0, 1);
+    let (base_recs, base) = evaluate_base(sc, sc.test_region.rotation, cfg.threads)?;
     let kind = if label == "dual" {
         "dual-arm"
     } else {
@@ -1183,14 +1164,7 @@ fn rotated_rows(
     csv: &mut String,
 ) -> anyhow::Result<()> {
     for &rot in &ROTATIONS {
-        let b = Summary::from_records(
-            &sc.name,
-            "base",
-            &base_records(sc, rot, cfg.threads)?,
-            rot,
-            0,
-            1,
-        );
+        let (_, b) = evaluate_base(sc, rot, cfg.threads)?;
         writeln!(
             csv,
             "{},base,{rot},1,{},0,{},{},{},0",

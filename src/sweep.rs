@@ -10,8 +10,8 @@ use std::path::Path;
 use anyhow::Context;
 use serde::Serialize;
 
-use crate::engine::{EpisodeRecord, PolicyKind};
-use crate::eval::{evaluate, write_atomic, write_results, Summary};
+use crate::engine::EpisodeRecord;
+use crate::eval::{evaluate_base, write_atomic, write_results, Summary};
 use crate::plot::{line_chart, Series};
 use crate::scenario::Scenario;
 use crate::stats::{Estimate, SignTest};
@@ -102,9 +102,8 @@ pub fn run_sweep(
     opts: &TrainOptions,
     on_pass: &(dyn Fn() + Sync),
 ) -> anyhow::Result<Sweep> {
-    let rotation = scenario.test_region.rotation;
-    let base_records = evaluate(scenario, PolicyKind::Base, rotation, 0, 1, opts.threads)?;
-    let base = Summary::from_records(&scenario.name, "base", &base_records, rotation, 0, 1);
+    let (base_records, base) =
+        evaluate_base(scenario, scenario.test_region.rotation, opts.threads)?;
     let runs = train_seeds(scenario, seeds, opts, on_pass)?;
     Ok(Sweep {
         scenario: scenario.clone(),

@@ -289,12 +289,7 @@ pub fn train_seeds(
     }
     // Plain OS threads taking seeds from a shared counter: a rayon worker waiting on an
     // engine's own pool would steal other seeds' runs meanwhile and skew their timing.
-    let workers = if opts.threads == 0 {
-        std::thread::available_parallelism().map_or(1, |n| n.get())
-    } else {
-        opts.threads
-    }
-    .min(seeds.len());
+    let workers = crate::engine::resolve_threads(opts.threads).min(seeds.len());
     let next = std::sync::atomic::AtomicUsize::new(0);
     let slots: Vec<std::sync::Mutex<Option<anyhow::Result<TrainRun>>>> =
         seeds.iter().map(|_| std::sync::Mutex::new(None)).collect();
