@@ -93,8 +93,9 @@ pub struct Overrides {
     /// Offset tilings (default: the scenario's `learner.tilings`).
     #[arg(long)]
     pub tilings: Option<usize>,
-    /// Eligibility traces: `accumulating`, `replacing` or `dutch` (true online SARSA(λ)).
-    #[arg(long, value_parser = ["accumulating", "replacing", "dutch"])]
+    /// Eligibility traces: `accumulating`, `replacing` or `true-online` (true online
+    /// SARSA(λ) with dutch traces; `dutch` is accepted too).
+    #[arg(long, value_parser = ["accumulating", "replacing", "true-online", "dutch"])]
     pub traces: Option<String>,
     /// Hash tile indices into this many weights per action.
     #[arg(long)]
@@ -148,7 +149,7 @@ impl Overrides {
         if let Some(t) = &self.traces {
             spec.traces = match t.as_str() {
                 "replacing" => TraceKind::Replacing,
-                "dutch" => TraceKind::Dutch,
+                "true-online" | "dutch" => TraceKind::TrueOnline,
                 _ => TraceKind::Accumulating,
             };
         }

@@ -19,7 +19,7 @@ use crate::engine::{
     Engine, EngineConfig, EpisodeRecord, LearnerPlan, PolicyKind, StageTimes, StartPlan,
 };
 use crate::eval::{test_starts, write_atomic, Summary};
-use crate::learner::{splitmix64, FeatureKind, FeatureMap, Sarsa, SarsaConfig, SarsaMeta};
+use crate::learner::{splitmix64, FeatureMap, Sarsa, SarsaMeta};
 use crate::scenario::{LearnerSpec, Scenario, TrainingCase};
 
 /// Policy file format version.
@@ -28,21 +28,8 @@ const MAGIC: &[u8] = b"WHOLEARM-POLICY 1\n";
 
 /// A fresh learner for `sc` with the learner settings `spec`.
 pub fn new_learner(sc: &Scenario, spec: &LearnerSpec) -> anyhow::Result<Sarsa> {
-    let bounds = sc.state_bounds();
-    let features = match spec.features {
-        FeatureKind::Tiles => FeatureMap::tiles(bounds, spec.tiles, spec.tilings, spec.hash_size)?,
-        FeatureKind::Rbf => FeatureMap::rbf(bounds, spec.tiles)?,
-    };
-    let config = SarsaConfig::new(
-        spec.gamma,
-        spec.lambda,
-        spec.alpha,
-        spec.adaptive_step,
-        spec.traces,
-        spec.epsilon.clone(),
-    )
-    .with_default_prior(spec.default_prior);
-    Ok(Sarsa::new(config, features, sc.action_count())?)
+    let features = FeatureMap::from_layout(&spec.feature_layout(sc.state_bounds()))?;
+    Ok(Sarsa::new(spec.sarsa.clone(), features, sc.action_count())?)
 }
 
 /// Trains `learners` (one env each, envs in a thread pool of `threads`) for one pass

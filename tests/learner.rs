@@ -6,8 +6,8 @@ use std::cell::Cell;
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use wholearm::learner::{
-    hash_tile, Epsilon, FeatureKind, FeatureLayout, FeatureMap, LearnerError, Phi, Sarsa,
-    SarsaConfig, SarsaMeta, TraceKind,
+    hash_tile, Divisions, Epsilon, FeatureKind, FeatureLayout, FeatureMap, LearnerError, Phi,
+    Sarsa, SarsaConfig, SarsaMeta, TraceKind, DEFAULT_TRACE_PRUNE,
 };
 
 // ---------------------------------------------------------------------------------------
@@ -71,7 +71,7 @@ fn below(x: f32) -> f32 {
 const ALL_TRACES: [TraceKind; 3] = [
     TraceKind::Accumulating,
     TraceKind::Replacing,
-    TraceKind::Dutch,
+    TraceKind::TrueOnline,
 ];
 
 // ---------------------------------------------------------------------------------------
@@ -108,6 +108,7 @@ fn chain_config(
         traces,
         epsilon,
         default_prior: 0.0,
+        trace_prune: DEFAULT_TRACE_PRUNE,
     }
 }
 
@@ -187,9 +188,9 @@ fn chain_walk_learns_optimal_policy_and_q_star() {
 }
 
 #[test]
-fn dutch_with_lambda_zero_is_one_step_sarsa() {
+fn true_online_with_lambda_zero_is_one_step_sarsa() {
     let ramp = Epsilon::Constant(0.2);
-    let mut a = chain_config(TraceKind::Dutch, 0.5, false, ramp.clone());
+    let mut a = chain_config(TraceKind::TrueOnline, 0.5, false, ramp.clone());
     a.lambda = 0.0;
     let mut b = chain_config(TraceKind::Accumulating, 0.5, false, ramp);
     b.lambda = 0.0;
@@ -219,7 +220,7 @@ fn reference_weights(config: &SarsaConfig, len: usize, transitions: &[Transition
             e[i] = match config.traces {
                 TraceKind::Accumulating => gl * e[i] + x[i],
                 TraceKind::Replacing => (gl * e[i]).max(x[i]),
-                TraceKind::Dutch => gl * e[i] + (1.0 - alpha * gl * ex) * x[i],
+                TraceKind::TrueOnline => gl * e[i] + (1.0 - alpha * gl * ex) * x[i],
             };
         }
         let d: f32 = (0..len).map(|i| e[i] * (g * xn[i] - x[i])).sum();
@@ -228,7 +229,9 @@ fn reference_weights(config: &SarsaConfig, len: usize, transitions: &[Transition
         }
         for i in 0..len {
             th[i] += match config.traces {
-                TraceKind::Dutch => alpha * (delta + q - q_old) * e[i] - alpha * (q - q_old) * x[i],
+                TraceKind::TrueOnline => {
+                    alpha * (delta + q - q_old) * e[i] - alpha * (q - q_old) * x[i]
+                }
                 _ => alpha * delta * e[i],
             };
         }
@@ -261,6 +264,7 @@ fn updates_match_full_vector_reference() {
                     traces,
                     epsilon: Epsilon::Constant(1.0),
                     default_prior: 0.0,
+                    trace_prune: DEFAULT_TRACE_PRUNE,
                 };
                 let mut l = Sarsa::new(config.clone(), map.clone(), n_actions).unwrap();
                 let len = l.weights().len();
@@ -518,6 +522,7 @@ fn random_run(map: FeatureMap, traces: TraceKind, adaptive: bool, steps: usize, 
         traces,
         epsilon: Epsilon::Constant(0.3),
         default_prior: 0.0,
+        trace_prune: DEFAULT_TRACE_PRUNE,
     };
     let d = map.dim();
     let mut l = Sarsa::new(config, map, n_actions).unwrap();
@@ -800,9 +805,10 @@ fn layout_and_meta_round_trip() {
         layout,
         FeatureLayout {
             kind: FeatureKind::Tiles,
-            n: 4,
+            n: Divisions::Uniform(4),
             tilings: 3,
             hash_size: Some(777),
+            origin: None,
             bounds: vec![[0.0, 1.0], [-2.0, 3.5]],
         }
     );
@@ -874,7 +880,7 @@ fn default_prior_equals_pessimistic_initial_weights() {
     for traces in [
         TraceKind::Accumulating,
         TraceKind::Replacing,
-        TraceKind::Dutch,
+        TraceKind::TrueOnline,
     ] {
         let config = cfg(traces);
         let mut prior =

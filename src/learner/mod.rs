@@ -16,17 +16,18 @@
 //! δ  = r + γ θ·x′ − θ·x                           (θ before the update)
 //! accumulating:  e ← γλ e + x
 //! replacing:     e ← max(γλ e, x)                  (element-wise; binary tiles: e_i = 1)
-//! dutch:         e ← γλ e + (1 − α γλ e·x) x       (e·x with the previous e)
+//! true online:   e ← γλ e + (1 − α γλ e·x) x       (dutch traces; e·x with the previous e)
 //! adaptive α:    α ← min(α, 1 / |e·(γ x′ − x)|)    (Dabney & Barto 2012; skipped if 0)
 //! acc./repl.:    θ ← θ + α δ e
-//! dutch:         θ ← θ + α (δ + Q − Q_old) e − α (Q − Q_old) x ;  Q_old ← θ_old·x′
+//! true online:   θ ← θ + α (δ + Q − Q_old) e − α (Q − Q_old) x ;  Q_old ← θ_old·x′
 //! ```
 //!
 //! where Q = θ·x and Q_old starts each episode at 0 (true online SARSA(λ), van Seijen,
 //! Mahmood, Pilarski, Machado & Sutton 2016, "True online temporal-difference learning",
 //! JMLR 17). The adaptive rule is applied with the trace e after this step's increment,
-//! so α never increases and |α e·(γx′ − x)| ≤ 1 ([`UpdateReport::step_bound`]). For dutch
-//! traces the increment uses α from before this step's bound. `next = None` (terminal)
+//! so α never increases and |α e·(γx′ − x)| ≤ 1 ([`UpdateReport::step_bound`]). For true
+//! online traces the increment uses α from before this step's bound. Sparse trace
+//! entries below [`SarsaConfig::trace_prune`] are dropped after the decay (0: none). `next = None` (terminal)
 //! makes the target r and clears the traces; a time-limit truncation passes `Some` and
 //! the caller then calls [`Sarsa::start_episode`].
 //!
@@ -34,7 +35,15 @@
 //!
 //! ε-greedy with ε = [`Epsilon::at`]`(t)`, t the learner's 1-based decision count, which
 //! `choose` increments; the random action is uniform over all actions, the greedy one
-//! breaks ties by the lowest index.
+//! breaks ties by the lowest index. At ε = 0 no random number is drawn.
+//!
+//! # Files
+//!
+//! `config.rs` the hyper-parameters ([`SarsaConfig`], [`TraceKind`], [`Epsilon`]);
+//! `features.rs` the feature-map description and buffer ([`FeatureLayout`],
+//! [`FeatureMap`], [`Phi`]), `tiles.rs` and `rbf.rs` the two maps; `sarsa.rs` the
+//! learner and the weight update; `traces.rs` the eligibility traces and their part of
+//! the update.
 //!
 //! # Sharing
 //!
@@ -42,15 +51,21 @@
 //! own [`Traces`]. Nothing inside depends on threads: applying updates in a fixed order
 //! is the caller's job.
 
+mod config;
 mod features;
+mod rbf;
 mod sarsa;
+mod tiles;
+mod traces;
 
 use serde::{Deserialize, Serialize};
 
-pub use features::{hash_tile, splitmix64, FeatureLayout, FeatureMap, Phi, Rbf, TileCoding};
-pub use sarsa::{
-    Sarsa, SarsaConfig, SarsaMeta, Traces, UpdateReport, DEFAULT_TRACE_CAPACITY, TRACE_PRUNE,
-};
+pub use config::{Epsilon, SarsaConfig, TraceKind, DEFAULT_TRACE_PRUNE};
+pub use features::{Divisions, FeatureLayout, FeatureMap, Phi};
+pub use rbf::{rbf_count, Rbf};
+pub use sarsa::{Sarsa, SarsaMeta, UpdateReport, DEFAULT_TRACE_CAPACITY};
+pub use tiles::{hash_tile, splitmix64, tile_count, TileCoding};
+pub use traces::Traces;
 
 /// Errors building a feature map or a learner.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -77,8 +92,8 @@ pub enum LearnerError {
     /// hash_size = Some(0).
     #[error("hash size must be at least 1")]
     ZeroHashSize,
-    /// An RBF layout with tilings ≠ 1 or a hash size.
-    #[error("RBF features take neither tilings nor hashing")]
+    /// An RBF layout with tilings ≠ 1, a hash size, an origin or per-dimension n.
+    #[error("RBF features take one n and no tilings, hashing or origin")]
     RbfOptions,
     /// Feature or weight count overflows.
     #[error("feature grid too large: {0}")]
@@ -86,9 +101,17 @@ pub enum LearnerError {
     /// n_actions = 0.
     #[error("a learner needs at least one action")]
     NoActions,
-    /// Hyper-parameter out of range.
-    #[error("invalid learner config: {0}")]
-    BadConfig(String),
+    /// A hyper-parameter out of range.
+    #[error("invalid learner setting `{field}`: {reason}")]
+    BadParameter {
+        /// The [`SarsaConfig`] field (or `alpha` for a step size set later).
+        field: &'static str,
+        /// What is wrong with its value.
+        reason: String,
+    },
+    /// A feature-map option that does not fit the map (e.g. one origin per dimension).
+    #[error("invalid feature layout: {0}")]
+    BadLayout(String),
     /// Saved weights of the wrong length.
     #[error("expected {expected} weights, got {got}")]
     WeightLength {
@@ -106,59 +129,4 @@ pub enum FeatureKind {
     Tiles,
     /// Gaussian RBFs on the same grid, σ = grid spacing.
     Rbf,
-}
-
-/// Eligibility trace kind.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-pub enum TraceKind {
-    /// e ← γλe + φ.
-    Accumulating,
-    /// e ← max(γλe, φ) (binary features).
-    Replacing,
-    /// True online SARSA(λ) with dutch traces (van Seijen et al., 2016).
-    Dutch,
-}
-
-/// Exploration schedule for ε-greedy action selection.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub enum Epsilon {
-    /// ε = 1/t, t the learner's 1-based decision count (the thesis).
-    InverseT,
-    /// A constant ε.
-    Constant(f32),
-    /// ε falls linearly from `start` to `end` over `decisions` decisions, then stays.
-    Linear {
-        /// ε at the first decision.
-        start: f32,
-        /// ε from decision `decisions` on.
-        end: f32,
-        /// Length of the ramp, decisions.
-        decisions: u64,
-    },
-}
-
-impl Epsilon {
-    /// ε at decision t (1-based; t = 0 is treated as 1).
-    ///
-    /// `InverseT`: 1/t. `Constant(c)`: c. `Linear`: `start` at t = 1, `end` from
-    /// t = `decisions` on, linear between (`end` throughout if `decisions` ≤ 1).
-    pub fn at(&self, t: u64) -> f32 {
-        let t = t.max(1);
-        match *self {
-            Epsilon::InverseT => (1.0 / t as f64) as f32,
-            Epsilon::Constant(e) => e,
-            Epsilon::Linear {
-                start,
-                end,
-                decisions,
-            } => {
-                if decisions <= 1 || t >= decisions {
-                    end
-                } else {
-                    let frac = (t - 1) as f64 / (decisions - 1) as f64;
-                    (start as f64 + (end as f64 - start as f64) * frac) as f32
-                }
-            }
-        }
-    }
 }

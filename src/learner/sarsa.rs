@@ -1,4 +1,5 @@
-//! The linear SARSA(λ) learner, its configuration and its per-episode eligibility traces.
+//! The linear SARSA(λ) learner: weights, Q-values, action choice and the weight half of
+//! an update (the trace half is in [`super::traces`]).
 //!
 //! See the [module documentation](super) for the update equations.
 
@@ -7,123 +8,13 @@ use std::fmt;
 use rand::{Rng, RngExt};
 use serde::{Deserialize, Serialize};
 
+use super::config::check_alpha;
 use super::features::{FeatureLayout, FeatureMap, Phi, PhiRepr};
-use super::{Epsilon, LearnerError, TraceKind};
+use super::traces::{decay_increment_dense, SparseTraces, TraceRepr, Traces};
+use super::{LearnerError, SarsaConfig, TraceKind};
 
 /// Default capacity of sparse (tile-coding) traces, entries.
 pub const DEFAULT_TRACE_CAPACITY: usize = 4096;
-
-/// Sparse trace entries whose magnitude falls below this after decay are dropped.
-pub const TRACE_PRUNE: f32 = 1e-4;
-
-/// Learner hyper-parameters.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct SarsaConfig {
-    /// Discount γ ∈ [0, 1].
-    pub gamma: f32,
-    /// Trace decay λ ∈ [0, 1].
-    pub lambda: f32,
-    /// Initial (or fixed) step size α > 0.
-    pub alpha: f32,
-    /// Bound α by the Dabney–Barto (2012) rule at every update.
-    pub adaptive_step: bool,
-    /// Eligibility trace kind.
-    pub traces: TraceKind,
-    /// Exploration schedule.
-    pub epsilon: Epsilon,
-    /// Prior for the default action 0: every other action's Q-value is offset by −prior
-    /// (a fixed bias outside the weights, so Q(s, a) = θ_a·φ(s) − prior·[a ≠ 0]). With
-    /// weights at 0 the learner then keeps action 0 until its learned value falls
-    /// `prior` below an alternative's. 0 (the default) is plain SARSA(λ).
-    #[serde(default)]
-    pub default_prior: f32,
-}
-
-impl Default for SarsaConfig {
-    /// The reference defaults: γ = 0.99, λ = 0.9, α = 1 with the adaptive bound,
-    /// accumulating traces, ε = 1/t.
-    fn default() -> Self {
-        Self {
-            gamma: 0.99,
-            lambda: 0.9,
-            alpha: 1.0,
-            adaptive_step: true,
-            traces: TraceKind::Accumulating,
-            epsilon: Epsilon::InverseT,
-            default_prior: 0.0,
-        }
-    }
-}
-
-impl SarsaConfig {
-    /// A configuration from all its fields.
-    pub fn new(
-        gamma: f32,
-        lambda: f32,
-        alpha: f32,
-        adaptive_step: bool,
-        traces: TraceKind,
-        epsilon: Epsilon,
-    ) -> Self {
-        Self {
-            gamma,
-            lambda,
-            alpha,
-            adaptive_step,
-            traces,
-            epsilon,
-            default_prior: 0.0,
-        }
-    }
-
-    /// The same configuration with [`Self::default_prior`] set.
-    pub fn with_default_prior(mut self, prior: f32) -> Self {
-        self.default_prior = prior;
-        self
-    }
-
-    /// Checks γ, λ ∈ [0, 1], α finite and > 0, and ε values in [0, 1].
-    pub fn validate(&self) -> Result<(), LearnerError> {
-        let unit = |x: f32| (0.0..=1.0).contains(&x);
-        if !unit(self.gamma) {
-            return Err(LearnerError::BadConfig(format!(
-                "gamma {} ∉ [0, 1]",
-                self.gamma
-            )));
-        }
-        if !unit(self.lambda) {
-            return Err(LearnerError::BadConfig(format!(
-                "lambda {} ∉ [0, 1]",
-                self.lambda
-            )));
-        }
-        if !(self.alpha.is_finite() && self.alpha > 0.0) {
-            return Err(LearnerError::BadConfig(format!(
-                "alpha {} must be finite and > 0",
-                self.alpha
-            )));
-        }
-        if !(self.default_prior.is_finite() && self.default_prior >= 0.0) {
-            return Err(LearnerError::BadConfig(format!(
-                "default_prior {} must be finite and ≥ 0",
-                self.default_prior
-            )));
-        }
-        let ok = match self.epsilon {
-            Epsilon::InverseT => true,
-            Epsilon::Constant(e) => unit(e),
-            Epsilon::Linear { start, end, .. } => unit(start) && unit(end),
-        };
-        if !ok {
-            return Err(LearnerError::BadConfig(format!(
-                "epsilon {:?} outside [0, 1]",
-                self.epsilon
-            )));
-        }
-        Ok(())
-    }
-}
 
 /// Everything about a learner except its weights: serialisable, for policy files.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -187,12 +78,12 @@ impl fmt::Debug for Sarsa {
     }
 }
 
-const NONE: usize = usize::MAX;
-
 impl Sarsa {
     /// A fresh learner: weights 0, α = `config.alpha`, no decisions. Allocates
     /// `num_features × n_actions` zeroed weights (lazily committed by the OS). Errors on
-    /// an invalid config, `n_actions == 0` or a weight count overflowing `usize`.
+    /// an invalid config, `n_actions == 0` or a weight table larger than an allocation
+    /// can be (`isize::MAX` bytes); bounding it by the memory at hand is the caller's
+    /// job ([`super::FeatureLayout::num_features`] counts without allocating).
     pub fn new(
         config: SarsaConfig,
         features: FeatureMap,
@@ -220,12 +111,7 @@ impl Sarsa {
                 got: weights.len(),
             });
         }
-        if !(meta.alpha.is_finite() && meta.alpha > 0.0) {
-            return Err(LearnerError::BadConfig(format!(
-                "alpha {} must be finite and > 0",
-                meta.alpha
-            )));
-        }
+        check_alpha(meta.alpha)?;
         Ok(Self {
             config: meta.config,
             features,
@@ -245,15 +131,7 @@ impl Sarsa {
         if n_actions == 0 {
             return Err(LearnerError::NoActions);
         }
-        features
-            .num_features()
-            .checked_mul(n_actions)
-            .ok_or_else(|| {
-                LearnerError::TooLarge(format!(
-                    "{} features × {n_actions} actions",
-                    features.num_features()
-                ))
-            })
+        weight_count(features.num_features(), n_actions)
     }
 
     /// Metadata for saving (everything but the weights).
@@ -299,9 +177,12 @@ impl Sarsa {
     pub fn alpha(&self) -> f32 {
         self.alpha
     }
-    /// Overrides the current step size (e.g. when loading).
-    pub fn set_alpha(&mut self, alpha: f32) {
+    /// Overrides the current step size (e.g. when loading). Refuses α that is not finite
+    /// and > 0, leaving the step size as it was.
+    pub fn set_alpha(&mut self, alpha: f32) -> Result<(), LearnerError> {
+        check_alpha(alpha)?;
         self.alpha = alpha;
+        Ok(())
     }
     /// Decisions taken so far by [`Self::choose`].
     pub fn decisions(&self) -> u64 {
@@ -395,10 +276,14 @@ impl Sarsa {
 
     /// ε-greedy choice. Increments the decision count t (1-based) and uses ε(t): draws
     /// u ~ U[0, 1) and, if u < ε, an action uniform over all actions; otherwise
-    /// [`Self::greedy`]. So with ε = 1/t the first decision is random.
+    /// [`Self::greedy`]. So with ε = 1/t the first decision is random. At ε = 0 it is
+    /// [`Self::greedy`] and draws nothing from `rng`.
     pub fn choose<R: Rng + ?Sized>(&mut self, phi: &Phi, rng: &mut R) -> usize {
         self.decisions += 1;
         let eps = self.config.epsilon.at(self.decisions);
+        if eps <= 0.0 {
+            return self.greedy(phi);
+        }
         let u: f32 = rng.random();
         if u < eps {
             rng.random_range(0..self.n_actions)
@@ -415,28 +300,12 @@ impl Sarsa {
     /// Fresh traces; `capacity` bounds sparse (tile) traces and is raised to at least the
     /// number of tilings. Dense (RBF) traces hold every weight and ignore it.
     pub fn new_traces_with_capacity(&self, capacity: usize) -> Traces {
-        let repr = match &self.features {
+        match &self.features {
             FeatureMap::Tiles(t) => {
                 let active = t.tilings();
-                let cap = capacity.max(active);
-                TraceRepr::Sparse(SparseTraces {
-                    idx: Vec::with_capacity(cap),
-                    val: Vec::with_capacity(cap),
-                    cap,
-                    x: Vec::with_capacity(active),
-                    xn: Vec::with_capacity(active),
-                    slot: Vec::with_capacity(active),
-                })
+                Traces::sparse(capacity.max(active), active, self.weights.len())
             }
-            FeatureMap::Rbf(_) => TraceRepr::Dense {
-                e: vec![0.0; self.weights.len()],
-                dirty: false,
-            },
-        };
-        Traces {
-            repr,
-            q_old: 0.0,
-            weights_len: self.weights.len(),
+            FeatureMap::Rbf(_) => Traces::dense(self.weights.len()),
         }
     }
 
@@ -486,11 +355,36 @@ impl Sarsa {
         report
     }
 
+    /// (γ, γλ) of this learner.
+    fn discounts(&self) -> (f32, f32) {
+        let gamma = self.config.gamma;
+        (gamma, gamma * self.config.lambda)
+    }
+
+    /// The biases of a and a′ (0 for a terminal s′).
+    fn biases<T>(&self, a: usize, next: Option<(T, usize)>) -> (f32, f32) {
+        (self.bias(a), next.map_or(0.0, |(_, an)| self.bias(an)))
+    }
+
+    /// The step size after the adaptive bound for e·(γx′ − x) = `dot`.
     fn bound_alpha(&mut self, dot: f32) -> f32 {
         if self.config.adaptive_step && dot != 0.0 {
             self.alpha = self.alpha.min(1.0 / dot.abs());
         }
         self.alpha
+    }
+
+    /// 1 − αγλ e_{t−1}·x, the dutch trace increment (used by true online traces only).
+    fn dutch_increment(&self, gl: f32, ex_old: f32) -> f32 {
+        1.0 - self.alpha * gl * ex_old
+    }
+
+    /// The multiplier of e in θ ← θ + step·e, with α after the bound.
+    fn trace_step(&self, alpha: f32, delta: f32, q: f32, q_old: f32) -> f32 {
+        match self.config.traces {
+            TraceKind::TrueOnline => alpha * (delta + q - q_old),
+            _ => alpha * delta,
+        }
     }
 
     fn update_sparse(
@@ -502,98 +396,26 @@ impl Sarsa {
         reward: f32,
         next: Option<(&[usize], usize)>,
     ) -> UpdateReport {
-        let na = self.n_actions;
-        let gamma = self.config.gamma;
-        let gl = gamma * self.config.lambda;
-        let kind = self.config.traces;
-
-        // x = φ(s, a) and x′ = φ(s′, a′) as sorted weight indices.
-        st.x.clear();
-        st.x.extend(active.iter().map(|&f| f * na + a));
-        st.xn.clear();
-        if let Some((next_active, an)) = next {
-            st.xn.extend(next_active.iter().map(|&f| f * na + an));
-        }
-        let (b, b_next) = (self.bias(a), next.map_or(0.0, |(_, an)| self.bias(an)));
+        let (gamma, gl) = self.discounts();
+        st.set_pair(active, a, next, self.n_actions);
+        let (b, b_next) = self.biases(a, next);
         let w = &self.weights;
         let q: f32 = b + st.x.iter().map(|&i| w[i]).sum::<f32>();
         let q_next: f32 = b_next + st.xn.iter().map(|&i| w[i]).sum::<f32>();
         let delta = reward + gamma * q_next - q;
 
-        // Pass 1: decay by γλ, prune, locate x's entries; collect e_{t−1}·x and the part
-        // of e_t·x′ outside x.
-        // One-word filters (bit id mod 64) skip most membership searches.
-        let bit = |id: usize| 1u64 << (id & 63);
-        let mask_x = st.x.iter().fold(0, |m, &i| m | bit(i));
-        let mask_xn = st.xn.iter().fold(0, |m, &i| m | bit(i));
-        st.slot.clear();
-        st.slot.resize(st.x.len(), NONE);
-        let mut ex_old = 0.0f32;
-        let mut exn_rest = 0.0f32;
-        let mut keep = 0;
-        for r in 0..st.idx.len() {
-            let id = st.idx[r];
-            let old = st.val[r];
-            let v = old * gl;
-            let in_x = if mask_x & bit(id) != 0 {
-                st.x.binary_search(&id).ok()
-            } else {
-                None
-            };
-            if let Some(j) = in_x {
-                ex_old += old;
-                st.slot[j] = keep;
-            } else if v.abs() < TRACE_PRUNE {
-                continue;
-            } else if mask_xn & bit(id) != 0 && st.xn.binary_search(&id).is_ok() {
-                exn_rest += v;
-            }
-            st.idx[keep] = id;
-            st.val[keep] = v;
-            keep += 1;
-        }
-        st.idx.truncate(keep);
-        st.val.truncate(keep);
-
-        // Increment along x.
-        let dutch_inc = 1.0 - self.alpha * gl * ex_old;
-        for j in 0..st.x.len() {
-            let s = if st.slot[j] == NONE {
-                st.insert(j, &mut exn_rest)
-            } else {
-                st.slot[j]
-            };
-            st.slot[j] = s;
-            let cur = st.val[s];
-            st.val[s] = match kind {
-                TraceKind::Accumulating => cur + 1.0,
-                TraceKind::Replacing => cur.max(1.0),
-                TraceKind::Dutch => cur + dutch_inc,
-            };
-        }
-
-        // e_t·(γx′ − x) and the adaptive bound.
-        let (mut ex, mut exn_in_x) = (0.0f32, 0.0f32);
-        for (&i, &s) in st.x.iter().zip(&st.slot) {
-            let v = st.val[s];
-            ex += v;
-            if st.xn.binary_search(&i).is_ok() {
-                exn_in_x += v;
-            }
-        }
-        let dot = gamma * (exn_rest + exn_in_x) - ex;
+        let sums = st.decay(gl, self.config.trace_prune);
+        let dutch_inc = self.dutch_increment(gl, sums.ex_old);
+        let dot = st.increment(self.config.traces, dutch_inc, gamma, sums);
         let alpha = self.bound_alpha(dot);
 
-        // Pass 2: θ ← θ + step·e (+ the dutch correction along x).
+        // θ ← θ + step·e (+ the true-online correction along x).
+        let step = self.trace_step(alpha, delta, q, *q_old);
         let w = &mut self.weights;
-        let step = match kind {
-            TraceKind::Dutch => alpha * (delta + q - *q_old),
-            _ => alpha * delta,
-        };
-        for (&i, &v) in st.idx.iter().zip(&st.val) {
+        for (i, v) in st.entries() {
             w[i] += step * v;
         }
-        if kind == TraceKind::Dutch {
+        if self.config.traces == TraceKind::TrueOnline {
             let c = alpha * (q - *q_old);
             for &i in &st.x {
                 w[i] -= c;
@@ -619,54 +441,34 @@ impl Sarsa {
         next: Option<(&[f32], usize)>,
     ) -> UpdateReport {
         let na = self.n_actions;
-        let gamma = self.config.gamma;
-        let gl = gamma * self.config.lambda;
+        let (gamma, gl) = self.discounts();
         let kind = self.config.traces;
-        let (b, b_next) = (self.bias(a), next.map_or(0.0, |(_, an)| self.bias(an)));
-        let w = &self.weights;
+        let (b, b_next) = self.biases(a, next);
         let dot_block = |v: &[f32], b: usize, src: &[f32]| -> f32 {
             v.iter()
                 .enumerate()
                 .map(|(f, &p)| p * src[f * na + b])
                 .sum()
         };
+        let w = &self.weights;
         let q = b + dot_block(phi, a, w);
         let q_next = next.map_or(0.0, |(pn, an)| b_next + dot_block(pn, an, w));
         let delta = reward + gamma * q_next - q;
-        let dutch_inc = if kind == TraceKind::Dutch {
-            1.0 - self.alpha * gl * dot_block(phi, a, e)
+        let dutch_inc = if kind == TraceKind::TrueOnline {
+            self.dutch_increment(gl, dot_block(phi, a, e))
         } else {
             0.0
         };
 
-        // e ← γλe + increment along x, accumulating e·(γx′ − x).
-        let mut dot = 0.0f32;
-        for (f, block) in e.chunks_exact_mut(na).enumerate() {
-            for v in block.iter_mut() {
-                *v *= gl;
-            }
-            let p = phi[f];
-            block[a] = match kind {
-                TraceKind::Accumulating => block[a] + p,
-                TraceKind::Replacing => block[a].max(p),
-                TraceKind::Dutch => block[a] + dutch_inc * p,
-            };
-            dot -= p * block[a];
-            if let Some((pn, an)) = next {
-                dot += gamma * pn[f] * block[an];
-            }
-        }
+        let dot = decay_increment_dense(e, phi, a, next, na, kind, (gamma, gl), dutch_inc);
         let alpha = self.bound_alpha(dot);
 
+        let step = self.trace_step(alpha, delta, q, *q_old);
         let w = &mut self.weights;
-        let step = match kind {
-            TraceKind::Dutch => alpha * (delta + q - *q_old),
-            _ => alpha * delta,
-        };
         for (wi, &ei) in w.iter_mut().zip(e.iter()) {
             *wi += step * ei;
         }
-        if kind == TraceKind::Dutch {
+        if kind == TraceKind::TrueOnline {
             let c = alpha * (q - *q_old);
             for (f, &p) in phi.iter().enumerate() {
                 w[f * na + a] -= c * p;
@@ -683,126 +485,16 @@ impl Sarsa {
     }
 }
 
-/// Eligibility traces of one environment's current episode (plus Q_old for dutch
-/// traces), separate from the shared weights. Create with [`Sarsa::new_traces`]; all
-/// storage is allocated then.
-///
-/// * Tiles: a bounded list of (weight index, value) entries. Each update decays every
-///   entry by γλ and drops those with |value| < [`TRACE_PRUNE`]; when a new entry is
-///   needed and the list is full, the entry of smallest |value| (not among this step's
-///   active features) is overwritten. Cost per update is linear in the list length.
-/// * RBFs: a dense vector over all weights, same layout as the weights.
-#[derive(Debug, Clone)]
-pub struct Traces {
-    repr: TraceRepr,
-    q_old: f32,
-    weights_len: usize,
-}
-
-#[derive(Debug, Clone)]
-enum TraceRepr {
-    Sparse(SparseTraces),
-    Dense { e: Vec<f32>, dirty: bool },
-}
-
-#[derive(Debug, Clone)]
-struct SparseTraces {
-    idx: Vec<usize>,
-    val: Vec<f32>,
-    cap: usize,
-    /// Scratch: this step's x and x′ weight indices, and x's entry positions.
-    x: Vec<usize>,
-    xn: Vec<usize>,
-    slot: Vec<usize>,
-}
-
-impl SparseTraces {
-    /// Adds an entry of value 0 for `x[j]`, evicting if full; returns its position.
-    fn insert(&mut self, j: usize, exn_rest: &mut f32) -> usize {
-        let id = self.x[j];
-        if self.idx.len() < self.cap {
-            self.idx.push(id);
-            self.val.push(0.0);
-            return self.idx.len() - 1;
-        }
-        let mut victim = NONE;
-        let mut smallest = f32::INFINITY;
-        for (r, (&i, &v)) in self.idx.iter().zip(&self.val).enumerate() {
-            if v.abs() < smallest && self.x.binary_search(&i).is_err() {
-                smallest = v.abs();
-                victim = r;
-            }
-        }
-        debug_assert!(victim != NONE, "capacity below active feature count");
-        if self.xn.binary_search(&self.idx[victim]).is_ok() {
-            *exn_rest -= self.val[victim];
-        }
-        self.idx[victim] = id;
-        self.val[victim] = 0.0;
-        victim
-    }
-}
-
-impl Traces {
-    /// Resets to the start of an episode: every trace 0, Q_old 0.
-    pub fn clear(&mut self) {
-        self.q_old = 0.0;
-        match &mut self.repr {
-            TraceRepr::Sparse(st) => {
-                st.idx.clear();
-                st.val.clear();
-            }
-            TraceRepr::Dense { e, dirty } => {
-                if *dirty {
-                    e.fill(0.0);
-                    *dirty = false;
-                }
-            }
-        }
-    }
-
-    /// Whether these are sparse (tile) traces.
-    pub fn is_sparse(&self) -> bool {
-        matches!(self.repr, TraceRepr::Sparse(_))
-    }
-
-    /// Stored entries: the list length for sparse traces, the non-zero count for dense.
-    pub fn len(&self) -> usize {
-        match &self.repr {
-            TraceRepr::Sparse(st) => st.idx.len(),
-            TraceRepr::Dense { e, .. } => e.iter().filter(|&&v| v != 0.0).count(),
-        }
-    }
-
-    /// Whether every trace is 0.
-    pub fn is_empty(&self) -> bool {
-        self.len() == 0
-    }
-
-    /// Maximum entries of sparse traces (`None` for dense).
-    pub fn capacity(&self) -> Option<usize> {
-        match &self.repr {
-            TraceRepr::Sparse(st) => Some(st.cap),
-            TraceRepr::Dense { .. } => None,
-        }
-    }
-
-    /// The trace of weight `index` (as in [`Sarsa::weight_index`]).
-    pub fn get(&self, index: usize) -> f32 {
-        match &self.repr {
-            TraceRepr::Sparse(st) => st
-                .idx
-                .iter()
-                .position(|&i| i == index)
-                .map_or(0.0, |r| st.val[r]),
-            TraceRepr::Dense { e, .. } => e[index],
-        }
-    }
-
-    /// Q_old of true online SARSA(λ) (0 for the other kinds).
-    pub fn q_old(&self) -> f32 {
-        self.q_old
-    }
+/// `num_features × n_actions`, refused when the product or its size in bytes overflows.
+pub(crate) fn weight_count(num_features: usize, n_actions: usize) -> Result<usize, LearnerError> {
+    num_features
+        .checked_mul(n_actions)
+        .filter(|&len| len <= isize::MAX as usize / std::mem::size_of::<f32>())
+        .ok_or_else(|| {
+            LearnerError::TooLarge(format!(
+                "{num_features} features × {n_actions} actions do not fit in memory"
+            ))
+        })
 }
 
 #[cfg(test)]

@@ -9,6 +9,7 @@
 //! [`Scenario::load`] parses and validates; nothing runs on a scenario that did not pass
 //! [`Scenario::validate`].
 
+mod learner;
 mod validate;
 
 use std::f32::consts::PI;
@@ -16,7 +17,8 @@ use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 
-pub use crate::learner::{Epsilon, FeatureKind, TraceKind};
+pub use crate::learner::{Epsilon, FeatureKind, SarsaConfig, TraceKind};
+pub use learner::LearnerSpec;
 pub use validate::ScenarioError;
 
 /// A whole grasping problem, as read from a `.ron` file.
@@ -390,62 +392,6 @@ impl TrainingCase {
             "multiple" => Some(TrainingCase::Multiple),
             "region" => Some(TrainingCase::Region),
             _ => None,
-        }
-    }
-}
-
-/// Learner parameters.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct LearnerSpec {
-    /// Feature kind. Default `Tiles`.
-    pub features: FeatureKind,
-    /// Grid divisions per state dimension, n. Default 4.
-    pub tiles: usize,
-    /// Number of offset tilings (1 = the thesis's single grid). Default 4.
-    pub tilings: usize,
-    /// Hash the tile indices into a table of this many weights per action. Default none.
-    pub hash_size: Option<usize>,
-    /// Discount γ. Default 0.99.
-    pub gamma: f32,
-    /// Trace decay λ. Default 0.9.
-    pub lambda: f32,
-    /// Initial step size α (bounded by the Dabney–Barto rule). Default 1.0.
-    pub alpha: f32,
-    /// Apply the Dabney–Barto (2012) adaptive step-size bound. Default true.
-    pub adaptive_step: bool,
-    /// Eligibility traces. Default `Accumulating`.
-    pub traces: TraceKind,
-    /// Exploration. Default `InverseT`.
-    pub epsilon: Epsilon,
-    /// Training passes over the start states. Default 50.
-    pub episodes: usize,
-    /// Default training case. Default `Region`.
-    pub case: TrainingCase,
-    /// Prior for the base action: every other action starts `default_prior` below it
-    /// (Q(s, a) = θ_a·φ(s) − default_prior for a ≠ 0), so the learner keeps the base
-    /// policy where it has not found better. Default 5 (0: plain SARSA(λ), the thesis).
-    pub default_prior: f32,
-}
-
-impl Default for LearnerSpec {
-    /// The `train` defaults measured across seeds (scenarios/README.md): 4 offset
-    /// tilings of n = 4, accumulating traces, 50 passes of the region case, prior 5.
-    fn default() -> Self {
-        Self {
-            features: FeatureKind::Tiles,
-            tiles: 4,
-            tilings: 4,
-            hash_size: None,
-            gamma: 0.99,
-            lambda: 0.9,
-            alpha: 1.0,
-            adaptive_step: true,
-            traces: TraceKind::Accumulating,
-            epsilon: Epsilon::InverseT,
-            episodes: 50,
-            case: TrainingCase::Region,
-            default_prior: 5.0,
         }
     }
 }

@@ -384,6 +384,7 @@ fn check_learner(l: &LearnerSpec) -> Check {
     in_unit_interval("learner.lambda", l.lambda)?;
     positive("learner.alpha", l.alpha)?;
     non_negative("learner.default_prior", l.default_prior)?;
+    non_negative("learner.trace_prune", l.trace_prune)?;
     check_epsilon(&l.epsilon)?;
     at_least("learner.episodes", l.episodes as u64, 1)
 }
