@@ -7,8 +7,9 @@ use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use wholearm::learner::{
     hash_tile, Divisions, Epsilon, FeatureKind, FeatureLayout, FeatureMap, LearnerError, Phi,
-    Sarsa, SarsaConfig, SarsaMeta, TraceKind, DEFAULT_TRACE_PRUNE,
+    Sarsa, SarsaConfig, SarsaMeta, TileCoding, TraceKind, Traces, DEFAULT_TRACE_PRUNE,
 };
+use wholearm::scenario::LearnerSpec;
 
 // ---------------------------------------------------------------------------------------
 // A per-thread allocation counter, to check that the hot paths do not allocate.
@@ -942,4 +943,708 @@ fn default_prior_equals_pessimistic_initial_weights() {
     assert_eq!(l.q(&phi, 3), -kappa);
     // A negative prior is refused.
     assert!(Sarsa::new(SarsaConfig::default().with_default_prior(-1.0), map, 4).is_err());
+}
+
+// ---------------------------------------------------------------------------------------
+// Learner API for a problem of one's own: grids, pruning, names, exploration, sizes.
+
+#[test]
+fn per_dimension_n_and_an_origin_shape_the_grid() {
+    // n = 2 over [0, 1] and n = 4 over [−1, 1]: 8 tiles, dimension 0 least significant.
+    let layout = FeatureLayout {
+        kind: FeatureKind::Tiles,
+        n: Divisions::PerDim(vec![2, 4]),
+        tilings: 1,
+        hash_size: None,
+        origin: None,
+        bounds: vec![[0.0, 1.0], [-1.0, 1.0]],
+    };
+    assert_eq!(layout.num_features(), Ok(8));
+    let map = FeatureMap::from_layout(&layout).unwrap();
+    assert_eq!(map.num_features(), 8);
+    assert_eq!(active(&map, &[below(0.5), -1.0]), [0]);
+    assert_eq!(active(&map, &[0.5, -1.0]), [1]);
+    assert_eq!(active(&map, &[0.5, -1e-7]), [1 + 2]);
+    assert_eq!(active(&map, &[0.5, 0.0]), [1 + 2 * 2]);
+    assert_eq!(active(&map, &[1.0, 1.0]), [1 + 2 * 3]);
+    // The layout survives a round trip through text, the per-dimension list included.
+    let text = ron::to_string(&layout).unwrap();
+    assert!(text.contains("n:[2,4]"), "{text}");
+    assert_eq!(ron::from_str::<FeatureLayout>(&text).unwrap(), layout);
+    assert_eq!(map.layout(), layout);
+
+    // Mountain-Car position: 8 tiles over [−1.2, 0.5] with a boundary at 0 (tiles3's
+    // anchoring) rather than at −1.2. Width 1.7/8 = 0.2125; −1.2 lies in the tile
+    // [−6·w, −5·w), so x = 0 starts the 7th tile and there are 9 in all.
+    let anchored = |origin: Option<Vec<f32>>| {
+        FeatureMap::from_layout(&FeatureLayout {
+            kind: FeatureKind::Tiles,
+            n: Divisions::Uniform(8),
+            tilings: 1,
+            hash_size: None,
+            origin,
+            bounds: vec![[-1.2, 0.5]],
+        })
+        .unwrap()
+    };
+    let at_zero = anchored(Some(vec![0.0]));
+    let at_lo = anchored(None);
+    assert_eq!(at_zero.num_features(), 9);
+    assert_eq!(at_lo.num_features(), 8);
+    assert_eq!(active(&at_zero, &[0.0]), [6]);
+    assert_eq!(active(&at_zero, &[below(0.0)]), [5]);
+    assert_eq!(active(&at_zero, &[-1.2]), [0]);
+    assert_eq!(active(&at_zero, &[0.5]), [8]);
+    assert_eq!(
+        active(&at_lo, &[0.0]),
+        [5],
+        "anchored at −1.2: 1.2/0.2125 = 5.6"
+    );
+    // An origin at the lower bound is the default grid.
+    let explicit = anchored(Some(vec![-1.2]));
+    let mut rng = ChaCha8Rng::seed_from_u64(4);
+    for _ in 0..1000 {
+        let x = rng.random_range(-1.3f32..0.6);
+        assert_eq!(active(&explicit, &[x]), active(&at_lo, &[x]), "x = {x}");
+    }
+    // Lists of the wrong length, and a non-finite origin, are refused.
+    for (n, origin) in [
+        (Divisions::PerDim(vec![2]), None),
+        (Divisions::PerDim(vec![2, 0]), None),
+        (Divisions::Uniform(2), Some(vec![0.0])),
+        (Divisions::Uniform(2), Some(vec![0.0, f32::NAN])),
+    ] {
+        let bad = FeatureLayout {
+            n,
+            origin,
+            ..layout.clone()
+        };
+        assert!(FeatureMap::from_layout(&bad).is_err(), "{bad:?}");
+        assert!(bad.num_features().is_err(), "{bad:?}");
+    }
+    // RBFs take one n and no origin.
+    let rbf = FeatureMap::rbf(vec![[0.0, 1.0]; 2], 3).unwrap().layout();
+    for bad in [
+        FeatureLayout {
+            n: Divisions::PerDim(vec![3, 3]),
+            ..rbf.clone()
+        },
+        FeatureLayout {
+            origin: Some(vec![0.0, 0.0]),
+            ..rbf.clone()
+        },
+    ] {
+        assert_eq!(FeatureMap::from_layout(&bad), Err(LearnerError::RbfOptions));
+    }
+}
+
+/// Sutton's tile coder (tiles3: `tiles(iht, T, floats)`): tiling k's coordinate in
+/// dimension i is ⌊(⌊T·f_i⌋ + k·(2i+1)) / T⌋ for f in tile units from 0.
+fn tiles3_coords(floats: &[f64], tilings: usize, k: usize) -> Vec<i64> {
+    let t = tilings as i64;
+    let mut b = k as i64;
+    floats
+        .iter()
+        .map(|&f| {
+            let q = (f * t as f64).floor() as i64;
+            let c = (q + b).div_euclid(t);
+            b += 2 * k as i64;
+            c
+        })
+        .collect()
+}
+
+#[test]
+fn an_origin_at_zero_gives_suttons_tiles() {
+    // Same partition as tiles3 over the Mountain-Car box: for every tiling and
+    // dimension our coordinate minus tiles3's is one constant.
+    let bounds = vec![[-1.2f32, 0.5], [-0.07, 0.07]];
+    let map = TileCoding::with_grid(
+        bounds.clone(),
+        Divisions::Uniform(8),
+        Some(vec![0.0, 0.0]),
+        8,
+        None,
+    )
+    .unwrap();
+    assert_eq!((map.divisions(0), map.divisions(1)), (10, 9));
+    let scale: Vec<f64> = bounds
+        .iter()
+        .map(|&[lo, hi]| 8.0 / (hi as f64 - lo as f64))
+        .collect();
+    let mut shift = vec![None; 16];
+    let mut rng = ChaCha8Rng::seed_from_u64(8);
+    let mut c = [0; 2];
+    for _ in 0..20_000 {
+        let s = [
+            rng.random_range(-1.2f32..0.5),
+            rng.random_range(-0.07f32..0.07),
+        ];
+        let floats = [s[0] as f64 * scale[0], s[1] as f64 * scale[1]];
+        for k in 0..8 {
+            map.coords(&s, k, &mut c);
+            let theirs = tiles3_coords(&floats, 8, k);
+            for i in 0..2 {
+                let d = c[i] as i64 - theirs[i];
+                assert_eq!(
+                    *shift[k * 2 + i].get_or_insert(d),
+                    d,
+                    "tiling {k} dim {i} at {s:?}"
+                );
+            }
+        }
+    }
+}
+
+#[test]
+fn trace_pruning_is_a_setting() {
+    // γλ = 0.5: an entry left behind falls below 1e-4 after 14 decays. With the default
+    // it is dropped; with 0 it stays (and only exact zeros would go).
+    let run = |prune: f32| {
+        let config = SarsaConfig {
+            gamma: 1.0,
+            lambda: 0.5,
+            ..SarsaConfig::default()
+        }
+        .with_trace_prune(prune);
+        let map = tiles(vec![[0.0, 100.0]], 100, 1, None);
+        let mut l = Sarsa::new(config, map, 1).unwrap();
+        let mut tr = l.new_traces();
+        let (mut p, mut pn) = (l.new_phi(), l.new_phi());
+        for s in 0..20 {
+            l.features().encode(&[s as f32 + 0.5], &mut p);
+            l.features().encode(&[s as f32 + 1.5], &mut pn);
+            l.update(&mut tr, &p, 0, 0.0, Some((&pn, 0)));
+        }
+        (tr.len(), tr.get(l.weight_index(0, 0)))
+    };
+    let (len, first) = run(DEFAULT_TRACE_PRUNE);
+    assert_eq!((len, first), (14, 0.0), "entries below 1e-4 dropped");
+    let (len, first) = run(0.0);
+    assert_eq!(len, 20);
+    assert_eq!(first, 0.5f32.powi(19));
+    assert_eq!(SarsaConfig::default().trace_prune, 1e-4);
+    for bad in [-1e-6, f32::NAN, f32::INFINITY] {
+        let config = SarsaConfig::default().with_trace_prune(bad);
+        assert!(
+            matches!(
+                config.validate(),
+                Err(LearnerError::BadParameter {
+                    field: "trace_prune",
+                    ..
+                })
+            ),
+            "{bad}"
+        );
+    }
+}
+
+#[test]
+fn true_online_is_the_name_and_dutch_still_reads() {
+    assert_eq!(
+        ron::to_string(&TraceKind::TrueOnline).unwrap(),
+        "TrueOnline"
+    );
+    assert_eq!(
+        ron::from_str::<TraceKind>("Dutch").unwrap(),
+        TraceKind::TrueOnline
+    );
+    assert_eq!(
+        ron::from_str::<TraceKind>("TrueOnline").unwrap(),
+        TraceKind::TrueOnline
+    );
+    assert_eq!(
+        serde_json::from_str::<TraceKind>("\"Dutch\"").unwrap(),
+        TraceKind::TrueOnline
+    );
+    // A policy file's learner header from before the rename.
+    let old = r#"{"config":{"gamma":0.99,"lambda":0.9,"alpha":1.0,"adaptive_step":true,
+        "traces":"Dutch","epsilon":"InverseT","default_prior":5.0},
+        "features":{"kind":"Tiles","n":4,"tilings":4,"hash_size":null,
+        "bounds":[[0.0,1.0],[0.0,1.0]]},"n_actions":3,"alpha":0.25,"decisions":7}"#;
+    let meta: SarsaMeta = serde_json::from_str(old).unwrap();
+    assert_eq!(meta.config.traces, TraceKind::TrueOnline);
+    assert_eq!(meta.config.trace_prune, DEFAULT_TRACE_PRUNE);
+    let l = Sarsa::from_parts(meta.clone(), vec![0.0; 2 * 25 * 3 * 2]).unwrap();
+    // Written again, the header says TrueOnline and nothing else changes.
+    let again = serde_json::to_string(&l.meta()).unwrap();
+    let compact: String = old.split_whitespace().collect();
+    assert_eq!(again, compact.replace("Dutch", "TrueOnline"));
+    // A scenario's learner section.
+    let spec: LearnerSpec = ron::from_str("(traces: Dutch)").unwrap();
+    assert_eq!(spec.traces, TraceKind::TrueOnline);
+}
+
+#[test]
+fn choose_at_epsilon_zero_draws_nothing() {
+    let map = tiles(vec![[0.0, 1.0]], 2, 1, None);
+    let config = SarsaConfig {
+        epsilon: Epsilon::Linear {
+            start: 0.0,
+            end: 0.0,
+            decisions: 5,
+        },
+        ..SarsaConfig::default()
+    };
+    let mut l = Sarsa::new(config, map.clone(), 4).unwrap();
+    let mut phi = l.new_phi();
+    l.features().encode(&[0.3], &mut phi);
+    let mut rng = ChaCha8Rng::seed_from_u64(5);
+    let untouched = rng.clone();
+    for _ in 0..50 {
+        assert_eq!(l.choose(&phi, &mut rng), 0);
+    }
+    assert_eq!(l.decisions(), 50);
+    assert_eq!(rng, untouched, "no random number drawn at ε = 0");
+    // At ε > 0 it draws.
+    let mut l = Sarsa::new(SarsaConfig::default(), map, 4).unwrap();
+    l.choose(&phi, &mut rng);
+    assert_ne!(rng, untouched);
+}
+
+#[test]
+fn set_alpha_refuses_what_the_config_refuses() {
+    let mut l = Sarsa::new(
+        SarsaConfig::default(),
+        tiles(vec![[0.0, 1.0]], 2, 1, None),
+        2,
+    )
+    .unwrap();
+    for bad in [0.0, -0.5, f32::NAN, f32::INFINITY, f32::NEG_INFINITY] {
+        assert!(
+            matches!(
+                l.set_alpha(bad),
+                Err(LearnerError::BadParameter { field: "alpha", .. })
+            ),
+            "{bad}"
+        );
+        assert_eq!(l.alpha(), 1.0, "unchanged after {bad}");
+    }
+    assert_eq!(l.set_alpha(0.125), Ok(()));
+    assert_eq!(l.alpha(), 0.125);
+}
+
+#[test]
+fn huge_sizes_are_errors_not_aborts() {
+    let b9 = || vec![[0.0f32, 1.0]; 9];
+    // tilings × d overflows, or its table cannot be allocated: an error, at once.
+    for tilings in [1usize << 62, usize::MAX / 9 + 1, usize::MAX / 9] {
+        for hash in [None, Some(1 << 16)] {
+            assert!(
+                matches!(
+                    FeatureMap::tiles(b9(), 4, tilings, hash),
+                    Err(LearnerError::TooLarge(_))
+                ),
+                "tilings {tilings}, hash {hash:?}"
+            );
+        }
+    }
+    // Counting never allocates the table, so it answers for any size.
+    let layout = |tilings, hash_size| FeatureLayout {
+        kind: FeatureKind::Tiles,
+        n: Divisions::Uniform(4),
+        tilings,
+        hash_size,
+        origin: None,
+        bounds: b9(),
+    };
+    assert_eq!(layout(1 << 40, Some(1000)).num_features(), Ok(1000));
+    assert!(matches!(
+        layout(1 << 50, None).num_features(),
+        Err(LearnerError::TooLarge(_))
+    ));
+    assert_eq!(layout(4, None).num_features(), Ok(4 * 5usize.pow(9)));
+    assert_eq!(layout(1, None).num_features(), Ok(4usize.pow(9)));
+    // A weight table beyond isize::MAX bytes: an error before allocating.
+    let map = tiles(vec![[0.0, 1.0]], 2, 1, Some(1 << 62));
+    assert!(matches!(
+        Sarsa::new(SarsaConfig::default(), map, 1),
+        Err(LearnerError::TooLarge(_))
+    ));
+    let map = tiles(vec![[0.0, 1.0]], 2, 1, Some(usize::MAX));
+    assert!(matches!(
+        Sarsa::new(SarsaConfig::default(), map, 27),
+        Err(LearnerError::TooLarge(_))
+    ));
+    // RBFs: n^d beyond usize, or beyond an allocation.
+    assert!(matches!(
+        FeatureMap::rbf(vec![[0.0, 1.0]; 9], 1 << 8),
+        Err(LearnerError::TooLarge(_))
+    ));
+    assert!(matches!(
+        FeatureMap::rbf(vec![[0.0, 1.0]; 2], 1 << 31),
+        Err(LearnerError::TooLarge(_))
+    ));
+    let rbf = FeatureMap::rbf(vec![[0.0, 1.0]; 9], 100).unwrap();
+    assert_eq!(rbf.num_features(), 100usize.pow(9));
+    assert!(matches!(
+        Sarsa::new(SarsaConfig::default(), rbf, 27),
+        Err(LearnerError::TooLarge(_))
+    ));
+}
+
+#[test]
+fn layout_counts_match_the_built_maps() {
+    let mut rng = ChaCha8Rng::seed_from_u64(12);
+    for _ in 0..300 {
+        let d = rng.random_range(1..5);
+        let bounds: Vec<[f32; 2]> = (0..d)
+            .map(|_| {
+                let lo = rng.random_range(-3.0f32..1.0);
+                [lo, lo + rng.random_range(0.1f32..4.0)]
+            })
+            .collect();
+        let n = if rng.random_bool(0.5) {
+            Divisions::Uniform(rng.random_range(1..7))
+        } else {
+            Divisions::PerDim((0..d).map(|_| rng.random_range(1..7)).collect())
+        };
+        let origin = rng
+            .random_bool(0.5)
+            .then(|| (0..d).map(|_| rng.random_range(-5.0f32..5.0)).collect());
+        let layout = FeatureLayout {
+            kind: FeatureKind::Tiles,
+            n,
+            tilings: rng.random_range(1..12),
+            hash_size: rng.random_bool(0.2).then_some(97),
+            origin,
+            bounds,
+        };
+        let map = FeatureMap::from_layout(&layout).unwrap();
+        assert_eq!(layout.num_features(), Ok(map.num_features()), "{layout:?}");
+        // Every state of the box (and beyond it) lands on a feature in range, one per
+        // tiling, in its tiling's block.
+        let FeatureMap::Tiles(t) = &map else { panic!() };
+        let mut phi = map.new_phi();
+        let mut c = vec![0; d];
+        for _ in 0..50 {
+            let s: Vec<f32> = layout
+                .bounds
+                .iter()
+                .map(|&[lo, hi]| rng.random_range(lo - 0.5..hi + 0.5))
+                .collect();
+            map.encode(&s, &mut phi);
+            assert!(phi
+                .active()
+                .unwrap()
+                .iter()
+                .all(|&f| f < map.num_features()));
+            for k in 0..t.tilings() {
+                t.coords(&s, k, &mut c);
+                for (i, &ci) in c.iter().enumerate() {
+                    assert!(ci < t.divisions(i), "{layout:?} at {s:?}");
+                }
+            }
+        }
+    }
+    let rbf = FeatureMap::rbf(vec![[0.0, 1.0]; 3], 5).unwrap();
+    assert_eq!(rbf.layout().num_features(), Ok(125));
+}
+
+#[test]
+fn one_type_for_the_hyper_parameters() {
+    // The scenario's learner section holds a SarsaConfig and writes its fields flat.
+    let config = SarsaConfig {
+        gamma: 0.5,
+        lambda: 0.25,
+        alpha: 0.125,
+        adaptive_step: false,
+        traces: TraceKind::Replacing,
+        epsilon: Epsilon::Linear {
+            start: 0.5,
+            end: 0.0,
+            decisions: 10,
+        },
+        default_prior: 2.0,
+        trace_prune: 0.0,
+    };
+    let spec = LearnerSpec {
+        tiles: 3,
+        sarsa: config.clone(),
+        ..LearnerSpec::default()
+    };
+    let text = ron::to_string(&spec).unwrap();
+    assert!(
+        text.starts_with("(features:Tiles,tiles:3,tilings:4,hash_size:None,gamma:0.5,"),
+        "{text}"
+    );
+    assert!(text.contains("trace_prune:0.0"), "{text}");
+    assert_eq!(ron::from_str::<LearnerSpec>(&text).unwrap(), spec);
+    assert_eq!(spec.gamma, 0.5, "the spec reads as its SarsaConfig");
+    // Its field list is the derived one.
+    let derived = serde_json::to_value(&config).unwrap();
+    let keys: Vec<&str> = derived
+        .as_object()
+        .unwrap()
+        .keys()
+        .map(|k| k.as_str())
+        .collect();
+    let mut fields = SarsaConfig::FIELDS.to_vec();
+    fields.sort_unstable();
+    let mut keys = keys;
+    keys.sort_unstable();
+    assert_eq!(keys, fields);
+    // Defaults: SarsaConfig's, except the prior of 5; the default pruning is not written.
+    let d = LearnerSpec::default();
+    assert_eq!(d.sarsa, SarsaConfig::default().with_default_prior(5.0));
+    assert_eq!(ron::from_str::<LearnerSpec>("()").unwrap(), d);
+    assert!(!ron::to_string(&d).unwrap().contains("trace_prune"));
+    // Unknown and repeated fields are refused, naming them.
+    let err = ron::from_str::<LearnerSpec>("(gama: 0.5)")
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("gama"), "{err}");
+    let err = ron::from_str::<LearnerSpec>("(gamma: 0.5, gamma: 0.6)")
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("gamma"), "{err}");
+    // The layout it gives, and its size without building it.
+    let bounds = vec![[0.0, 1.0]; 3];
+    assert_eq!(spec.num_features(&bounds), Ok(4 * 4usize.pow(3)));
+    let rbf = LearnerSpec {
+        features: FeatureKind::Rbf,
+        ..spec
+    };
+    assert_eq!(rbf.num_features(&bounds), Ok(27));
+}
+
+// ---------------------------------------------------------------------------------------
+// Oracle: Sutton & Barto (2018), Mountain Car (Example 10.1) with tile coding, 8 tilings
+// of 8 × 8 tiles per unit box (tiles3: `tiles(iht, 8, [8x/1.7, 8ẋ/0.14])`, one weight
+// vector per action), weights 0, γ = 1, ε = 0, Sarsa(λ) with replacing traces and a
+// fixed α (Fig. 12.10 plots steps per episode over the first 50 episodes, 100 runs).
+
+const MC_X: [f32; 2] = [-1.2, 0.5];
+const MC_V: [f32; 2] = [-0.07, 0.07];
+
+/// One Mountain-Car step (the book's dynamics, in f64): throttle −1, 0 or +1.
+fn mc_step(x: f64, v: f64, throttle: f64) -> (f64, f64) {
+    let v = (v + 0.001 * throttle - 0.0025 * (3.0 * x).cos()).clamp(-0.07, 0.07);
+    let x = (x + v).clamp(-1.2, 0.5);
+    (x, if x == -1.2 { 0.0 } else { v })
+}
+
+/// A Mountain-Car agent: told each state, returns an action and learns.
+trait McAgent {
+    /// First action of an episode from `s`.
+    fn start(&mut self, rng: &mut ChaCha8Rng, s: [f32; 2]) -> usize;
+    /// After reward −1: the next state (`None`: the goal), the next action.
+    fn step(&mut self, rng: &mut ChaCha8Rng, s: Option<[f32; 2]>) -> usize;
+}
+
+/// Episode lengths (steps to the goal) of `episodes` episodes, all randomness from `rng`
+/// (each start x ~ U[−0.6, −0.4), v = 0); actions 0, 1, 2 = throttle −1, 0, +1.
+fn mc_episodes(agent: &mut dyn McAgent, episodes: usize, rng: &mut ChaCha8Rng) -> Vec<usize> {
+    (0..episodes)
+        .map(|_| {
+            let (mut x, mut v) = (rng.random_range(-0.6..-0.4), 0.0f64);
+            let mut a = agent.start(rng, [x as f32, v as f32]);
+            for t in 1..=100_000 {
+                (x, v) = mc_step(x, v, a as f64 - 1.0);
+                if x >= 0.5 {
+                    agent.step(rng, None);
+                    return t;
+                }
+                a = agent.step(rng, Some([x as f32, v as f32]));
+            }
+            panic!("an episode of over 100 000 steps");
+        })
+        .collect()
+}
+
+/// The learner under test, set up as the book does through the public API: an origin
+/// at 0 (tiles3's anchoring), a fixed α, ε = 0, and trace pruning `prune`.
+struct LearnerAgent {
+    l: Sarsa,
+    tr: Traces,
+    phi: Phi,
+    phi_next: Phi,
+    a: usize,
+}
+
+impl LearnerAgent {
+    fn new(lambda: f32, alpha8: f32, prune: f32) -> Self {
+        let layout = FeatureLayout {
+            kind: FeatureKind::Tiles,
+            n: Divisions::PerDim(vec![8, 8]),
+            tilings: 8,
+            hash_size: None,
+            origin: Some(vec![0.0, 0.0]),
+            bounds: vec![MC_X, MC_V],
+        };
+        let config = SarsaConfig {
+            gamma: 1.0,
+            lambda,
+            alpha: alpha8 / 8.0,
+            adaptive_step: false,
+            traces: TraceKind::Replacing,
+            epsilon: Epsilon::Constant(0.0),
+            default_prior: 0.0,
+            trace_prune: prune,
+        };
+        let l = Sarsa::new(config, FeatureMap::from_layout(&layout).unwrap(), 3).unwrap();
+        let (tr, phi, phi_next) = (l.new_traces(), l.new_phi(), l.new_phi());
+        Self {
+            l,
+            tr,
+            phi,
+            phi_next,
+            a: 0,
+        }
+    }
+}
+
+impl McAgent for LearnerAgent {
+    fn start(&mut self, rng: &mut ChaCha8Rng, s: [f32; 2]) -> usize {
+        self.l.start_episode(&mut self.tr);
+        self.l.features().encode(&s, &mut self.phi);
+        self.a = self.l.choose(&self.phi, rng);
+        self.a
+    }
+
+    fn step(&mut self, rng: &mut ChaCha8Rng, s: Option<[f32; 2]>) -> usize {
+        let Some(s) = s else {
+            self.l.update(&mut self.tr, &self.phi, self.a, -1.0, None);
+            return 0;
+        };
+        self.l.features().encode(&s, &mut self.phi_next);
+        let a2 = self.l.choose(&self.phi_next, rng);
+        let next = Some((&self.phi_next, a2));
+        self.l.update(&mut self.tr, &self.phi, self.a, -1.0, next);
+        std::mem::swap(&mut self.phi, &mut self.phi_next);
+        self.a = a2;
+        a2
+    }
+}
+
+/// The book's Sarsa(λ) with replacing traces for binary features (§12.7), written out
+/// over a tiles3 index hash table and full weight and trace vectors:
+/// δ = R + γq̂(S′, A′) − q̂(S, A), z ← γλz then z_i = 1 on the active features,
+/// w ← w + αδz; greedy, ties to the lowest action (the learner's rule).
+struct BookAgent {
+    iht: std::collections::HashMap<(usize, i64, i64, usize), usize>,
+    scale: [f64; 2],
+    w: Vec<f32>,
+    z: Vec<f32>,
+    alpha: f32,
+    gl: f32,
+    s: [f32; 2],
+    a: usize,
+}
+
+impl BookAgent {
+    fn new(lambda: f32, alpha8: f32) -> Self {
+        let scale = |[lo, hi]: [f32; 2]| 8.0 / (hi as f64 - lo as f64);
+        Self {
+            iht: Default::default(),
+            scale: [scale(MC_X), scale(MC_V)],
+            w: vec![0.0; 4096],
+            z: vec![0.0; 4096],
+            alpha: alpha8 / 8.0,
+            gl: 1.0 * lambda,
+            s: [0.0; 2],
+            a: 0,
+        }
+    }
+
+    /// tiles3's `tiles(iht, 8, [8x/1.7, 8ẋ/0.14], [a])`: indices in order of first use.
+    fn features(&mut self, s: [f32; 2], a: usize) -> [usize; 8] {
+        let floats = [s[0] as f64 * self.scale[0], s[1] as f64 * self.scale[1]];
+        std::array::from_fn(|k| {
+            let c = tiles3_coords(&floats, 8, k);
+            let next = self.iht.len();
+            *self.iht.entry((k, c[0], c[1], a)).or_insert(next)
+        })
+    }
+
+    fn q(&mut self, s: [f32; 2], a: usize) -> f32 {
+        let f = self.features(s, a);
+        f.iter().fold(0.0f32, |q, &i| q + self.w[i])
+    }
+
+    fn greedy(&mut self, s: [f32; 2]) -> usize {
+        let mut best = (0, f32::NEG_INFINITY);
+        for a in 0..3 {
+            let q = self.q(s, a);
+            if q > best.1 {
+                best = (a, q);
+            }
+        }
+        best.0
+    }
+}
+
+impl McAgent for BookAgent {
+    fn start(&mut self, _: &mut ChaCha8Rng, s: [f32; 2]) -> usize {
+        self.z.fill(0.0);
+        (self.s, self.a) = (s, self.greedy(s));
+        self.a
+    }
+
+    fn step(&mut self, _: &mut ChaCha8Rng, s2: Option<[f32; 2]>) -> usize {
+        let (s, a) = (self.s, self.a);
+        let q = self.q(s, a);
+        let (q_next, a2) = match s2 {
+            None => (0.0, 0),
+            Some(s2) => {
+                let a2 = self.greedy(s2);
+                (self.q(s2, a2), a2)
+            }
+        };
+        let delta = -1.0 + 1.0 * q_next - q;
+        for v in self.z.iter_mut() {
+            *v *= self.gl;
+        }
+        for i in self.features(s, a) {
+            self.z[i] = self.z[i].max(1.0);
+        }
+        let step = self.alpha * delta;
+        for (w, &z) in self.w.iter_mut().zip(&self.z) {
+            *w += step * z;
+        }
+        if let Some(s2) = s2 {
+            (self.s, self.a) = (s2, a2);
+        }
+        a2
+    }
+}
+
+#[test]
+fn mountain_car_matches_the_book_algorithm_step_for_step() {
+    // The same episode lengths, to the step, as the written-out algorithm: the grid
+    // (per-dimension n, origin), no pruning and ε = 0 without random draws make the
+    // learner the book's Sarsa(λ) bit for bit.
+    for (lambda, seed) in [(0.9, 1), (0.0, 2)] {
+        let mut ours = LearnerAgent::new(lambda, 0.5, 0.0);
+        let ours = mc_episodes(&mut ours, 30, &mut ChaCha8Rng::seed_from_u64(seed));
+        let mut book = BookAgent::new(lambda, 0.5);
+        let book = mc_episodes(&mut book, 30, &mut ChaCha8Rng::seed_from_u64(seed));
+        assert_eq!(ours, book, "λ = {lambda}");
+        assert!(ours[0] > 300 && ours[29] < 300, "λ = {lambda}: {ours:?}");
+    }
+}
+
+#[test]
+fn mountain_car_early_steps_match_the_book() {
+    // Mean steps per episode over the first 50 episodes, Sarsa(λ) with replacing traces,
+    // λ = 0.9, α = 0.5/8 (Fig. 12.10): 214.5 ± 0.8 over 100 runs of the book's set-up.
+    // Here 30 other runs (214.1 ± 1.6 when written), with the default trace pruning
+    // (1e-4), within three standard errors of both. Accumulating traces (≈ 235) or
+    // λ = 0 (≈ 283) would fail it.
+    let runs = 30;
+    let means: Vec<f64> = (0..runs)
+        .map(|r| {
+            let mut agent = LearnerAgent::new(0.9, 0.5, DEFAULT_TRACE_PRUNE);
+            let steps = mc_episodes(&mut agent, 50, &mut ChaCha8Rng::seed_from_u64(100 + r));
+            steps.iter().sum::<usize>() as f64 / 50.0
+        })
+        .collect();
+    let mean = means.iter().sum::<f64>() / runs as f64;
+    let var = means.iter().map(|m| (m - mean).powi(2)).sum::<f64>() / (runs - 1) as f64;
+    let se = (var / runs as f64).sqrt();
+    let tol = 3.0 * (se * se + 0.8 * 0.8).sqrt();
+    assert!(
+        (mean - 214.5).abs() < tol,
+        "mean {mean:.1} ± {se:.1} over {runs} runs; the book's set-up gives 214.5 ± 0.8"
+    );
 }

@@ -99,8 +99,8 @@ pub struct SarsaConfig {
     #[serde(default)]
     pub default_prior: f32,
     /// Sparse (tile) trace entries whose magnitude falls below this after decay are
-    /// dropped; 0 keeps every entry until the episode ends or the trace list is full, so
-    /// the update equals the full-vector one. Dense (RBF) traces are never pruned.
+    /// dropped; 0 keeps every non-zero entry until the episode ends or the trace list is
+    /// full, so the update equals the full-vector one. Dense (RBF) traces are never pruned.
     /// Finite and ≥ 0. Default [`DEFAULT_TRACE_PRUNE`].
     #[serde(
         default = "default_trace_prune",

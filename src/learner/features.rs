@@ -188,10 +188,10 @@ impl FeatureMap {
         match self {
             Self::Tiles(t) => FeatureLayout {
                 kind: FeatureKind::Tiles,
-                n: t.n().clone(),
+                n: t.n(),
                 tilings: t.tilings(),
                 hash_size: t.hash_size(),
-                origin: t.origin().map(<[f32]>::to_vec),
+                origin: t.origin(),
                 bounds: t.bounds().to_vec(),
             },
             Self::Rbf(r) => FeatureLayout {

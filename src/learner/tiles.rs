@@ -1,5 +1,7 @@
 //! Tile coding: binary features from one or more offset grids over a box.
 
+use std::num::NonZeroUsize;
+
 use super::features::{check_bounds, Divisions};
 use super::LearnerError;
 
@@ -53,10 +55,12 @@ pub fn hash_tile(tiling: usize, index: u64, m: usize) -> usize {
 #[derive(Debug, Clone, PartialEq)]
 pub struct TileCoding {
     bounds: Vec<[f32; 2]>,
-    n: Divisions,
-    origin: Option<Vec<f32>>,
+    /// Whether n was given as one number, and whether an origin was given (n and the
+    /// origin themselves are in `axes`).
+    uniform_n: bool,
+    given_origin: bool,
     tilings: usize,
-    hash_size: Option<usize>,
+    hash_size: Option<NonZeroUsize>,
     axes: Vec<Axis>,
     tiles_per_tiling: u64,
     num_features: usize,
@@ -293,10 +297,10 @@ impl TileCoding {
         }
         Ok(Self {
             bounds,
-            n,
-            origin,
+            uniform_n: matches!(n, Divisions::Uniform(_)),
+            given_origin: origin.is_some(),
             tilings,
-            hash_size,
+            hash_size: hash_size.and_then(NonZeroUsize::new),
             axes,
             tiles_per_tiling,
             num_features,
@@ -312,13 +316,18 @@ impl TileCoding {
     pub fn bounds(&self) -> &[[f32; 2]] {
         &self.bounds
     }
-    /// Nominal divisions n_i, as given.
-    pub fn n(&self) -> &Divisions {
-        &self.n
+    /// Nominal divisions n_i, as given (one number or a list).
+    pub fn n(&self) -> Divisions {
+        if self.uniform_n {
+            Divisions::Uniform(self.axes[0].n as usize)
+        } else {
+            Divisions::PerDim(self.axes.iter().map(|a| a.n as usize).collect())
+        }
     }
     /// The origin, if one was given (otherwise tiling 0 is anchored at the lower bounds).
-    pub fn origin(&self) -> Option<&[f32]> {
-        self.origin.as_deref()
+    pub fn origin(&self) -> Option<Vec<f32>> {
+        self.given_origin
+            .then(|| self.axes.iter().map(|a| a.origin as f32).collect())
     }
     /// Number of tilings T.
     pub fn tilings(&self) -> usize {
@@ -326,7 +335,7 @@ impl TileCoding {
     }
     /// Hash table size per action, if hashing.
     pub fn hash_size(&self) -> Option<usize> {
-        self.hash_size
+        self.hash_size.map(NonZeroUsize::get)
     }
     /// Divisions of dimension `i` used by each tiling: n_i for one tiling anchored at
     /// the lower bound, n_i + 1 for several, more if the origin requires.
@@ -378,7 +387,7 @@ impl TileCoding {
     #[inline]
     pub fn feature(&self, k: usize, index: u64) -> usize {
         match self.hash_size {
-            Some(m) => hash_tile(k, index, m),
+            Some(m) => hash_tile(k, index, m.get()),
             None => k * self.tiles_per_tiling as usize + index as usize,
         }
     }

@@ -13,7 +13,7 @@ const NONE: usize = usize::MAX;
 ///
 /// * Tiles: a bounded list of (weight index, value) entries. Each update decays every
 ///   entry by γλ and drops those with |value| < [`super::SarsaConfig::trace_prune`]
-///   (none when it is 0); when a new entry is needed and the list is full, the entry of
+///   (only exact zeros when it is 0); when a new entry is needed and the list is full, the entry of
 ///   smallest |value| (not among this step's active features) is overwritten. Cost per
 ///   update is linear in the list length.
 /// * RBFs: a dense vector over all weights, same layout as the weights.
@@ -82,8 +82,8 @@ impl SparseTraces {
         }
     }
 
-    /// Decays every entry by `gl` = γλ, drops those below `prune` (except x's), and
-    /// locates x's entries.
+    /// Decays every entry by `gl` = γλ, drops those below `prune` and those that are 0
+    /// (except x's), and locates x's entries.
     pub(super) fn decay(&mut self, gl: f32, prune: f32) -> Decayed {
         // One-word filters (bit id mod 64) skip most membership searches.
         let bit = |id: usize| 1u64 << (id & 63);
@@ -106,7 +106,7 @@ impl SparseTraces {
             if let Some(j) = in_x {
                 ex_old += old;
                 self.slot[j] = keep;
-            } else if v.abs() < prune {
+            } else if v.abs() < prune || v == 0.0 {
                 continue;
             } else if mask_xn & bit(id) != 0 && self.xn.binary_search(&id).is_ok() {
                 exn_rest += v;
