@@ -162,42 +162,6 @@ pub fn evaluate_base(
     Ok((records, summary))
 }
 
-/// Writes `summary.json` and `episodes.csv` into `dir` (created if needed); each file
-/// is written to a temporary name and renamed into place.
-pub fn write_results(
-    dir: &Path,
-    summary: &Summary,
-    records: &[EpisodeRecord],
-) -> anyhow::Result<()> {
-    std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
-    let json = serde_json::to_string_pretty(summary)?;
-    write_atomic(&dir.join("summary.json"), json.as_bytes())?;
-    let mut csv = Vec::with_capacity(128 * records.len());
-    writeln!(
-        csv,
-        "point,start_x,start_y,start_theta,outcome,return,steps,final_x,final_y,final_theta,touchers"
-    )?;
-    for r in records {
-        writeln!(
-            csv,
-            "{},{},{},{},{},{},{},{},{},{},{}",
-            r.env,
-            r.start[0],
-            r.start[1],
-            r.start[2],
-            r.outcome.as_str(),
-            r.ret,
-            r.steps,
-            r.final_pose[0],
-            r.final_pose[1],
-            r.final_pose[2],
-            touchers_name(r.touchers)
-        )?;
-    }
-    write_atomic(&dir.join("episodes.csv"), &csv)?;
-    Ok(())
-}
-
 /// A contact-owner mask as text: `torso`, `r0`…`r3` (right arm links from the shoulder),
 /// `l0`…`l3`, joined by `+`; empty for no contact.
 pub fn touchers_name(mask: u16) -> String {

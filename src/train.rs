@@ -401,46 +401,6 @@ fn train_run(
     })
 }
 
-/// Writes a run's per-pass curve (`curve.csv`: training episodes' success and return,
-/// and the greedy evaluation where one was made) and its training episodes
-/// (`train_episodes.csv`) into `dir`.
-pub fn write_curve(dir: &Path, run: &TrainRun) -> anyhow::Result<()> {
-    let mut csv = String::from(
-        "pass,episodes,train_success,train_return,train_secs,greedy_success,greedy_return,greedy_timeout,greedy_arms_touch,greedy_too_far\n",
-    );
-    for p in &run.passes {
-        csv.push_str(&format!(
-            "{},{},{},{},{}",
-            p.pass, p.episodes, p.train_success, p.train_return, p.train_secs
-        ));
-        match &p.greedy {
-            Some(g) => csv.push_str(&format!(
-                ",{},{},{},{},{}\n",
-                g.success_rate,
-                g.mean_return,
-                g.failures.timeout,
-                g.failures.arms_touch,
-                g.failures.too_far
-            )),
-            None => csv.push_str(",,,,,\n"),
-        }
-    }
-    write_atomic(&dir.join("curve.csv"), csv.as_bytes())?;
-    let mut eps = String::from("episode,pass,start_x,start_y,start_theta,outcome,return,steps\n");
-    for (i, (pass, r)) in run.episodes.iter().enumerate() {
-        eps.push_str(&format!(
-            "{i},{pass},{},{},{},{},{},{}\n",
-            r.start[0],
-            r.start[1],
-            r.start[2],
-            r.outcome.as_str(),
-            r.ret,
-            r.steps
-        ));
-    }
-    write_atomic(&dir.join("train_episodes.csv"), eps.as_bytes())
-}
-
 /// The JSON header of a policy file.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]

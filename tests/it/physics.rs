@@ -2,7 +2,7 @@
 //! (REFERENCE.md "Control and transitions") and the table friction on a free object
 //! (REFERENCE.md "Object"), run through the real shard and pipeline.
 
-mod common;
+use crate::common;
 
 use common::{engine, load, DUAL, SINGLE};
 use rapier2d::prelude::{ImpulseJointHandle, Vector};

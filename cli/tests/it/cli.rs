@@ -5,7 +5,7 @@ use std::process::{Command, Output};
 
 fn wholearm(args: &[&str], extra: &[&Path]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_wholearm"))
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .current_dir(concat!(env!("CARGO_MANIFEST_DIR"), "/.."))
         .args(args)
         .args(extra)
         .output()
@@ -144,7 +144,7 @@ fn refuses(cmd: &str, name: &str, text: &str, needle: &str) {
 
 fn bundled(name: &str) -> String {
     std::fs::read_to_string(
-        Path::new(env!("CARGO_MANIFEST_DIR"))
+        Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/.."))
             .join("scenarios")
             .join(name),
     )

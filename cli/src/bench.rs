@@ -36,12 +36,14 @@ use rapier2d::prelude::{ImpulseJointHandle, RigidBodyHandle, Vector};
 use rayon::prelude::*;
 use serde::Serialize;
 
-use crate::components::Side;
-use crate::engine::{env_rng, Engine, EngineConfig, LearnerPlan, PolicyKind, RunStats, StartPlan};
-use crate::eval::test_starts;
-use crate::scenario::{ActiveArms, Scenario};
-use crate::shard::{env_offset, object_props, ShardPhysics};
-use crate::systems::{Stage, STAGE_COUNT};
+use wholearm::components::Side;
+use wholearm::engine::{
+    env_rng, Engine, EngineConfig, LearnerPlan, PolicyKind, RunStats, StartPlan,
+};
+use wholearm::eval::test_starts;
+use wholearm::scenario::{ActiveArms, Scenario};
+use wholearm::shard::{env_offset, object_props, ShardPhysics};
+use wholearm::systems::{Stage, STAGE_COUNT};
 
 /// What to benchmark and for how long.
 #[derive(Debug, Clone)]
@@ -319,12 +321,12 @@ fn bench_learners(sc: &Scenario, policy: PolicyKind, shards: usize) -> anyhow::R
         return Ok(LearnerPlan::None);
     }
     let mut spec = sc.learner.clone();
-    spec.features = crate::learner::FeatureKind::Tiles;
+    spec.features = wholearm::learner::FeatureKind::Tiles;
     spec.tilings = 1;
     spec.hash_size = Some(BENCH_HASH_SIZE);
     // Random actions, as in the bare loop, with every SARSA(λ) update still applied.
-    spec.epsilon = crate::learner::Epsilon::Constant(1.0);
-    let l = crate::train::new_learner(sc, &spec)?;
+    spec.epsilon = wholearm::learner::Epsilon::Constant(1.0);
+    let l = wholearm::train::new_learner(sc, &spec)?;
     Ok(LearnerPlan::PerShard(vec![l; shards]))
 }
 
@@ -340,7 +342,7 @@ pub fn run_bench(cfg: &BenchConfig) -> anyhow::Result<BenchReport> {
         "seconds must be finite and positive"
     );
     anyhow::ensure!(cfg.chunk > 0, "chunk must be at least 1 tick");
-    let threads = crate::engine::resolve_threads(cfg.threads);
+    let threads = wholearm::engine::resolve_threads(cfg.threads);
     let rounds = cfg.rounds.max(1);
     let sc = &cfg.scenario;
     let plan = StartPlan::cycle(test_starts(sc, sc.test_region.rotation), cfg.envs);
@@ -860,7 +862,7 @@ mod tests {
     use super::*;
 
     fn scenario(name: &str) -> Scenario {
-        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        let path = std::path::Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/.."))
             .join("scenarios")
             .join(name);
         Scenario::load(path).unwrap()

@@ -10,12 +10,13 @@ use std::path::Path;
 use anyhow::Context;
 use serde::Serialize;
 
-use crate::engine::EpisodeRecord;
-use crate::eval::{evaluate_base, write_atomic, write_results, Summary};
 use crate::plot::{line_chart, Series};
-use crate::scenario::Scenario;
+use crate::report::{write_curve, write_results};
 use crate::stats::{Estimate, SignTest};
-use crate::train::{save_policy, train_seeds, write_curve, TrainOptions, TrainRun};
+use wholearm::engine::EpisodeRecord;
+use wholearm::eval::{evaluate_base, write_atomic, Summary};
+use wholearm::scenario::Scenario;
+use wholearm::train::{save_policy, train_seeds, TrainOptions, TrainRun};
 
 /// The runs of a sweep and the base policy's evaluation.
 #[derive(Debug, Clone)]

@@ -3,10 +3,10 @@
 
 use std::path::Path;
 
-use wholearm::experiment::{planned_passes, run_thesis, ThesisConfig};
+use wholearm_cli::experiment::{planned_passes, run_thesis, ThesisConfig};
 
 fn root(p: &str) -> std::path::PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join(p)
+    Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/..")).join(p)
 }
 
 fn csv(path: &Path) -> Vec<Vec<String>> {

@@ -1,13 +1,13 @@
 //! Sweeps over seeds: the aggregate follows from the per-seed files, a seed's run in a
 //! sweep is the run of that seed alone, and region-case starts cover the test region.
 
-mod common;
+use crate::common;
 
 use common::{load, SINGLE};
 use wholearm::scenario::TrainingCase;
-use wholearm::stats::{t_975, Estimate, SignTest};
-use wholearm::sweep::run_sweep;
 use wholearm::train::{pass_starts, train_seeds, TrainOptions};
+use wholearm_cli::stats::{t_975, Estimate, SignTest};
+use wholearm_cli::sweep::run_sweep;
 
 fn short_scenario() -> wholearm::scenario::Scenario {
     let mut sc = load(SINGLE);

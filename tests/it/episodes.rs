@@ -2,7 +2,7 @@
 //! classification of constructed decision points, and every outcome reached end to end
 //! through the engine and the batch API.
 
-mod common;
+use crate::common;
 
 use std::sync::OnceLock;
 

@@ -13,7 +13,7 @@
 //!   offset tilings, base-action prior), evaluated after every tenth of its passes.
 //!
 //! Every (configuration, case, n, seed) run is `wholearm train` of that seed
-//! ([`crate::train::train_seeds`]): its figures do not depend on the other runs, and its
+//! ([`wholearm::train::train_seeds`]): its figures do not depend on the other runs, and its
 //! learning time is its own thread time. Rotated tests (0, π/4, π/2) use the policies
 //! trained at rotation 0, on both reference scenarios and on the long rectangle.
 
@@ -24,17 +24,17 @@ use std::time::Instant;
 
 use anyhow::Context;
 
-use crate::components::{Outcome, TORSO_BIT};
-use crate::engine::EpisodeRecord;
-use crate::eval::{evaluate_base, write_atomic, Summary};
-use crate::learner::{Epsilon, FeatureKind, TraceKind};
 use crate::plot::{
     line_chart_with, outcome_panels, terminal_poses, ChartOpts, Mark, OutcomePanel, Scene, Series,
 };
-use crate::scenario::{Scenario, TimeoutMode, TrainingCase};
 use crate::stats::{Estimate, SignTest};
-use crate::systems::Stage;
-use crate::train::{
+use wholearm::components::{Outcome, TORSO_BIT};
+use wholearm::engine::EpisodeRecord;
+use wholearm::eval::{evaluate_base, write_atomic, Summary};
+use wholearm::learner::{Epsilon, FeatureKind, TraceKind};
+use wholearm::scenario::{Scenario, TimeoutMode, TrainingCase};
+use wholearm::systems::Stage;
+use wholearm::train::{
     case_starts, new_learner, train_pass_timed, train_seeds, TrainOptions, TrainRun,
 };
 
@@ -384,7 +384,7 @@ pub fn run_thesis(cfg: &ThesisConfig, on_pass: &(dyn Fn() + Sync)) -> anyhow::Re
         report,
         "\nWall time of this run: {:.0} s on {} thread(s).",
         wall.elapsed().as_secs_f64(),
-        crate::engine::resolve_threads(cfg.threads)
+        wholearm::engine::resolve_threads(cfg.threads)
     )?;
     let path = cfg.out.join("REPORT.md");
     write_atomic(&path, report.as_bytes())?;
@@ -994,7 +994,7 @@ fn grasp_section(
                     r.outcome.as_str(),
                     r.final_pose[0],
                     r.final_pose[1],
-                    crate::eval::touchers_name(r.touchers)
+                    wholearm::eval::touchers_name(r.touchers)
                 )?;
             }
             panels.push(OutcomePanel {
@@ -1065,7 +1065,7 @@ fn grasp_section(
                     .map(|(m, c)| {
                         format!(
                             "{} {:.0} %",
-                            crate::eval::touchers_name(*m),
+                            wholearm::eval::touchers_name(*m),
                             100.0 * *c as f64 / k
                         )
                     })

@@ -10,13 +10,14 @@ use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
 
 use wholearm::engine::{Engine, EngineConfig, LearnerPlan, PolicyKind, RunStats, StartPlan};
-use wholearm::eval::{evaluate, test_starts, write_results, Summary};
+use wholearm::eval::{evaluate, test_starts, Summary};
 use wholearm::learner::{Epsilon, FeatureKind, TraceKind};
-use wholearm::plot::{line_chart, Series};
 use wholearm::scenario::{scenario_stem, Scenario, TimeoutMode, TrainingCase};
 use wholearm::train::{
-    evaluate_learners, load_policy, save_policy, train_seeds, write_curve, TrainOptions, TrainRun,
+    evaluate_learners, load_policy, save_policy, train_seeds, TrainOptions, TrainRun,
 };
+use wholearm_cli::plot::{line_chart, Series};
+use wholearm_cli::report::{write_curve, write_results};
 
 /// `eval` arguments.
 #[derive(Args, Debug)]
@@ -332,7 +333,7 @@ pub fn sweep(a: SweepArgs) -> anyhow::Result<()> {
     let mut summaries = Vec::new();
     for (sub, mode) in &modes {
         sc.control.timeout = *mode;
-        let result = wholearm::sweep::run_sweep(&sc, &seeds, &opts, &|| bar.inc(1))?;
+        let result = wholearm_cli::sweep::run_sweep(&sc, &seeds, &opts, &|| bar.inc(1))?;
         let dir = sub.map_or_else(|| out.clone(), |s| out.join(s));
         // Written before the next sweep starts: a later failure keeps it.
         summaries.push(result.write(&dir)?);
@@ -345,7 +346,7 @@ pub fn sweep(a: SweepArgs) -> anyhow::Result<()> {
     if let [f, t] = &summaries[..] {
         let fs: Vec<f64> = f.per_seed.iter().map(|r| r.success).collect();
         let ts: Vec<f64> = t.per_seed.iter().map(|r| r.success).collect();
-        let test = wholearm::stats::SignTest::of(&ts, &fs);
+        let test = wholearm_cli::stats::SignTest::of(&ts, &fs);
         println!(
             "truncate vs failure (success, paired by seed): {}–{} (ties {}), sign test p = {:.3}",
             test.wins, test.losses, test.ties, test.p_value
@@ -398,7 +399,7 @@ pub fn bench(a: BenchArgs) -> anyhow::Result<()> {
     };
     let mut json = Vec::new();
     for path in &scenarios {
-        let mut cfg = wholearm::bench::BenchConfig::new(load(path)?);
+        let mut cfg = wholearm_cli::bench::BenchConfig::new(load(path)?);
         cfg.envs = a.envs;
         cfg.envs_per_world = a.envs_per_world;
         cfg.threads = a.threads;
@@ -406,7 +407,7 @@ pub fn bench(a: BenchArgs) -> anyhow::Result<()> {
         if a.no_learning {
             cfg.policy = PolicyKind::Random;
         }
-        let report = wholearm::bench::run_bench(&cfg)?;
+        let report = wholearm_cli::bench::run_bench(&cfg)?;
         print!("{}", report.table());
         println!();
         json.push(report.to_json());
@@ -477,7 +478,7 @@ pub fn experiment(a: ExperimentArgs) -> anyhow::Result<()> {
             "--test-grid: 1 to 100 points per side"
         );
     }
-    let cfg = wholearm::experiment::ThesisConfig {
+    let cfg = wholearm_cli::experiment::ThesisConfig {
         dual: a.dual,
         single: a.single,
         long_rectangle: a.long_rectangle,
@@ -486,12 +487,12 @@ pub fn experiment(a: ExperimentArgs) -> anyhow::Result<()> {
         wholearm_passes: a.wholearm_passes,
         grids: a.grids,
         test_grid: a.test_grid,
-        out: a.out.unwrap_or_else(wholearm::experiment::default_out),
+        out: a.out.unwrap_or_else(wholearm_cli::experiment::default_out),
         threads: a.threads,
     };
-    let bar = progress(wholearm::experiment::planned_passes(&cfg)?, "passes")?;
+    let bar = progress(wholearm_cli::experiment::planned_passes(&cfg)?, "passes")?;
     let t0 = Instant::now();
-    let report = wholearm::experiment::run_thesis(&cfg, &|| bar.inc(1))?;
+    let report = wholearm_cli::experiment::run_thesis(&cfg, &|| bar.inc(1))?;
     bar.finish_and_clear();
     println!(
         "wrote {} in {:.1} s",

@@ -1,4 +1,4 @@
-//! `cargo bench --bench throughput`: [`wholearm::bench::run_bench`] on both reference
+//! `cargo bench --bench throughput`: [`wholearm_cli::bench::run_bench`] on both reference
 //! scenarios at the defaults (4096 envs, K = 64, 2 threads, release), printing the tables
 //! that BENCHMARKS.md records.
 //!
@@ -10,8 +10,8 @@
 
 use std::path::Path;
 
-use wholearm::bench::{run_bench, BenchConfig};
 use wholearm::engine::PolicyKind;
+use wholearm_cli::bench::{run_bench, BenchConfig};
 
 fn env<T: std::str::FromStr>(name: &str) -> Option<T> {
     std::env::var(name).ok()?.parse().ok()
@@ -25,7 +25,7 @@ fn main() -> anyhow::Result<()> {
     if !filters.is_empty() && !filters.iter().any(|f| "throughput".contains(f.as_str())) {
         return Ok(());
     }
-    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let root = Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/.."));
     let mut reports = Vec::new();
     for name in ["dual_arm_large_box.ron", "single_arm_small_box.ron"] {
         let mut cfg = BenchConfig::load(root.join("scenarios").join(name))?;

@@ -1,14 +1,15 @@
 //! Results depend on (scenario, seed, K, envs, start plan), never on the number of
 //! threads: evaluation records, result files, packed runs and the CLI.
 
-mod common;
+use crate::common;
 
 use std::path::Path;
 use std::process::Command;
 
 use common::{engine, env_states, load, scenarios_dir, DUAL, SINGLE};
 use wholearm::engine::{Engine, EngineConfig, LearnerPlan, PolicyKind, StartPlan};
-use wholearm::eval::{evaluate, test_starts, write_results, Summary};
+use wholearm::eval::{evaluate, test_starts, Summary};
+use wholearm_cli::report::write_results;
 
 fn read(path: &Path) -> Vec<u8> {
     std::fs::read(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()))
@@ -110,7 +111,7 @@ fn packed_run_is_identical_at_1_and_2_threads() {
 fn cli_eval(threads: &str) -> tempfile::TempDir {
     let out = tempfile::tempdir().unwrap();
     let o = Command::new(env!("CARGO_BIN_EXE_wholearm"))
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .current_dir(concat!(env!("CARGO_MANIFEST_DIR"), "/.."))
         .args(["eval", "scenarios/single_arm_small_box.ron"])
         .args(["--policy", "random", "--seed", "5", "--out"])
         .arg(out.path())
@@ -153,16 +154,13 @@ fn cli_eval_files_are_identical_at_1_and_2_rayon_threads() {
     );
 }
 
-/// Environment variable that turns [`pool_probe`] on in a child process.
-const PROBE: &str = "WHOLEARM_TEST_POOL_PROBE";
-
-/// In a child process (with [`PROBE`] set): prints the size of the pool an engine built
-/// with `threads = 0` (what the CLI passes by default) actually has. A no-op otherwise.
+/// Run only as the child process of [`zero_threads_means_rayon_num_threads`] (with
+/// `RAYON_NUM_THREADS` set before the process starts, which the global pool reads once):
+/// prints the size of the pool an engine built with `threads = 0` (what the CLI passes by
+/// default) actually has.
 #[test]
+#[ignore = "a probe run in a child process by zero_threads_means_rayon_num_threads"]
 fn pool_probe() {
-    if std::env::var_os(PROBE).is_none() {
-        return;
-    }
     let sc = load(SINGLE);
     let e = Engine::new(
         &sc,
@@ -184,8 +182,13 @@ fn pool_probe() {
 fn zero_threads_means_rayon_num_threads() {
     for n in ["1", "2", "3"] {
         let o = Command::new(std::env::current_exe().unwrap())
-            .args(["pool_probe", "--exact", "--nocapture", "--test-threads=1"])
-            .env(PROBE, "1")
+            .args([
+                "determinism::pool_probe",
+                "--exact",
+                "--ignored",
+                "--nocapture",
+                "--test-threads=1",
+            ])
             .env("RAYON_NUM_THREADS", n)
             .output()
             .expect("test binary runs");

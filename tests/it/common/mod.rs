@@ -12,9 +12,19 @@ pub const SINGLE: &str = "single_arm_small_box.ron";
 /// The dual-arm reference scenario.
 pub const DUAL: &str = "dual_arm_large_box.ron";
 
-/// `scenarios/` of the crate.
+/// The repository root (the core crate's folder; the application crate lives in `cli/`).
+pub fn repo_root() -> PathBuf {
+    let manifest = Path::new(env!("CARGO_MANIFEST_DIR"));
+    if manifest.join("scenarios").is_dir() {
+        manifest.to_path_buf()
+    } else {
+        manifest.join("..")
+    }
+}
+
+/// `scenarios/` of the repository.
 pub fn scenarios_dir() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("scenarios")
+    repo_root().join("scenarios")
 }
 
 /// Loads (and validates) a bundled scenario by file name.

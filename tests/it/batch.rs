@@ -1,7 +1,7 @@
 //! The batch API (`wholearm::batch::BatchEnv`): shapes, reset, termination flags and the
 //! next-step auto-reset, and reproducibility.
 
-mod common;
+use crate::common;
 
 use common::{load, DUAL, SINGLE};
 use rand::{RngExt, SeedableRng};

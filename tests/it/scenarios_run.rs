@@ -1,6 +1,6 @@
 //! Every bundled scenario runs, and the reference scenarios keep the task honest.
 
-mod common;
+use crate::common;
 
 use common::{assert_record_sane, bundled_files, load, run_once, DUAL, SINGLE};
 use wholearm::components::Outcome;

@@ -1,0 +1,86 @@
+//! Result files of evaluations and training runs: `summary.json`, `episodes.csv`,
+//! `curve.csv` and `train_episodes.csv`, each written atomically.
+
+use std::io::Write;
+use std::path::Path;
+
+use anyhow::Context;
+use wholearm::engine::EpisodeRecord;
+use wholearm::eval::{touchers_name, write_atomic, Summary};
+use wholearm::train::TrainRun;
+
+/// Writes `summary.json` and `episodes.csv` into `dir` (created if needed); each file
+/// is written to a temporary name and renamed into place.
+pub fn write_results(
+    dir: &Path,
+    summary: &Summary,
+    records: &[EpisodeRecord],
+) -> anyhow::Result<()> {
+    std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+    let json = serde_json::to_string_pretty(summary)?;
+    write_atomic(&dir.join("summary.json"), json.as_bytes())?;
+    let mut csv = Vec::with_capacity(128 * records.len());
+    writeln!(
+        csv,
+        "point,start_x,start_y,start_theta,outcome,return,steps,final_x,final_y,final_theta,touchers"
+    )?;
+    for r in records {
+        writeln!(
+            csv,
+            "{},{},{},{},{},{},{},{},{},{},{}",
+            r.env,
+            r.start[0],
+            r.start[1],
+            r.start[2],
+            r.outcome.as_str(),
+            r.ret,
+            r.steps,
+            r.final_pose[0],
+            r.final_pose[1],
+            r.final_pose[2],
+            touchers_name(r.touchers)
+        )?;
+    }
+    write_atomic(&dir.join("episodes.csv"), &csv)?;
+    Ok(())
+}
+
+/// Writes a run's per-pass curve (`curve.csv`: training episodes' success and return,
+/// and the greedy evaluation where one was made) and its training episodes
+/// (`train_episodes.csv`) into `dir`.
+pub fn write_curve(dir: &Path, run: &TrainRun) -> anyhow::Result<()> {
+    let mut csv = String::from(
+        "pass,episodes,train_success,train_return,train_secs,greedy_success,greedy_return,greedy_timeout,greedy_arms_touch,greedy_too_far\n",
+    );
+    for p in &run.passes {
+        csv.push_str(&format!(
+            "{},{},{},{},{}",
+            p.pass, p.episodes, p.train_success, p.train_return, p.train_secs
+        ));
+        match &p.greedy {
+            Some(g) => csv.push_str(&format!(
+                ",{},{},{},{},{}\n",
+                g.success_rate,
+                g.mean_return,
+                g.failures.timeout,
+                g.failures.arms_touch,
+                g.failures.too_far
+            )),
+            None => csv.push_str(",,,,,\n"),
+        }
+    }
+    write_atomic(&dir.join("curve.csv"), csv.as_bytes())?;
+    let mut eps = String::from("episode,pass,start_x,start_y,start_theta,outcome,return,steps\n");
+    for (i, (pass, r)) in run.episodes.iter().enumerate() {
+        eps.push_str(&format!(
+            "{i},{pass},{},{},{},{},{},{}\n",
+            r.start[0],
+            r.start[1],
+            r.start[2],
+            r.outcome.as_str(),
+            r.ret,
+            r.steps
+        ));
+    }
+    write_atomic(&dir.join("train_episodes.csv"), eps.as_bytes())
+}
