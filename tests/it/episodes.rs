@@ -1,4 +1,4 @@
-//! Terminal states and rewards (REFERENCE.md "Terminal states and reward"): the
+//! Terminal states and rewards (docs/REFERENCE.md "Terminal states and reward"): the
 //! classification of constructed decision points, and every outcome reached end to end
 //! through the engine and the batch API.
 

@@ -1,6 +1,6 @@
 //! Physics of the engine against the reference numbers: the joint motors' step response
-//! (REFERENCE.md "Control and transitions") and the table friction on a free object
-//! (REFERENCE.md "Object"), run through the real shard and pipeline.
+//! (docs/REFERENCE.md "Control and transitions") and the table friction on a free object
+//! (docs/REFERENCE.md "Object"), run through the real shard and pipeline.
 
 use crate::common;
 
@@ -16,7 +16,7 @@ const FAR: [f32; 3] = [0.0, 0.85, 0.0];
 
 // --- PD step response -------------------------------------------------------------
 
-/// Settling band, rad (REFERENCE.md).
+/// Settling band, rad (docs/REFERENCE.md).
 const BAND: f32 = 0.033;
 /// Steps within which a free 0.1 rad step must settle.
 const SETTLE_BY: usize = 30;

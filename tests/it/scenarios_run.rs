@@ -57,7 +57,7 @@ fn every_bundled_scenario_runs_base_and_random_episodes() {
 
 #[test]
 fn reference_base_policy_success_rates_are_honest() {
-    // REFERENCE.md: the base policy must succeed on 20% to 80% of the test points.
+    // docs/REFERENCE.md: the base policy must succeed on 20% to 80% of the test points.
     for file in [SINGLE, DUAL] {
         let sc = load(file);
         let recs =
