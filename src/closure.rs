@@ -60,7 +60,11 @@
 //! tolerance of such a boundary: the test errs on the side of `false`.
 //!
 //! No heap allocation is performed: wrenches live in fixed-size stack arrays sized
-//! by [`MAX_CLOSURE_CONTACTS`]; contacts beyond that many are ignored.
+//! by [`MAX_CLOSURE_CONTACTS`]. That is the most contact points a valid scenario can
+//! produce (9 robot bodies × 2 points × [`crate::scenario::limits::MAX_OBJECT_PARTS`]
+//! object parts), so the engine never leaves one out; a caller passing more gets the
+//! first [`MAX_CLOSURE_CONTACTS`] considered and the rest counted
+//! ([`Wrenches::dropped`]).
 
 use glam::Vec2;
 
@@ -74,8 +78,12 @@ pub struct ContactPoint {
 }
 
 /// The most contacts [`is_force_closure`] and [`contact_wrenches`] consider; later
-/// contacts in the slice are ignored.
-pub const MAX_CLOSURE_CONTACTS: usize = 64;
+/// contacts in the slice are left out and counted ([`Wrenches::dropped`]).
+///
+/// 144 = 2 arms × 4 links + the torso (9 bodies) × 2 points per convex pair × 8
+/// object parts ([`crate::scenario::limits::MAX_OBJECT_PARTS`]): every contact of any
+/// valid scenario.
+pub const MAX_CLOSURE_CONTACTS: usize = 144;
 
 /// Capacity of a [`Wrenches`] set: two friction-cone edges per contact.
 pub const MAX_CLOSURE_WRENCHES: usize = 2 * MAX_CLOSURE_CONTACTS;
@@ -99,6 +107,7 @@ pub const MIN_PAIR_CROSS: f64 = 1e-9;
 pub struct Wrenches {
     data: [Wrench; MAX_CLOSURE_WRENCHES],
     len: usize,
+    dropped: usize,
 }
 
 impl Default for Wrenches {
@@ -113,6 +122,7 @@ impl Wrenches {
         Self {
             data: [[0.0; 3]; MAX_CLOSURE_WRENCHES],
             len: 0,
+            dropped: 0,
         }
     }
 
@@ -131,9 +141,17 @@ impl Wrenches {
         &self.data[..self.len]
     }
 
-    /// Appends a wrench; returns `false` (and stores nothing) when the set is full.
+    /// Contacts left out by [`contact_wrenches`] because there were more than
+    /// [`MAX_CLOSURE_CONTACTS`], plus wrenches refused by [`Self::push`] on a full set.
+    pub fn dropped(&self) -> usize {
+        self.dropped
+    }
+
+    /// Appends a wrench; returns `false` (stores nothing, counts it in
+    /// [`Self::dropped`]) when the set is full.
     pub fn push(&mut self, w: Wrench) -> bool {
         if self.len == MAX_CLOSURE_WRENCHES {
+            self.dropped += 1;
             return false;
         }
         self.data[self.len] = w;
@@ -155,7 +173,8 @@ impl Wrenches {
 /// The friction-cone edge wrenches of `contacts` about `center` (see the
 /// [module docs](self)).
 ///
-/// Only the first [`MAX_CLOSURE_CONTACTS`] contacts are used. Normals are
+/// Only the first [`MAX_CLOSURE_CONTACTS`] contacts are used; the number left out is
+/// [`Wrenches::dropped`]. Normals are
 /// re-normalised; contacts with a zero or non-finite normal or point are skipped.
 /// `mu` is used as `|mu|` (a NaN counts as 0, `+∞` gives tangential edges); with
 /// `mu == 0` each contact yields one wrench, otherwise two. Forces are unit length
@@ -167,7 +186,7 @@ pub fn contact_wrenches(
     mu: f32,
     torque_scale: f32,
 ) -> Wrenches {
-    let contacts = &contacts[..contacts.len().min(MAX_CLOSURE_CONTACTS)];
+    let (contacts, left_out) = contacts.split_at(contacts.len().min(MAX_CLOSURE_CONTACTS));
     let (cx, cy) = (f64::from(center.x), f64::from(center.y));
     let lever = |c: &ContactPoint| (f64::from(c.point.x) - cx, f64::from(c.point.y) - cy);
 
@@ -199,6 +218,7 @@ pub fn contact_wrenches(
     let frictionless = sin == 0.0;
 
     let mut out = Wrenches::new();
+    out.dropped = left_out.len();
     for c in contacts {
         let (rx, ry) = lever(c);
         let (nx, ny) = (f64::from(c.normal.x), f64::from(c.normal.y));
@@ -224,8 +244,8 @@ pub fn contact_wrenches(
 /// value.
 ///
 /// Equivalent to `contact_wrenches(contacts, center, mu, torque_scale).positively_spans()`:
-/// only the first [`MAX_CLOSURE_CONTACTS`] contacts are considered, boundary cases
-/// are `false`, and no heap allocation is performed.
+/// only the first [`MAX_CLOSURE_CONTACTS`] contacts are considered (every contact of a
+/// valid scenario), boundary cases are `false`, and no heap allocation is performed.
 pub fn is_force_closure(
     contacts: &[ContactPoint],
     center: Vec2,
@@ -623,10 +643,11 @@ mod tests {
         };
         assert!(contact_wrenches(&[bad], Vec2::ZERO, 0.3, 1.0).is_empty());
         let many = [c; MAX_CLOSURE_CONTACTS + 10];
-        assert_eq!(
-            contact_wrenches(&many, Vec2::ZERO, 0.3, 1.0).len(),
-            MAX_CLOSURE_WRENCHES
-        );
+        let capped = contact_wrenches(&many, Vec2::ZERO, 0.3, 1.0);
+        assert_eq!(capped.len(), MAX_CLOSURE_WRENCHES);
+        assert_eq!(capped.dropped(), 10, "the contacts left out are counted");
+        let all = contact_wrenches(&many[..MAX_CLOSURE_CONTACTS], Vec2::ZERO, 0.3, 1.0);
+        assert_eq!(all.dropped(), 0);
     }
 
     #[test]
@@ -637,5 +658,6 @@ mod tests {
         }
         assert!(!set.push([1.0, 0.0, 0.0]));
         assert_eq!(set.len(), MAX_CLOSURE_WRENCHES);
+        assert_eq!(set.dropped(), 1);
     }
 }

@@ -2,14 +2,18 @@
 //! files that report it (`summary.json`, `episodes.csv`).
 
 use std::io::Write;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 use anyhow::Context;
 use serde::Serialize;
 
 use crate::components::Outcome;
 use crate::engine::{Engine, EngineConfig, EpisodeRecord, LearnerPlan, PolicyKind, StartPlan};
-use crate::scenario::Scenario;
+use crate::scenario::{scenario_stem, Scenario};
+
+/// What the `base` policy does, in one line (for help texts and reports).
+pub const BASE_POLICY: &str = "action 0 at every decision: every driven joint +Δ, closing the \
+     arms around the object (the thesis's hand-made reference)";
 
 /// Failure counts by mode.
 #[derive(Debug, Clone, Default, PartialEq, Serialize)]
@@ -39,15 +43,15 @@ pub struct Summary {
     pub successes: u32,
     /// Failures by mode.
     pub failures: Failures,
-    /// Mean discounted return.
+    /// Mean discounted return (Σ γ^t r_t over each episode's actions).
     pub mean_return: f64,
-    /// Mean actions per episode.
+    /// Mean actions (decisions) per episode, not physics steps.
     pub mean_steps: f64,
     /// Object rotation at the start, rad.
     pub rotation: f32,
     /// Seed.
     pub seed: u64,
-    /// Envs per world.
+    /// Envs per physics world used (K), which may be fewer than asked for.
     pub envs_per_world: usize,
 }
 
@@ -88,11 +92,14 @@ impl Summary {
         }
     }
 
-    /// A readable table.
+    /// A readable table. The return is discounted and the steps are actions, as the
+    /// labels say.
     pub fn table(&self) -> String {
         format!(
-            "scenario      {}\npolicy        {}\nepisodes      {}\nsuccess rate  {:.1}% ({})\n\
-             failures      timeout {}, arms_touch {}, too_far {}{}\nmean return   {:.3}\nmean steps    {:.2}\n",
+            "scenario               {}\npolicy                 {}\nepisodes               {}\n\
+             success rate           {:.1}% ({})\n\
+             failures               timeout {}, arms_touch {}, too_far {}{}\n\
+             mean discounted return {:.3}\nmean actions           {:.2}\n",
             self.scenario,
             self.policy,
             self.episodes,
@@ -131,6 +138,19 @@ pub fn evaluate(
     envs_per_world: usize,
     threads: usize,
 ) -> anyhow::Result<Vec<EpisodeRecord>> {
+    evaluate_packed(sc, policy, rotation, seed, envs_per_world, threads).map(|(r, _)| r)
+}
+
+/// [`evaluate`], also returning the envs per world used (K: `envs_per_world`, or fewer
+/// when there are fewer test points), which is what a report should state.
+pub fn evaluate_packed(
+    sc: &Scenario,
+    policy: PolicyKind,
+    rotation: f32,
+    seed: u64,
+    envs_per_world: usize,
+    threads: usize,
+) -> anyhow::Result<(Vec<EpisodeRecord>, usize)> {
     let plan = StartPlan::each_once(test_starts(sc, rotation));
     let mut engine = Engine::new(
         sc,
@@ -145,9 +165,46 @@ pub fn evaluate(
         },
     )?;
     engine.run_until_idle(64, |_| {});
+    let k = engine.config().k;
     let mut records = engine.drain_episodes();
     records.sort_by_key(|r| r.env);
-    Ok(records)
+    Ok((records, k))
+}
+
+/// The name of a saved policy in reports and folder names: its folder's name (with the
+/// sweep folder before a `seed-N` folder), or the file's stem when it has no folder.
+pub fn saved_policy_label(policy: &Path) -> String {
+    let name = |p: Option<&Path>| {
+        p.and_then(|p| p.file_name())
+            .map(|s| s.to_string_lossy().into_owned())
+    };
+    let parent = policy.parent().filter(|p| !p.as_os_str().is_empty());
+    match name(parent) {
+        Some(dir) if dir.starts_with("seed-") => match name(parent.and_then(Path::parent)) {
+            Some(sweep) => format!("{sweep}-{dir}"),
+            None => dir,
+        },
+        Some(dir) => dir,
+        None => name(Some(policy))
+            .map(|f| f.trim_end_matches(".bin").to_string())
+            .unwrap_or_else(|| "learned".into()),
+    }
+}
+
+/// Default output folder of `eval`: `runs/<scenario>-<policy>` for the fixed policies
+/// (`runs/dual_arm_large_box-base`); for a saved policy `runs/<policy>-eval`, or
+/// `runs/<policy>-eval-<scenario>` when the policy's name does not start with the
+/// scenario's (`runs/dual_arm_large_box-train-multiple-eval`).
+pub fn default_eval_out(scenario: &Path, policy: &str, saved: bool) -> PathBuf {
+    let stem = scenario_stem(scenario);
+    let name = if !saved {
+        format!("{stem}-{policy}")
+    } else if policy == stem || policy.starts_with(&format!("{stem}-")) {
+        format!("{policy}-eval")
+    } else {
+        format!("{policy}-eval-{stem}")
+    };
+    PathBuf::from("runs").join(name)
 }
 
 /// The base policy (action 0 always: deterministic, so one evaluation is its rate) from

@@ -1,6 +1,6 @@
 //! The `wholearm` command line: a thin layer over the library.
 
-use std::path::PathBuf;
+use std::io::Write;
 use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
@@ -19,7 +19,8 @@ struct Cli {
 enum Command {
     /// Run a policy once from every test point and report success, failures and return.
     Eval(cli::EvalArgs),
-    /// Train a SARSA(λ) policy, save it, and evaluate it greedily over the test points.
+    /// Train a SARSA(λ) policy, save it, and evaluate it greedily over the test points
+    /// beside the base policy.
     Train(cli::TrainArgs),
     /// Train over a list of seeds: per-seed results and mean ± 95% CI beside the base policy.
     Sweep(cli::SweepArgs),
@@ -30,10 +31,24 @@ enum Command {
     /// Measure throughput: the full pipeline against a bare rapier2d loop.
     Bench(cli::BenchArgs),
     /// Check a scenario file and print what it describes.
-    Check {
-        /// Scenario file (.ron).
-        scenario: PathBuf,
-    },
+    Check(cli::CheckArgs),
+}
+
+/// An error and its causes, `a: b: c`, each cause once: a cause whose text the message
+/// already carries (an error that prints its source) is not repeated.
+fn chain_text(e: &anyhow::Error) -> String {
+    let mut text = String::new();
+    for cause in e.chain() {
+        let c = cause.to_string();
+        if text.contains(&c) {
+            continue;
+        }
+        if !text.is_empty() {
+            text.push_str(": ");
+        }
+        text.push_str(&c);
+    }
+    text
 }
 
 fn main() -> ExitCode {
@@ -45,12 +60,13 @@ fn main() -> ExitCode {
         Command::Run(a) => cli::run(a),
         Command::Experiment(a) => cli::experiment(a),
         Command::Bench(a) => cli::bench(a),
-        Command::Check { scenario } => cli::check(&scenario),
+        Command::Check(a) => cli::check(a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
-            eprintln!("error: {e:#}");
+            // Not `eprintln!`: a closed stderr must not turn an error into a panic.
+            let _ = writeln!(std::io::stderr(), "error: {}", chain_text(&e));
             ExitCode::FAILURE
         }
     }

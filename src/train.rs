@@ -20,14 +20,25 @@ use crate::engine::{
 };
 use crate::eval::{test_starts, write_atomic, Summary};
 use crate::learner::{splitmix64, FeatureKind, FeatureMap, Sarsa, SarsaConfig, SarsaMeta};
+use crate::scenario::limits::{learner_size, shorten};
 use crate::scenario::{LearnerSpec, Scenario, TrainingCase};
 
 /// Policy file format version.
 pub const POLICY_FORMAT: u32 = 1;
 const MAGIC: &[u8] = b"WHOLEARM-POLICY 1\n";
 
-/// A fresh learner for `sc` with the learner settings `spec`.
+/// A fresh learner for `sc` with the learner settings `spec`. Its size is checked
+/// against [`crate::scenario::limits`] before anything is allocated.
 pub fn new_learner(sc: &Scenario, spec: &LearnerSpec) -> anyhow::Result<Sarsa> {
+    learner_size(
+        spec.features,
+        spec.tiles,
+        spec.tilings,
+        spec.hash_size,
+        sc.state_dim(),
+        sc.action_count(),
+    )
+    .map_err(|e| anyhow::anyhow!("learner.{}: {}", e.field, e.reason))?;
     let bounds = sc.state_bounds();
     let features = match spec.features {
         FeatureKind::Tiles => FeatureMap::tiles(bounds, spec.tiles, spec.tilings, spec.hash_size)?,
@@ -464,8 +475,29 @@ fn fnv1a(bytes: &[u8]) -> u64 {
     h
 }
 
-/// Writes a learner as a policy file for `sc`, atomically.
+/// Writes a learner as a policy file for `sc`, atomically. A learner with a
+/// non-finite weight or step size (it diverged) is refused, naming the first such
+/// weight, and nothing is written: [`load_policy`] would refuse the file.
 pub fn save_policy(path: &Path, sc: &Scenario, learner: &Sarsa) -> anyhow::Result<()> {
+    let bad = learner.weights().iter().filter(|w| !w.is_finite()).count();
+    if let Some(i) = learner.weights().iter().position(|w| !w.is_finite()) {
+        let n = learner.n_actions();
+        bail!(
+            "{}: not saved: the learner diverged: {bad} of its {} weights are not finite \
+             (the first: {} at feature {}, action {})",
+            path.display(),
+            learner.weights().len(),
+            learner.weights()[i],
+            i / n,
+            i % n
+        );
+    }
+    ensure!(
+        learner.alpha().is_finite() && learner.alpha() > 0.0,
+        "{}: not saved: the learner's step size is {}",
+        path.display(),
+        learner.alpha()
+    );
     let header = PolicyHeader {
         format: POLICY_FORMAT,
         scenario: sc.name.clone(),
@@ -493,10 +525,16 @@ pub fn save_policy(path: &Path, sc: &Scenario, learner: &Sarsa) -> anyhow::Resul
     write_atomic(path, &buf)
 }
 
-/// Reads a policy file and checks it fits `sc`.
+/// Reads a policy file and checks it fits `sc`. Every size the header declares (the
+/// feature grid, tilings, hash size, weight count) is checked against
+/// [`crate::scenario::limits`] and the weight entries against the file's length before
+/// anything is allocated.
 pub fn load_policy(path: &Path, sc: &Scenario) -> anyhow::Result<Sarsa> {
-    let bytes = std::fs::read(path).with_context(|| format!("{}: cannot read", path.display()))?;
     let p = path.display();
+    let bytes = std::fs::read(path).map_err(|e| {
+        let reason = crate::scenario::io_reason(&e);
+        anyhow::anyhow!("{p}: cannot read the policy file: {reason}")
+    })?;
     if !bytes.starts_with(MAGIC) {
         bail!("{p}: not a wholearm policy file (or format version not {POLICY_FORMAT})");
     }
@@ -534,7 +572,7 @@ pub fn load_policy(path: &Path, sc: &Scenario) -> anyhow::Result<Sarsa> {
     ensure!(
         header.state_dim == sc.state_dim() && layout.bounds == sc.state_bounds(),
         "{p}: policy trained for `{}` (state dimension {}) does not fit scenario `{}` (state dimension {}, or different feature bounds)",
-        header.scenario,
+        shorten(&header.scenario, 64),
         header.state_dim,
         sc.name,
         sc.state_dim()
@@ -546,9 +584,27 @@ pub fn load_policy(path: &Path, sc: &Scenario) -> anyhow::Result<Sarsa> {
         sc.name,
         sc.action_count()
     );
+    // Sizes first, in checked arithmetic: nothing is built from an oversized header.
+    let declared = learner_size(
+        layout.kind,
+        layout.n,
+        layout.tilings,
+        layout.hash_size,
+        layout.bounds.len(),
+        header.learner.n_actions,
+    )
+    .map_err(|e| anyhow::anyhow!("{p}: declared {}: {}", e.field, e.reason))?;
+    ensure!(
+        n as u64 <= declared,
+        "{p}: {n} weight entries for a table of {declared} weights"
+    );
     let features =
         FeatureMap::from_layout(layout).with_context(|| format!("{p}: bad feature layout"))?;
-    let len = features.num_features() * header.learner.n_actions;
+    let len = features
+        .num_features()
+        .checked_mul(header.learner.n_actions)
+        .filter(|&l| l as u64 == declared)
+        .with_context(|| format!("{p}: feature layout disagrees with its declared size"))?;
     let mut weights = vec![0.0f32; len];
     for c in data[8..].chunks_exact(8) {
         let i = u32::from_le_bytes(c[..4].try_into().expect("4 bytes")) as usize;

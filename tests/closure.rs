@@ -365,6 +365,27 @@ fn contacts_beyond_the_cap_are_ignored() {
 }
 
 #[test]
+fn every_contact_a_valid_scenario_can_make_is_seen() {
+    // 2 arms × 4 links + the torso = 9 bodies, each touching each of 8 object parts in
+    // at most 2 points: 144 contacts. The closing ones come last; none may be left out
+    // (the cap used to be 64, so a many-part object's later contacts were dropped).
+    let most = 144;
+    assert_eq!(most, 9 * 2 * wholearm::scenario::limits::MAX_OBJECT_PARTS);
+    assert!(most <= MAX_CLOSURE_CONTACTS);
+    let bottom = cp(0.0, -1.0, 0.0, 1.0);
+    let mut c = vec![bottom; most - 4];
+    c.extend(four_frictionless_closing());
+    assert!(is_force_closure(&c, Vec2::ZERO, 0.0, 1.0));
+    assert_eq!(contact_wrenches(&c, Vec2::ZERO, 0.0, 1.0).dropped(), 0);
+    // Past the cap, the left-out contacts are counted.
+    c.extend([bottom; 7]);
+    assert_eq!(
+        contact_wrenches(&c, Vec2::ZERO, 0.0, 1.0).dropped(),
+        c.len() - MAX_CLOSURE_CONTACTS
+    );
+}
+
+#[test]
 fn physics_style_duplicate_manifold_points() {
     // Two manifold points per face, plus exact repeats, as a physics engine reports.
     let mut c = Vec::new();

@@ -9,6 +9,8 @@
 //! [`Scenario::load`] parses and validates; nothing runs on a scenario that did not pass
 //! [`Scenario::validate`].
 
+pub mod limits;
+mod overrides;
 mod validate;
 
 use std::f32::consts::PI;
@@ -17,7 +19,8 @@ use std::path::Path;
 use serde::{Deserialize, Serialize};
 
 pub use crate::learner::{Epsilon, FeatureKind, TraceKind};
-pub use validate::ScenarioError;
+pub use overrides::{parse_epsilon, LearnerOverrides};
+pub use validate::{io_reason, ScenarioError};
 
 /// A whole grasping problem, as read from a `.ron` file.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -454,9 +457,9 @@ impl Scenario {
     /// Reads, parses and validates a scenario file.
     pub fn load(path: impl AsRef<Path>) -> Result<Scenario, ScenarioError> {
         let path = path.as_ref();
-        let text = std::fs::read_to_string(path).map_err(|e| ScenarioError::Io {
+        let text = std::fs::read_to_string(path).map_err(|error| ScenarioError::Io {
             file: path.to_path_buf(),
-            source: e,
+            error,
         })?;
         Self::from_ron_str(&text, path)
     }

@@ -12,21 +12,26 @@ use parry2d::math::{Pose, Vector};
 use parry2d::query;
 use parry2d::shape::{Ball, Capsule, ConvexPolygon, Cuboid, Shape as ParryShape};
 
+use super::limits::{
+    learner_size, shorten, MAX_DT, MAX_NAME_CHARS, MAX_OBJECT_PARTS, MAX_PASSES, MAX_REGION_STARTS,
+    MAX_SOLVER_ITERATIONS, MAX_TEST_GRID, MAX_TILINGS, MAX_TRAINING_EPISODES, MIN_DT,
+};
 use super::{
     ControlSpec, ConvexPart, Epsilon, FeatureSpec, LearnerSpec, LinkSpec, ObjectSpec, PhysicsSpec,
-    RewardSpec, RobotSpec, Scenario, Shape, TestRegion, TrainingSpec,
+    RewardSpec, RobotSpec, Scenario, Shape, TestRegion, TrainingCase, TrainingSpec,
 };
 
 /// Why a scenario file was refused.
 #[derive(Debug, thiserror::Error)]
 pub enum ScenarioError {
     /// The file could not be read.
-    #[error("{file}: cannot read: {source}")]
+    #[error("{file}: cannot read: {}", io_reason(error))]
     Io {
         /// The file.
         file: PathBuf,
-        /// The I/O error.
-        source: std::io::Error,
+        /// The I/O error (its text is part of this error's message, so it is not also
+        /// reported as the source: printers of error chains would repeat it).
+        error: std::io::Error,
     },
     /// The file is not valid RON for a scenario (syntax, unknown or missing field).
     #[error("{file}:{line}:{column}: {reason}")]
@@ -52,6 +57,17 @@ pub enum ScenarioError {
     },
 }
 
+/// An I/O error in words ("no such file", "permission denied") for messages that name
+/// the file themselves.
+pub fn io_reason(e: &std::io::Error) -> String {
+    match e.kind() {
+        std::io::ErrorKind::NotFound => "no such file".into(),
+        std::io::ErrorKind::PermissionDenied => "permission denied".into(),
+        std::io::ErrorKind::IsADirectory => "is a folder, not a file".into(),
+        _ => e.to_string(),
+    }
+}
+
 /// The first problem found: dotted field path and reason.
 type Problem = (String, String);
 /// The outcome of one check.
@@ -73,12 +89,14 @@ impl Scenario {
         check_object(&self.object)?;
         check_physics(&self.physics)?;
         check_control(&self.control)?;
+        check_delta(self)?;
         check_rewards(&self.rewards)?;
         check_features(&self.features)?;
         check_test_region(&self.test_region)?;
         check_training(&self.training)?;
         check_learner(&self.learner)?;
-        check_table_size(self)?;
+        check_learner_size(self)?;
+        check_training_length(self)?;
         check_arms_apart(self)?;
         check_packing(self)?;
         check_starts(self)
@@ -165,6 +183,13 @@ const XY: [&str; 2] = ["x", "y"];
 // Sections
 
 fn check_name(name: &str) -> Check {
+    let chars = name.chars().count();
+    ensure(chars <= MAX_NAME_CHARS, "name", || {
+        format!(
+            "`{}` is longer than {MAX_NAME_CHARS} characters (MAX_NAME_CHARS)",
+            shorten(name, 40)
+        )
+    })?;
     ensure(!name.trim().is_empty(), "name", || {
         "must not be empty (it names the output folder)".into()
     })?;
@@ -189,6 +214,16 @@ fn check_robot(robot: &RobotSpec) -> Check {
         check_link(&format!("robot.links[{i}]"), link)?;
     }
     Ok(())
+}
+
+/// The narrowest joint range of the robot, rad, and the link it belongs to.
+fn narrowest_joint(robot: &RobotSpec) -> (usize, f32) {
+    robot
+        .links
+        .iter()
+        .enumerate()
+        .map(|(i, l)| (i, l.limits[1] - l.limits[0]))
+        .fold((0, f32::INFINITY), |a, b| if b.1 < a.1 { b } else { a })
 }
 
 fn check_link(at: &str, link: &LinkSpec) -> Check {
@@ -221,6 +256,15 @@ fn check_shape(at: &str, shape: &Shape) -> Check {
         Shape::Compound { parts } => {
             ensure(!parts.is_empty(), &format!("{at}.parts"), || {
                 "a compound needs at least 1 part".into()
+            })?;
+            let n = parts.len();
+            ensure(n <= MAX_OBJECT_PARTS, &format!("{at}.parts"), || {
+                format!(
+                    "{n} parts: at most {MAX_OBJECT_PARTS} (MAX_OBJECT_PARTS), so that the \
+                     force-closure test sees every contact point (9 robot bodies × 2 points \
+                     × {MAX_OBJECT_PARTS} parts = {} = MAX_CLOSURE_CONTACTS)",
+                    crate::closure::MAX_CLOSURE_CONTACTS
+                )
             })?;
             for (i, part) in parts.iter().enumerate() {
                 check_part(&format!("{at}.parts[{i}]"), part)?;
@@ -304,7 +348,31 @@ fn cross(a: [f64; 2], b: [f64; 2]) -> f64 {
 
 fn check_physics(p: &PhysicsSpec) -> Check {
     positive("physics.dt", p.dt)?;
+    let dt = p.dt;
+    ensure(dt >= MIN_DT, "physics.dt", || {
+        format!(
+            "{dt} s is below {MIN_DT} s (MIN_DT): an action's simulated time step_cap × dt \
+             shrinks with it and an episode's running time grows as 1/dt"
+        )
+    })?;
+    ensure(dt <= MAX_DT, "physics.dt", || {
+        format!(
+            "{dt} s is above {MAX_DT} s (MAX_DT): the motors and contacts are stepped \
+             explicitly, and links would move centimetres per step, through the object"
+        )
+    })?;
     at_least("physics.solver_iterations", p.solver_iterations as u64, 1)?;
+    let iterations = p.solver_iterations;
+    ensure(
+        iterations <= MAX_SOLVER_ITERATIONS,
+        "physics.solver_iterations",
+        || {
+            format!(
+                "{iterations}: at most {MAX_SOLVER_ITERATIONS} (MAX_SOLVER_ITERATIONS); a step's \
+                 time grows with the iterations (the default is 4)"
+            )
+        },
+    )?;
     non_negative("physics.mu_table", p.mu_table)?;
     non_negative("physics.mu_robot", p.mu_robot)?;
     positive("physics.gravity", p.gravity)?;
@@ -321,6 +389,19 @@ fn check_control(c: &ControlSpec) -> Check {
     })?;
     at_least("control.step_cap", u64::from(c.step_cap), 1)?;
     at_least("control.action_cap", u64::from(c.action_cap), 1)
+}
+
+/// Δ no wider than the narrowest joint range: a larger step would carry a joint from
+/// one limit past the other, so every non-zero action would end clamped at a limit.
+fn check_delta(s: &Scenario) -> Check {
+    let (link, range) = narrowest_joint(&s.robot);
+    let delta = s.control.delta;
+    ensure(delta <= range, "control.delta", || {
+        format!(
+            "{delta} rad is wider than the joint range of robot.links[{link}] ({range} rad): \
+             every action would end clamped at a joint limit"
+        )
+    })
 }
 
 fn check_rewards(r: &RewardSpec) -> Check {
@@ -346,6 +427,14 @@ fn check_test_region(t: &TestRegion) -> Check {
     finite_pair("test_region.center", t.center, XY)?;
     positive("test_region.size", t.size)?;
     at_least("test_region.grid", t.grid as u64, 1)?;
+    let grid = t.grid;
+    ensure(grid <= MAX_TEST_GRID, "test_region.grid", || {
+        format!(
+            "{grid} points per side: at most {MAX_TEST_GRID} (MAX_TEST_GRID); an evaluation \
+             runs all grid² points at once, about 130 KiB each ({grid}² points: {:.1} GB)",
+            (grid as f64).powi(2) * 130.0 * 1024.0 / 1e9
+        )
+    })?;
     finite("test_region.rotation", t.rotation)
 }
 
@@ -361,9 +450,6 @@ fn check_training(t: &TrainingSpec) -> Check {
     })
 }
 
-/// Most episodes per pass of the region case.
-pub const MAX_REGION_STARTS: usize = 100_000;
-
 fn check_starts_listed(at: &str, starts: &[[f32; 2]]) -> Check {
     ensure(!starts.is_empty(), at, || {
         "needs at least 1 start position".into()
@@ -374,9 +460,15 @@ fn check_starts_listed(at: &str, starts: &[[f32; 2]]) -> Check {
     Ok(())
 }
 
-fn check_learner(l: &LearnerSpec) -> Check {
+/// The learner's own values (the sizes that need the state dimension and the action
+/// count are [`check_learner_size`]'s).
+pub(super) fn check_learner(l: &LearnerSpec) -> Check {
     at_least("learner.tiles", l.tiles as u64, 1)?;
     at_least("learner.tilings", l.tilings as u64, 1)?;
+    let tilings = l.tilings;
+    ensure(tilings <= MAX_TILINGS, "learner.tilings", || {
+        format!("{tilings} tilings: at most {MAX_TILINGS} (MAX_TILINGS)")
+    })?;
     if let Some(size) = l.hash_size {
         at_least("learner.hash_size", size as u64, 1)?;
     }
@@ -385,7 +477,11 @@ fn check_learner(l: &LearnerSpec) -> Check {
     positive("learner.alpha", l.alpha)?;
     non_negative("learner.default_prior", l.default_prior)?;
     check_epsilon(&l.epsilon)?;
-    at_least("learner.episodes", l.episodes as u64, 1)
+    at_least("learner.episodes", l.episodes as u64, 1)?;
+    let passes = l.episodes;
+    ensure(passes <= MAX_PASSES, "learner.episodes", || {
+        format!("{passes} passes: at most {MAX_PASSES} (MAX_PASSES)")
+    })
 }
 
 fn check_epsilon(e: &Epsilon) -> Check {
@@ -407,22 +503,39 @@ fn check_epsilon(e: &Epsilon) -> Check {
 // ---------------------------------------------------------------------------------------
 // Checks across sections
 
-/// Without hashing, the weight table (tiles^state dim × tilings × actions) must be
-/// addressable.
-fn check_table_size(s: &Scenario) -> Check {
-    let (tiles, dim) = (s.learner.tiles, s.state_dim());
-    let total = u32::try_from(dim)
-        .ok()
-        .and_then(|d| tiles.checked_pow(d))
-        .and_then(|t| t.checked_mul(s.learner.tilings))
-        .and_then(|t| t.checked_mul(s.action_count()));
-    ensure(
-        s.learner.hash_size.is_some() || total.is_some(),
-        "learner.tiles",
-        || {
-            format!("{tiles}^{dim} tiles per tiling overflow the weight table; lower it or set hash_size")
-        },
+/// The learner's feature grid and weight table within [`super::limits`]
+/// ([`learner_size`]: tile index in 64 bits, tilings, RBF centres, 4 GiB of weights).
+fn check_learner_size(s: &Scenario) -> Check {
+    let l = &s.learner;
+    learner_size(
+        l.features,
+        l.tiles,
+        l.tilings,
+        l.hash_size,
+        s.state_dim(),
+        s.action_count(),
     )
+    .map(|_| ())
+    .map_err(|e| (format!("learner.{}", e.field), e.reason))
+}
+
+/// Every training episode of a run is kept: passes × episodes per pass within
+/// [`MAX_TRAINING_EPISODES`].
+fn check_training_length(s: &Scenario) -> Check {
+    let case = s.learner.case;
+    let per_pass = match case {
+        TrainingCase::Region => s.training.region,
+        _ => s.training_starts(case).len(),
+    };
+    let total = (s.learner.episodes as u64).saturating_mul(per_pass as u64);
+    ensure(total <= MAX_TRAINING_EPISODES, "learner.episodes", || {
+        format!(
+            "{} passes × {per_pass} episodes per pass (case {}) = {total} training episodes: \
+             at most {MAX_TRAINING_EPISODES} (MAX_TRAINING_EPISODES; each is kept and written)",
+            s.learner.episodes,
+            case.name()
+        )
+    })
 }
 
 /// The two arms must not be in contact at the zero pose, or every episode starts with

@@ -1,0 +1,86 @@
+//! `wholearm bench`: the pipeline against a bare rapier2d loop.
+
+use std::path::PathBuf;
+
+use clap::Args;
+
+use wholearm::engine::PolicyKind;
+
+use super::{check_envs, check_envs_per_world, check_out_file, check_threads, load, out, outln};
+
+/// `bench` arguments.
+#[derive(Args, Debug)]
+pub struct BenchArgs {
+    /// Scenario files (default: both reference scenarios).
+    pub scenarios: Vec<PathBuf>,
+    /// Number of environments.
+    #[arg(long, default_value_t = 4096)]
+    pub envs: usize,
+    /// Environments per physics world (K).
+    #[arg(long, default_value_t = 64)]
+    pub envs_per_world: usize,
+    /// Threads of the measured runs (the scaling baseline is 1).
+    #[arg(long, default_value_t = 2)]
+    pub threads: usize,
+    /// Seconds per measurement.
+    #[arg(long, default_value_t = 4.0)]
+    pub seconds: f64,
+    /// Leave the SARSA learner out (random actions only).
+    #[arg(long)]
+    pub no_learning: bool,
+    /// Write the figures as JSON (an array, one entry per scenario).
+    #[arg(long)]
+    pub json: Option<PathBuf>,
+}
+
+/// Longest measurement, s.
+const MAX_SECONDS: f64 = 3600.0;
+
+/// `wholearm bench`.
+pub fn bench(a: BenchArgs) -> anyhow::Result<()> {
+    check_envs(a.envs)?;
+    check_envs_per_world(a.envs_per_world)?;
+    check_threads(a.threads)?;
+    anyhow::ensure!(
+        a.seconds.is_finite() && a.seconds > 0.0 && a.seconds <= MAX_SECONDS,
+        "--seconds {}: more than 0 and at most {MAX_SECONDS}",
+        a.seconds
+    );
+    if let Some(p) = &a.json {
+        check_out_file(p, "--json")?;
+    }
+    let scenarios = if a.scenarios.is_empty() {
+        vec![
+            PathBuf::from("scenarios/dual_arm_large_box.ron"),
+            PathBuf::from("scenarios/single_arm_small_box.ron"),
+        ]
+    } else {
+        a.scenarios.clone()
+    };
+    // Every scenario is read before the first measurement.
+    let loaded = scenarios
+        .iter()
+        .map(|p| load(p))
+        .collect::<anyhow::Result<Vec<_>>>()?;
+    let mut json = Vec::new();
+    for sc in loaded {
+        let mut cfg = wholearm::bench::BenchConfig::new(sc);
+        cfg.envs = a.envs;
+        cfg.envs_per_world = a.envs_per_world;
+        cfg.threads = a.threads;
+        cfg.seconds = a.seconds;
+        if a.no_learning {
+            cfg.policy = PolicyKind::Random;
+        }
+        let report = wholearm::bench::run_bench(&cfg)?;
+        out!("{}", report.table())?;
+        outln!()?;
+        json.push(report.to_json());
+        if let Some(p) = &a.json {
+            // Rewritten after every scenario so a later failure keeps what was measured.
+            let text = serde_json::to_string_pretty(&serde_json::Value::Array(json.clone()))?;
+            wholearm::eval::write_atomic(p, text.as_bytes())?;
+        }
+    }
+    Ok(())
+}

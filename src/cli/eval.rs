@@ -1,0 +1,114 @@
+//! `wholearm eval`: one episode of a policy from every test point.
+
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::time::Instant;
+
+use clap::Args;
+
+use wholearm::eval::{
+    default_eval_out, evaluate_packed, saved_policy_label, write_results, Summary, BASE_POLICY,
+};
+use wholearm::train::{evaluate_learners, load_policy};
+
+use super::{
+    check_envs_per_world, check_threads, fixed_policy, load, out, outln, parse_seed,
+    prepare_out_dir,
+};
+
+/// `eval` arguments.
+#[derive(Args, Debug)]
+#[command(after_help = format!("The `base` policy: {BASE_POLICY}."))]
+pub struct EvalArgs {
+    /// Scenario file (.ron).
+    pub scenario: PathBuf,
+    /// Policy: `base` (action 0 at every decision: every driven joint +Δ), `random`,
+    /// or a saved policy file (`policy.bin` of `train`).
+    #[arg(long, default_value = "base")]
+    pub policy: String,
+    /// Object rotation at every test point, rad (default: the scenario's). Checked like
+    /// the file's: every test point clear of the robot.
+    #[arg(long, allow_negative_numbers = true)]
+    pub rotation: Option<f32>,
+    /// Output folder (default: runs/<scenario>-<policy>/; for a saved policy
+    /// runs/<policy folder>-eval/).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Seed of the random streams (a non-negative integer).
+    #[arg(long, default_value_t = 0, allow_negative_numbers = true, value_parser = parse_seed)]
+    pub seed: u64,
+    /// Environments per physics world (default 1: no test point depends on another;
+    /// a saved policy is always evaluated with 1).
+    #[arg(long, default_value_t = 1)]
+    pub envs_per_world: usize,
+    /// Worker threads (default: all cores).
+    #[arg(long, default_value_t = 0)]
+    pub threads: usize,
+}
+
+/// `wholearm eval`.
+pub fn eval(a: EvalArgs) -> anyhow::Result<()> {
+    let mut sc = load(&a.scenario)?;
+    check_threads(a.threads)?;
+    check_envs_per_world(a.envs_per_world)?;
+    if let Some(r) = a.rotation {
+        anyhow::ensure!(
+            r.is_finite(),
+            "--rotation {r}: must be a finite angle (rad)"
+        );
+        // The same checks as the rotation in the file: every start clear of the robot.
+        sc.test_region.rotation = r;
+        sc.validate().map_err(|(field, reason)| {
+            anyhow::anyhow!(
+                "{}: --rotation {r}: field `{field}`: {reason}",
+                a.scenario.display()
+            )
+        })?;
+    }
+    let rotation = sc.test_region.rotation;
+    // The policy, and where the results go, are settled before anything runs.
+    let saved = match fixed_policy(&a.policy) {
+        Ok(policy) => Err(policy),
+        Err(_) => {
+            let path = Path::new(&a.policy);
+            anyhow::ensure!(
+                path.exists(),
+                "--policy {}: no such file (expected `base`, `random` or a saved policy file)",
+                a.policy
+            );
+            anyhow::ensure!(
+                path.is_file(),
+                "--policy {}: is a folder, not a policy file (train writes <folder>/policy.bin)",
+                a.policy
+            );
+            Ok((Arc::new(load_policy(path, &sc)?), saved_policy_label(path)))
+        }
+    };
+    let label = match &saved {
+        Ok((_, label)) => label.clone(),
+        Err(_) => a.policy.clone(),
+    };
+    let out = a
+        .out
+        .clone()
+        .unwrap_or_else(|| default_eval_out(&a.scenario, &label, saved.is_ok()));
+    prepare_out_dir(&out)?;
+    let t0 = Instant::now();
+    let (records, k) = match saved {
+        Err(policy) => evaluate_packed(&sc, policy, rotation, a.seed, a.envs_per_world, a.threads)?,
+        Ok((learner, _)) => {
+            let mut r = evaluate_learners(&sc, &[learner], rotation, a.seed, a.threads)?;
+            (r.remove(0), 1)
+        }
+    };
+    let wall = t0.elapsed();
+    let summary = Summary::from_records(&sc.name, &label, &records, rotation, a.seed, k);
+    write_results(&out, &summary, &records)?;
+    out!("{}", summary.table())?;
+    if a.policy == "base" {
+        outln!("base policy            {BASE_POLICY}")?;
+    }
+    outln!("wall time              {:.3} s", wall.as_secs_f64())?;
+    outln!("wrote                  {}", out.display())?;
+    Ok(())
+}

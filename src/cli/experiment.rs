@@ -1,0 +1,105 @@
+//! `wholearm experiment`: the thesis's simulation experiments.
+
+use std::path::PathBuf;
+use std::time::Instant;
+
+use clap::Args;
+
+use wholearm::scenario::limits::{MAX_PASSES, MAX_TEST_GRID};
+
+use super::{check_seed_count, check_threads, outln, prepare_out_dir, progress};
+
+/// `experiment` arguments.
+#[derive(Args, Debug)]
+pub struct ExperimentArgs {
+    /// Which experiment: `thesis`.
+    #[arg(value_parser = ["thesis"])]
+    pub which: String,
+    /// Seeds per configuration (0..S), at least 2.
+    #[arg(long, default_value_t = 20, allow_negative_numbers = true, value_parser = super::parse_seed)]
+    pub seeds: u64,
+    /// Passes of the thesis configuration (episode counts 1..=N).
+    #[arg(long, default_value_t = 10)]
+    pub passes: u32,
+    /// Passes of the wholearm-defaults configuration (default: each scenario's).
+    #[arg(long)]
+    pub wholearm_passes: Option<usize>,
+    /// Tile grids of the thesis configuration, e.g. `2,3,4` (default: Table 4.1's).
+    #[arg(long, value_delimiter = ',')]
+    pub grids: Option<Vec<usize>>,
+    /// Test points per side of the test region (default: the scenarios' 10).
+    #[arg(long)]
+    pub test_grid: Option<usize>,
+    /// Dual-arm scenario.
+    #[arg(long, default_value = "scenarios/dual_arm_large_box.ron")]
+    pub dual: PathBuf,
+    /// Single-arm scenario.
+    #[arg(long, default_value = "scenarios/single_arm_small_box.ron")]
+    pub single: PathBuf,
+    /// Scenario of the extra rotated test.
+    #[arg(long, default_value = "scenarios/dual_arm_long_rectangle.ron")]
+    pub long_rectangle: PathBuf,
+    /// Output folder (default runs/thesis/).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Worker threads (default: all cores).
+    #[arg(long, default_value_t = 0)]
+    pub threads: usize,
+}
+
+/// `wholearm experiment`.
+pub fn experiment(a: ExperimentArgs) -> anyhow::Result<()> {
+    anyhow::ensure!(
+        a.seeds >= 2 && a.passes >= 1,
+        "--seeds must be at least 2 and --passes at least 1"
+    );
+    check_seed_count(a.seeds, "--seeds")?;
+    check_threads(a.threads)?;
+    anyhow::ensure!(
+        a.passes as usize <= MAX_PASSES,
+        "--passes {}: at most {MAX_PASSES} (MAX_PASSES)",
+        a.passes
+    );
+    if let Some(p) = a.wholearm_passes {
+        anyhow::ensure!(
+            (1..=MAX_PASSES).contains(&p),
+            "--wholearm-passes {p}: 1 to {MAX_PASSES} (MAX_PASSES)"
+        );
+    }
+    if let Some(g) = &a.grids {
+        anyhow::ensure!(
+            !g.is_empty() && g.iter().all(|&n| (1..=64).contains(&n)),
+            "--grids: 1 to 64 divisions each"
+        );
+    }
+    if let Some(g) = a.test_grid {
+        anyhow::ensure!(
+            (1..=MAX_TEST_GRID).contains(&g),
+            "--test-grid: 1 to {MAX_TEST_GRID} points per side (MAX_TEST_GRID)"
+        );
+    }
+    let cfg = wholearm::experiment::ThesisConfig {
+        dual: a.dual,
+        single: a.single,
+        long_rectangle: a.long_rectangle,
+        seeds: a.seeds,
+        passes: a.passes,
+        wholearm_passes: a.wholearm_passes,
+        grids: a.grids,
+        test_grid: a.test_grid,
+        out: a.out.unwrap_or_else(wholearm::experiment::default_out),
+        threads: a.threads,
+    };
+    let planned = wholearm::experiment::planned_passes(&cfg)?;
+    prepare_out_dir(&cfg.out)?;
+    let bar = progress(planned, "passes")?;
+    let t0 = Instant::now();
+    let report = wholearm::experiment::run_thesis(&cfg, &|| bar.inc(1))?;
+    bar.finish_and_clear();
+    outln!(
+        "wrote {} in {:.1} s",
+        report.display(),
+        t0.elapsed().as_secs_f64()
+    )?;
+    Ok(())
+}

@@ -1,0 +1,173 @@
+//! Subcommand implementations, one file each, over the library; what they share is here:
+//! scenario loading, checks of the command line's sizes and outputs, progress bars and
+//! printing that survives a closed pipe.
+
+mod bench;
+mod check;
+mod eval;
+mod experiment;
+mod overrides;
+mod run;
+mod sweep;
+mod train;
+
+use std::fmt;
+use std::io::{IsTerminal, Write};
+use std::path::Path;
+
+use anyhow::Context;
+use indicatif::{ProgressBar, ProgressStyle};
+
+use wholearm::engine::PolicyKind;
+use wholearm::scenario::limits::{MAX_ENVS, MAX_ENVS_PER_WORLD, MAX_SEEDS, MAX_THREADS};
+use wholearm::scenario::Scenario;
+
+pub use bench::{bench, BenchArgs};
+pub use check::{check, CheckArgs};
+pub use eval::{eval, EvalArgs};
+pub use experiment::{experiment, ExperimentArgs};
+pub use overrides::Overrides;
+pub use run::{run, RunArgs};
+pub use sweep::{sweep, SweepArgs};
+pub use train::{train, TrainArgs};
+
+/// Writes to stdout. A closed stdout (`wholearm … | head`) is not an error: the command
+/// carries on (its result files still get written) and prints nothing more.
+pub fn emit(args: fmt::Arguments<'_>) -> std::io::Result<()> {
+    match std::io::stdout().lock().write_fmt(args) {
+        Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => Ok(()),
+        other => other,
+    }
+}
+
+/// `print!` through [`emit`]: returns `io::Result<()>` instead of panicking.
+macro_rules! out {
+    ($($t:tt)*) => { $crate::cli::emit(format_args!($($t)*)) };
+}
+
+/// `println!` through [`emit`]: returns `io::Result<()>` instead of panicking.
+macro_rules! outln {
+    () => { $crate::cli::emit(format_args!("\n")) };
+    ($($t:tt)*) => { $crate::cli::emit(format_args!("{}\n", format_args!($($t)*))) };
+}
+
+pub(crate) use {out, outln};
+
+/// Parses a seed: a non-negative integer below 2^64.
+pub fn parse_seed(text: &str) -> Result<u64, String> {
+    text.trim().parse().map_err(|_| {
+        format!(
+            "seeds are non-negative integers (0 to {}), got `{text}`",
+            u64::MAX
+        )
+    })
+}
+
+/// Reads and validates a scenario file.
+fn load(path: &Path) -> anyhow::Result<Scenario> {
+    Ok(Scenario::load(path)?)
+}
+
+/// Refuses thread counts beyond [`MAX_THREADS`].
+fn check_threads(threads: usize) -> anyhow::Result<()> {
+    anyhow::ensure!(
+        threads <= MAX_THREADS,
+        "--threads {threads}: at most {MAX_THREADS} (MAX_THREADS; 0 = all cores)"
+    );
+    Ok(())
+}
+
+/// Refuses environment counts outside 1..=[`MAX_ENVS`].
+fn check_envs(envs: usize) -> anyhow::Result<()> {
+    anyhow::ensure!(
+        (1..=MAX_ENVS).contains(&envs),
+        "--envs {envs}: 1 to {MAX_ENVS} (MAX_ENVS; about 26 KiB per env packed, 130 KiB alone)"
+    );
+    Ok(())
+}
+
+/// Refuses envs-per-world counts outside 1..=[`MAX_ENVS_PER_WORLD`].
+fn check_envs_per_world(k: usize) -> anyhow::Result<()> {
+    anyhow::ensure!(
+        (1..=MAX_ENVS_PER_WORLD).contains(&k),
+        "--envs-per-world {k}: 1 to {MAX_ENVS_PER_WORLD} (MAX_ENVS_PER_WORLD)"
+    );
+    Ok(())
+}
+
+/// Refuses seed counts outside 1..=[`MAX_SEEDS`].
+fn check_seed_count(n: u64, flag: &str) -> anyhow::Result<()> {
+    anyhow::ensure!(
+        (1..=MAX_SEEDS as u64).contains(&n),
+        "{flag} {n}: 1 to {MAX_SEEDS} seeds (MAX_SEEDS)"
+    );
+    Ok(())
+}
+
+/// Makes sure `dir` is a folder results can be written to, before any work: creates it
+/// if needed, refuses a file in its place, and tries a write.
+fn prepare_out_dir(dir: &Path) -> anyhow::Result<()> {
+    let d = dir.display();
+    anyhow::ensure!(
+        !dir.exists() || dir.is_dir(),
+        "--out {d}: is a file, not a folder (results go into a folder)"
+    );
+    std::fs::create_dir_all(dir).with_context(|| format!("--out {d}: cannot create the folder"))?;
+    let probe = dir.join(".wholearm-write-test");
+    std::fs::write(&probe, b"")
+        .with_context(|| format!("--out {d}: cannot write into the folder"))?;
+    std::fs::remove_file(&probe)
+        .with_context(|| format!("--out {d}: cannot remove {}", probe.display()))?;
+    Ok(())
+}
+
+/// Makes sure `file` can be written (`--json`), before any work: not a folder, its folder
+/// exists, and a file can be created there. An existing file is left untouched.
+fn check_out_file(file: &Path, flag: &str) -> anyhow::Result<()> {
+    let f = file.display();
+    anyhow::ensure!(!file.is_dir(), "{flag} {f}: is a folder, not a file");
+    let parent = file
+        .parent()
+        .filter(|p| !p.as_os_str().is_empty())
+        .unwrap_or(Path::new("."));
+    anyhow::ensure!(
+        parent.is_dir(),
+        "{flag} {f}: the folder {} does not exist",
+        parent.display()
+    );
+    if file.exists() {
+        std::fs::OpenOptions::new()
+            .append(true)
+            .open(file)
+            .with_context(|| format!("{flag} {f}: cannot write the file"))?;
+    } else {
+        std::fs::File::create(file)
+            .with_context(|| format!("{flag} {f}: cannot create the file"))?;
+        std::fs::remove_file(file)
+            .with_context(|| format!("{flag} {f}: cannot remove the test file"))?;
+    }
+    Ok(())
+}
+
+/// A fixed policy by name.
+fn fixed_policy(name: &str) -> anyhow::Result<PolicyKind> {
+    match name {
+        "base" => Ok(PolicyKind::Base),
+        "random" => Ok(PolicyKind::Random),
+        other => anyhow::bail!("unknown policy `{other}` (expected `base` or `random`)"),
+    }
+}
+
+/// A progress bar on a terminal, hidden otherwise.
+fn progress(len: u64, unit: &str) -> anyhow::Result<ProgressBar> {
+    if std::io::stderr().is_terminal() {
+        let b = ProgressBar::new(len);
+        b.set_style(
+            ProgressStyle::with_template(&format!("{{bar:40}} {{pos}}/{{len}} {unit} eta {{eta}}"))
+                .context("progress template")?,
+        );
+        Ok(b)
+    } else {
+        Ok(ProgressBar::hidden())
+    }
+}

@@ -1,0 +1,126 @@
+//! The learner and problem options of `train` and `sweep`, converted into the core's
+//! [`LearnerOverrides`] (which checks them as it does the file).
+
+use std::path::Path;
+
+use clap::Args;
+
+use wholearm::learner::{FeatureKind, TraceKind};
+use wholearm::scenario::{parse_epsilon, LearnerOverrides, Scenario, TimeoutMode, TrainingCase};
+
+/// Learner and problem settings that override the scenario's (`train` and `sweep`).
+#[derive(Args, Debug, Clone, Default)]
+pub struct Overrides {
+    /// Training case: `single` (the region centre), `multiple` (six starts) or
+    /// `region` (fresh random starts over the test region every pass).
+    #[arg(long, value_parser = ["single", "multiple", "region"])]
+    pub case: Option<String>,
+    /// Episodes per pass of the `region` case (default: the scenario's `training.region`).
+    #[arg(long)]
+    pub region_starts: Option<usize>,
+    /// Passes over the training starts (default: the scenario's `learner.episodes`).
+    #[arg(long)]
+    pub episodes: Option<usize>,
+    /// Grid divisions per state dimension (default: the scenario's `learner.tiles`).
+    #[arg(long)]
+    pub tiles: Option<usize>,
+    /// Features: `tiles` or `rbf` (default: the scenario's).
+    #[arg(long, value_parser = ["tiles", "rbf"])]
+    pub features: Option<String>,
+    /// Offset tilings (default: the scenario's `learner.tilings`).
+    #[arg(long)]
+    pub tilings: Option<usize>,
+    /// Eligibility traces: `accumulating`, `replacing` or `dutch` (true online SARSA(λ)).
+    #[arg(long, value_parser = ["accumulating", "replacing", "dutch"])]
+    pub traces: Option<String>,
+    /// Hash tile indices into this many weights per action.
+    #[arg(long)]
+    pub hash_size: Option<usize>,
+    /// Discount γ.
+    #[arg(long)]
+    pub gamma: Option<f32>,
+    /// Trace decay λ.
+    #[arg(long)]
+    pub lambda: Option<f32>,
+    /// Initial step size α.
+    #[arg(long)]
+    pub alpha: Option<f32>,
+    /// Turn the Dabney–Barto adaptive step-size bound off.
+    #[arg(long)]
+    pub no_adaptive_step: bool,
+    /// Prior for the base action (`learner.default_prior`): other actions start this
+    /// far below it.
+    #[arg(long)]
+    pub prior: Option<f32>,
+    /// Exploration: `inverse-t` (ε = 1/t), `constant:E`, or `linear:START,END,DECISIONS`.
+    #[arg(long)]
+    pub epsilon: Option<String>,
+    /// Time-out semantics: `failure` (terminal, `rewards.timeout`) or `truncate` (a time
+    /// limit: the learner bootstraps). `sweep` also takes `both`: the sweep once with
+    /// each, side by side, with a paired test between them.
+    #[arg(long, value_parser = ["failure", "truncate", "both"])]
+    pub timeout: Option<String>,
+    /// Put the share of the action budget left into the state (`features.time_left`):
+    /// `on` or `off`.
+    #[arg(long, value_parser = ["on", "off"])]
+    pub time_left: Option<String>,
+}
+
+impl Overrides {
+    /// The options as the core's overrides (`--timeout both` is the caller's to split).
+    pub fn to_learner_overrides(&self) -> anyhow::Result<LearnerOverrides> {
+        let case = match &self.case {
+            Some(c) => Some(
+                TrainingCase::parse(c).ok_or_else(|| anyhow::anyhow!("unknown --case `{c}`"))?,
+            ),
+            None => None,
+        };
+        let timeout = match self.timeout.as_deref() {
+            Some("truncate") => Some(TimeoutMode::Truncate),
+            Some("failure") => Some(TimeoutMode::Failure),
+            Some(_) => anyhow::bail!("--timeout both: only `sweep` runs both semantics"),
+            None => None,
+        };
+        let epsilon = match &self.epsilon {
+            Some(e) => Some(parse_epsilon(e).map_err(|m| anyhow::anyhow!("--epsilon {m}"))?),
+            None => None,
+        };
+        Ok(LearnerOverrides {
+            case,
+            region_starts: self.region_starts,
+            episodes: self.episodes,
+            features: self.features.as_deref().map(|f| match f {
+                "rbf" => FeatureKind::Rbf,
+                _ => FeatureKind::Tiles,
+            }),
+            tiles: self.tiles,
+            tilings: self.tilings,
+            hash_size: self.hash_size,
+            traces: self.traces.as_deref().map(|t| match t {
+                "replacing" => TraceKind::Replacing,
+                "dutch" => TraceKind::Dutch,
+                _ => TraceKind::Accumulating,
+            }),
+            gamma: self.gamma,
+            lambda: self.lambda,
+            alpha: self.alpha,
+            adaptive_step: self.no_adaptive_step.then_some(false),
+            default_prior: self.prior,
+            epsilon,
+            timeout,
+            time_left: self.time_left.as_deref().map(|t| t == "on"),
+        })
+    }
+
+    /// Applies the overrides to `sc` and validates the result as the file is
+    /// (`file` names it in errors).
+    pub fn apply(&self, sc: &mut Scenario, file: &Path) -> anyhow::Result<()> {
+        let o = self.to_learner_overrides()?;
+        sc.apply_overrides(&o).map_err(|(field, reason)| {
+            anyhow::anyhow!(
+                "{}: field `{field}` (from the command line): {reason}",
+                file.display()
+            )
+        })
+    }
+}

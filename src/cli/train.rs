@@ -1,0 +1,174 @@
+//! `wholearm train`: train one seed, save the policy, evaluate it beside the base policy.
+
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use anyhow::Context;
+use clap::Args;
+
+use wholearm::eval::{write_results, Summary, BASE_POLICY};
+use wholearm::plot::{line_chart, Series};
+use wholearm::scenario::scenario_stem;
+use wholearm::train::{load_policy, save_policy, train_seeds, write_curve, TrainOptions, TrainRun};
+
+use super::{check_threads, load, out, outln, parse_seed, prepare_out_dir, progress, Overrides};
+
+/// `train` arguments.
+#[derive(Args, Debug)]
+#[command(after_help = format!("The `base` policy: {BASE_POLICY}."))]
+pub struct TrainArgs {
+    /// Scenario file (.ron).
+    pub scenario: PathBuf,
+    #[command(flatten)]
+    pub overrides: Overrides,
+    /// Warm start from a saved policy (resume training: its step size and decision
+    /// count carry on).
+    #[arg(long)]
+    pub init: Option<PathBuf>,
+    /// With `--init`: the passes the saved policy has done, so the passes continue its
+    /// numbering (starts and random streams) and the result equals an uninterrupted run.
+    #[arg(long, default_value_t = 0)]
+    pub first_pass: usize,
+    /// Evaluate the greedy policy over the test points after every N passes (and the last) for the
+    /// curve (0: only after the last pass).
+    #[arg(long, default_value_t = 5)]
+    pub eval_every: usize,
+    /// Seed (a non-negative integer).
+    #[arg(long, default_value_t = 0, allow_negative_numbers = true, value_parser = parse_seed)]
+    pub seed: u64,
+    /// Output folder (default: runs/<scenario>-train-<case>/).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Worker threads (default: all cores).
+    #[arg(long, default_value_t = 0)]
+    pub threads: usize,
+}
+
+/// `wholearm train`.
+pub fn train(a: TrainArgs) -> anyhow::Result<()> {
+    let mut sc = load(&a.scenario)?;
+    a.overrides.apply(&mut sc, &a.scenario)?;
+    check_threads(a.threads)?;
+    let case = sc.learner.case;
+    let out = a.out.clone().unwrap_or_else(|| {
+        PathBuf::from("runs").join(format!(
+            "{}-train-{}",
+            scenario_stem(&a.scenario),
+            case.name()
+        ))
+    });
+    let init = match &a.init {
+        Some(p) => Some(load_policy(p, &sc)?),
+        None => None,
+    };
+    prepare_out_dir(&out)?;
+    wholearm::eval::write_atomic(&out.join("config.ron"), sc.to_ron_string().as_bytes())?;
+    let rotation = sc.test_region.rotation;
+    let (_, base) = wholearm::eval::evaluate_base(&sc, rotation, a.threads)?;
+    let passes = sc.learner.episodes;
+    let bar = progress(passes as u64, "passes")?;
+    let opts = TrainOptions {
+        init,
+        first_pass: a.first_pass,
+        ..TrainOptions::new(a.eval_every, a.threads)
+    };
+    let t0 = Instant::now();
+    let run = train_seeds(&sc, &[a.seed], &opts, &|| bar.inc(1))?.remove(0);
+    bar.finish_and_clear();
+    let wall = t0.elapsed().as_secs_f64();
+    write_curve(&out, &run)?;
+    let learner = run.learner.as_ref().context("train keeps its learner")?;
+    save_policy(&out.join("policy.bin"), &sc, learner)
+        .with_context(|| format!("the learner of seed {}", a.seed))?;
+    write_results(&out, &run.summary, &run.records)?;
+    write_train_plot(&out, &run, &base)?;
+    let train_secs = run.passes.last().map_or(0.0, |p| p.train_secs);
+    outln!(
+        "trained {passes} passes ({} episodes, case {}) in {train_secs:.2} s ({wall:.2} s with evaluations)",
+        run.episodes.len(),
+        case.name()
+    )?;
+    out!("{}", side_by_side(&run.summary, &base))?;
+    outln!("base policy            {BASE_POLICY}")?;
+    outln!("wrote                  {}", out.display())?;
+    Ok(())
+}
+
+/// The learned policy's figures beside the base policy's.
+fn side_by_side(l: &Summary, b: &Summary) -> String {
+    let f = |s: &Summary| {
+        format!(
+            "{:.1}% ({})|{}/{}/{}|{:.3}|{:.2}",
+            100.0 * s.success_rate,
+            s.successes,
+            s.failures.timeout,
+            s.failures.arms_touch,
+            s.failures.too_far,
+            s.mean_return,
+            s.mean_steps
+        )
+    };
+    let (lv, bv) = (f(l), f(b));
+    let rows = [
+        "success rate",
+        "timeout/arms/far",
+        "mean discounted return",
+        "mean actions",
+    ];
+    let mut t = format!(
+        "scenario               {}\n{:<22} {:>16} {:>16}\n",
+        l.scenario, "", l.policy, "base"
+    );
+    for ((name, x), y) in rows.iter().zip(lv.split('|')).zip(bv.split('|')) {
+        t.push_str(&format!("{name:<22} {x:>16} {y:>16}\n"));
+    }
+    t
+}
+
+/// `curve.svg`: greedy success and return after each evaluated pass, base beside.
+fn write_train_plot(out: &Path, run: &TrainRun, base: &Summary) -> anyhow::Result<()> {
+    let pts: Vec<(f64, &Summary)> = run
+        .passes
+        .iter()
+        .filter_map(|p| p.greedy.as_ref().map(|g| (p.pass as f64, g)))
+        .collect();
+    if pts.len() < 2 {
+        return Ok(());
+    }
+    let series = |f: &dyn Fn(&Summary) -> f64, name: &str| Series {
+        name: name.into(),
+        points: pts.iter().map(|(x, g)| (*x, f(g))).collect(),
+        spread: None,
+    };
+    let flat = |v: f64| Series {
+        name: "base policy".into(),
+        points: pts.iter().map(|(x, _)| (*x, v)).collect(),
+        spread: None,
+    };
+    line_chart(
+        &out.join("curve_success.svg"),
+        &format!(
+            "{}: greedy success after each pass (seed {})",
+            base.scenario, run.seed
+        ),
+        "pass",
+        "success over the test points (%)",
+        &[
+            series(&|g| 100.0 * g.success_rate, "learned (greedy)"),
+            flat(100.0 * base.success_rate),
+        ],
+    )?;
+    line_chart(
+        &out.join("curve_return.svg"),
+        &format!(
+            "{}: greedy mean return after each pass (seed {})",
+            base.scenario, run.seed
+        ),
+        "pass",
+        "mean discounted return",
+        &[
+            series(&|g| g.mean_return, "learned (greedy)"),
+            flat(base.mean_return),
+        ],
+    )
+}
