@@ -617,3 +617,47 @@ pub fn load_policy(path: &Path, sc: &Scenario) -> anyhow::Result<Sarsa> {
     }
     Sarsa::from_parts(header.learner, weights).with_context(|| format!("{p}: inconsistent learner"))
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn small_box() -> Scenario {
+        let path = concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/scenarios/single_arm_small_box.ron"
+        );
+        Scenario::load(path).expect("bundled scenario")
+    }
+
+    #[test]
+    fn a_diverged_learner_is_not_saved_and_the_message_says_which_weight() {
+        let sc = small_box();
+        let mut learner = new_learner(&sc, &sc.learner).unwrap();
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("policy.bin");
+        save_policy(&path, &sc, &learner).unwrap();
+        load_policy(&path, &sc).unwrap();
+        std::fs::remove_file(&path).unwrap();
+        let n = learner.n_actions();
+        learner.weights_mut()[7 * n + 2] = f32::NAN;
+        learner.weights_mut()[9 * n] = f32::INFINITY;
+        let message = format!("{:#}", save_policy(&path, &sc, &learner).unwrap_err());
+        assert!(
+            message.contains("diverged")
+                && message.contains("2 of its")
+                && message.contains("feature 7, action 2"),
+            "{message}"
+        );
+        assert!(!path.exists(), "a diverged learner was written");
+    }
+
+    #[test]
+    fn a_learner_beyond_the_weight_budget_is_refused_before_it_is_built() {
+        let sc = small_box();
+        let mut spec = sc.learner.clone();
+        spec.hash_size = Some(1 << 40);
+        let message = new_learner(&sc, &spec).unwrap_err().to_string();
+        assert!(message.contains("learner.hash_size") && message.contains("4 GiB"));
+    }
+}

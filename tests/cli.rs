@@ -309,3 +309,416 @@ fn train_and_sweep_write_their_files_and_compare_both_time_out_semantics() {
     assert!(!o.status.success());
     assert!(String::from_utf8_lossy(&o.stderr).contains("only `sweep`"));
 }
+
+// ---------------------------------------------------------------------------------------
+// Inputs that used to abort, hang or be taken wrongly
+
+const SMALL_BOX: &str = "scenarios/single_arm_small_box.ron";
+const DUAL_BOX: &str = "scenarios/dual_arm_large_box.ron";
+
+fn manifest(path: &str) -> std::path::PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join(path)
+}
+
+/// Runs `wholearm` under a 4 GB address-space limit (so an input that tries to take all
+/// memory fails fast instead of taking the machine), in `dir`.
+fn wholearm_limited(dir: &Path, args: &[&str]) -> Output {
+    Command::new("sh")
+        .arg("-c")
+        .arg("ulimit -v 4000000; exec \"$0\" \"$@\"")
+        .arg(env!("CARGO_BIN_EXE_wholearm"))
+        .args(args)
+        .current_dir(dir)
+        .output()
+        .expect("sh runs")
+}
+
+/// A clean refusal: exit code 1 (not a panic's 101, not a signal), no panic or
+/// allocation failure, stderr containing every needle.
+fn refused_cleanly(o: &Output, needles: &[&str]) -> String {
+    let stderr = String::from_utf8_lossy(&o.stderr).into_owned();
+    assert_eq!(o.status.code(), Some(1), "not a clean refusal: {stderr}");
+    for bad in ["panicked", "capacity overflow", "memory allocation"] {
+        assert!(!stderr.contains(bad), "{stderr}");
+    }
+    for n in needles {
+        assert!(stderr.contains(n), "no {n:?} in {stderr}");
+    }
+    stderr
+}
+
+fn fnv1a(bytes: &[u8]) -> u64 {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for &b in bytes {
+        h ^= b as u64;
+        h = h.wrapping_mul(0x0000_0100_0000_01b3);
+    }
+    h
+}
+
+/// A small valid policy file for `scenario` (2 tiles per dimension, one tiling), as
+/// bytes: magic line, JSON header line, weights, checksum.
+fn small_policy(scenario: &str) -> Vec<u8> {
+    use wholearm::scenario::Scenario;
+    let sc = Scenario::load(manifest(scenario)).unwrap();
+    let mut spec = sc.learner.clone();
+    spec.tiles = 2;
+    spec.tilings = 1;
+    let mut learner = wholearm::train::new_learner(&sc, &spec).unwrap();
+    learner.weights_mut()[3] = 0.5;
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("policy.bin");
+    wholearm::train::save_policy(&path, &sc, &learner).unwrap();
+    std::fs::read(path).unwrap()
+}
+
+/// `policy` with its header's feature layout edited by `edit`, the checksum made valid
+/// again.
+fn crafted_policy(policy: &[u8], edit: impl Fn(&mut serde_json::Value)) -> Vec<u8> {
+    let magic = b"WHOLEARM-POLICY 1\n".len();
+    let body = &policy[..policy.len() - 8];
+    let nl = magic + body[magic..].iter().position(|&b| b == b'\n').unwrap();
+    let mut header: serde_json::Value = serde_json::from_slice(&body[magic..nl]).unwrap();
+    edit(&mut header["learner"]["features"]);
+    let mut out = body[..magic].to_vec();
+    out.extend_from_slice(serde_json::to_string(&header).unwrap().as_bytes());
+    out.extend_from_slice(&body[nl..]);
+    let sum = fnv1a(&out);
+    out.extend_from_slice(&sum.to_le_bytes());
+    out
+}
+
+#[test]
+fn crafted_policy_sizes_are_refused_before_anything_is_allocated() {
+    let dir = tempfile::tempdir().unwrap();
+    let valid = small_policy(DUAL_BOX);
+    let scenario = manifest(DUAL_BOX);
+    let scenario = scenario.to_str().unwrap();
+    // Each used to panic with `capacity overflow` (or overflow), or climb to 8 GB.
+    let cases: [(&str, Box<dyn Fn(&mut serde_json::Value)>, &str); 4] = [
+        (
+            "hash.bin",
+            Box::new(|f| f["hash_size"] = serde_json::json!(u64::MAX)),
+            "declared hash_size",
+        ),
+        (
+            "rbf.bin",
+            Box::new(|f| {
+                f["kind"] = serde_json::json!("Rbf");
+                f["n"] = serde_json::json!(100);
+            }),
+            "RBF",
+        ),
+        (
+            "tilings62.bin",
+            Box::new(|f| f["tilings"] = serde_json::json!(1u64 << 62)),
+            "declared tilings",
+        ),
+        (
+            "tilings_ninth.bin",
+            Box::new(|f| f["tilings"] = serde_json::json!(u64::MAX / 9)),
+            "declared tilings",
+        ),
+    ];
+    for (name, edit, needle) in cases {
+        let path = dir.path().join(name);
+        std::fs::write(&path, crafted_policy(&valid, edit)).unwrap();
+        let t0 = std::time::Instant::now();
+        let o = wholearm_limited(
+            dir.path(),
+            &[
+                "eval",
+                scenario,
+                "--policy",
+                path.to_str().unwrap(),
+                "--out",
+                "out",
+            ],
+        );
+        refused_cleanly(&o, &[name, needle]);
+        assert!(
+            t0.elapsed().as_secs() < 30,
+            "{name}: took {:?}",
+            t0.elapsed()
+        );
+        assert!(!dir.path().join("out").exists(), "{name}: wrote results");
+    }
+}
+
+#[test]
+fn scenario_sizes_beyond_memory_are_refused_by_check_and_on_the_command_line() {
+    let dir = tempfile::tempdir().unwrap();
+    // test_region.grid 100 000 used to abort `check` (an 8 TB allocation).
+    let huge = bundled("dual_arm_large_box.ron").replacen("grid: 10,", "grid: 100000,", 1);
+    std::fs::write(dir.path().join("grid.ron"), huge).unwrap();
+    let o = wholearm_limited(dir.path(), &["check", "grid.ron"]);
+    refused_cleanly(&o, &["grid.ron", "test_region.grid", "at most 100"]);
+    // --hash-size and --tilings go through the same bounds as the file.
+    let scenario = manifest(DUAL_BOX);
+    let scenario = scenario.to_str().unwrap();
+    for (flag, value, field) in [
+        ("--hash-size", "1000000000", "learner.hash_size"),
+        ("--tilings", "100000000", "learner.tilings"),
+    ] {
+        for cmd in ["train", "sweep"] {
+            let o = wholearm_limited(dir.path(), &[cmd, scenario, flag, value, "--out", "t"]);
+            refused_cleanly(&o, &[field, "from the command line"]);
+            assert!(!dir.path().join("t").exists());
+        }
+    }
+}
+
+#[test]
+fn every_subcommand_bounds_threads_and_env_counts() {
+    let dir = tempfile::tempdir().unwrap();
+    let scenario = manifest(SMALL_BOX);
+    let s = scenario.to_str().unwrap();
+    let cases: [&[&str]; 10] = [
+        &["eval", s, "--threads", "10000"],
+        &["run", s, "--threads", "10000"],
+        &["bench", s, "--threads", "10000"],
+        &["train", s, "--threads", "10000"],
+        &["sweep", s, "--threads", "10000"],
+        &["experiment", "thesis", "--threads", "10000"],
+        &["run", s, "--envs", "1000000000"],
+        &["bench", s, "--envs", "0"],
+        &["run", s, "--envs-per-world", "1000000"],
+        &["eval", s, "--envs-per-world", "0"],
+    ];
+    for args in cases {
+        let o = wholearm_limited(dir.path(), args);
+        let flag = args[args.len() - 2];
+        refused_cleanly(&o, &[flag, "MAX_"]);
+        assert!(o.stdout.is_empty(), "{args:?} ran");
+    }
+}
+
+#[test]
+fn run_with_zero_episodes_is_refused() {
+    let o = wholearm(&["run", SMALL_BOX, "--episodes", "0"], &[]);
+    refused_cleanly(&o, &["--episodes 0"]);
+}
+
+#[test]
+fn a_rotation_from_the_command_line_gets_the_start_overlap_check_of_the_file() {
+    // Lying flat (rotation 0) the long rectangle clears the arm from a region centred at
+    // (0.3, 0.41); turned a quarter turn it overlaps the upper arm, which the file's
+    // rotation is refused for (tests/scenario_validation.rs). The flag must be too.
+    let dir = tempfile::tempdir().unwrap();
+    let text = bundled("dual_arm_long_rectangle.ron").replacen(
+        "center: (0.0, 0.48)",
+        "center: (0.3, 0.41)",
+        1,
+    );
+    let path = dir.path().join("near_arm.ron");
+    std::fs::write(&path, text).unwrap();
+    let out = dir.path().join("out");
+    let o = wholearm(
+        &[
+            "eval",
+            path.to_str().unwrap(),
+            "--rotation",
+            "1.5707964",
+            "--out",
+        ],
+        &[&out],
+    );
+    refused_cleanly(&o, &["near_arm.ron", "--rotation", "right link"]);
+    assert!(!out.exists(), "evaluated anyway");
+    // Negative angles are angles, not flags.
+    let o = wholearm(&["check", path.to_str().unwrap()], &[]);
+    assert!(o.status.success());
+    let o = wholearm(
+        &[
+            "eval",
+            path.to_str().unwrap(),
+            "--rotation",
+            "-1e9",
+            "--out",
+        ],
+        &[&out],
+    );
+    assert!(
+        !String::from_utf8_lossy(&o.stderr).contains("unexpected argument"),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+}
+
+#[test]
+fn outputs_are_checked_before_anything_runs() {
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("a_file");
+    std::fs::write(&file, "keep").unwrap();
+    // eval --out FILE used to run the whole evaluation, print it, and then fail.
+    for cmd in ["eval", "train", "sweep"] {
+        let o = wholearm(&[cmd, SMALL_BOX, "--out"], &[&file]);
+        refused_cleanly(&o, &["a_file", "not a folder"]);
+        assert!(
+            o.stdout.is_empty(),
+            "{cmd} ran: {}",
+            String::from_utf8_lossy(&o.stdout)
+        );
+    }
+    let o = wholearm(&["experiment", "thesis", "--out"], &[&file]);
+    refused_cleanly(&o, &["not a folder"]);
+    // --json into a folder, or into a folder that does not exist.
+    let missing = dir.path().join("no/such/folder/run.json");
+    for json in [dir.path(), missing.as_path()] {
+        for cmd in ["run", "bench"] {
+            let o = wholearm(&[cmd, SMALL_BOX, "--json"], &[json]);
+            refused_cleanly(&o, &["--json"]);
+            assert!(o.stdout.is_empty(), "{cmd} ran");
+        }
+    }
+    assert_eq!(std::fs::read_to_string(&file).unwrap(), "keep");
+}
+
+#[test]
+fn a_missing_policy_file_is_named_as_missing() {
+    let o = wholearm(
+        &["eval", SMALL_BOX, "--policy", "runs/nowhere/policy.bin"],
+        &[],
+    );
+    let stderr = refused_cleanly(&o, &["runs/nowhere/policy.bin", "no such file"]);
+    assert!(!stderr.contains("not a policy file either"), "{stderr}");
+    let o = wholearm(
+        &["train", SMALL_BOX, "--init", "runs/nowhere/policy.bin"],
+        &[],
+    );
+    refused_cleanly(&o, &["runs/nowhere/policy.bin", "no such file"]);
+}
+
+#[test]
+fn a_file_error_gives_its_reason_once() {
+    let o = wholearm(&["check", "scenarios/no_such_scenario.ron"], &[]);
+    let stderr = refused_cleanly(&o, &["no_such_scenario.ron", "no such file"]);
+    assert_eq!(
+        stderr.to_lowercase().matches("no such file").count(),
+        1,
+        "the reason is repeated: {stderr}"
+    );
+}
+
+#[test]
+fn a_negative_seed_is_refused_as_a_seed() {
+    for args in [
+        &["eval", SMALL_BOX, "--seed", "-1"][..],
+        &["train", SMALL_BOX, "--seed", "-1"][..],
+        &["sweep", SMALL_BOX, "--seeds", "-1..3"][..],
+    ] {
+        let o = wholearm(args, &[]);
+        let stderr = String::from_utf8_lossy(&o.stderr);
+        assert!(!o.status.success());
+        assert!(stderr.contains("non-negative"), "{args:?}: {stderr}");
+        assert!(!stderr.contains("-- -1"), "{args:?}: {stderr}");
+    }
+}
+
+#[test]
+fn a_huge_name_is_not_printed_in_full() {
+    let dir = tempfile::tempdir().unwrap();
+    let name = "n".repeat(10 << 20);
+    let text = bundled("single_arm_small_box.ron").replacen(
+        "name: \"single_arm_small_box\"",
+        &format!("name: \"{name}\""),
+        1,
+    );
+    let path = dir.path().join("long_name.ron");
+    std::fs::write(&path, text).unwrap();
+    let o = wholearm(&["check"], &[&path]);
+    refused_cleanly(&o, &["long_name.ron", "`name`", "256"]);
+    assert!(o.stdout.len() + o.stderr.len() < 1000, "the name is echoed");
+}
+
+#[test]
+fn a_closed_stdout_ends_quietly_and_the_results_are_still_written() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("ev");
+    for args in [
+        vec!["check", SMALL_BOX],
+        vec!["eval", SMALL_BOX, "--out", out.to_str().unwrap()],
+        vec!["--help"],
+    ] {
+        // The reading end is closed before the command writes a byte: `| head -0`.
+        let (reader, writer) = std::io::pipe().unwrap();
+        drop(reader);
+        let o = Command::new(env!("CARGO_BIN_EXE_wholearm"))
+            .current_dir(env!("CARGO_MANIFEST_DIR"))
+            .args(&args)
+            .stdout(writer)
+            .output()
+            .unwrap();
+        let stderr = String::from_utf8_lossy(&o.stderr);
+        assert!(!stderr.contains("panicked"), "{args:?}: {stderr}");
+        assert!(o.status.success(), "{args:?}: {:?} {stderr}", o.status);
+    }
+    assert!(out.join("summary.json").is_file(), "eval lost its results");
+}
+
+#[test]
+fn eval_names_a_saved_policy_sensibly_and_reports_the_k_it_used() {
+    // A saved policy where `train` puts it, evaluated from a fresh folder with the
+    // default output: not `runs/<scenario>-<scenario>-train-multiple`.
+    let dir = tempfile::tempdir().unwrap();
+    let trained = dir.path().join("runs/single_arm_small_box-train-multiple");
+    std::fs::create_dir_all(&trained).unwrap();
+    std::fs::write(trained.join("policy.bin"), small_policy(SMALL_BOX)).unwrap();
+    let scenario = manifest(SMALL_BOX);
+    let o = Command::new(env!("CARGO_BIN_EXE_wholearm"))
+        .current_dir(dir.path())
+        .args(["eval"])
+        .arg(&scenario)
+        .args([
+            "--policy",
+            "runs/single_arm_small_box-train-multiple/policy.bin",
+            "--envs-per-world",
+            "8",
+        ])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let out = dir
+        .path()
+        .join("runs/single_arm_small_box-train-multiple-eval");
+    let json: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(json["policy"], "single_arm_small_box-train-multiple");
+    // A saved policy is evaluated one env per world, whatever was asked.
+    assert_eq!(json["envs_per_world"], 1, "{json}");
+    // A fixed policy: K is capped by the 100 test points.
+    let o = Command::new(env!("CARGO_BIN_EXE_wholearm"))
+        .current_dir(dir.path())
+        .args(["eval"])
+        .arg(&scenario)
+        .args(["--envs-per-world", "1000"])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let json: serde_json::Value = serde_json::from_slice(
+        &std::fs::read(
+            dir.path()
+                .join("runs/single_arm_small_box-base/summary.json"),
+        )
+        .unwrap(),
+    )
+    .unwrap();
+    assert_eq!(json["envs_per_world"], 100, "{json}");
+    // The labels say what is measured, and what `base` is.
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    for label in [
+        "mean discounted return",
+        "mean actions",
+        "base policy",
+        "action 0",
+    ] {
+        assert!(stdout.contains(label), "no {label:?} in {stdout}");
+    }
+    for cmd in ["eval", "train"] {
+        let help = wholearm(&[cmd, "--help"], &[]);
+        assert!(
+            String::from_utf8_lossy(&help.stdout).contains("action 0 at every decision"),
+            "{cmd} --help does not say what `base` is"
+        );
+    }
+}

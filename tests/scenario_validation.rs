@@ -7,7 +7,9 @@
 use std::fs;
 use std::path::{Path, PathBuf};
 
-use wholearm::scenario::{Scenario, ScenarioError};
+use wholearm::scenario::{
+    limits, parse_epsilon, LearnerOverrides, Scenario, ScenarioError, TimeoutMode,
+};
 
 /// The name the edited texts are parsed under; every error message must carry it.
 const BAD_FILE: &str = "edited_scenario.ron";
@@ -425,4 +427,253 @@ fn readme_example_loads() {
     let scenario = Scenario::from_ron_str(&readme[start..end], Path::new("README.md"))
         .unwrap_or_else(|e| panic!("{e}"));
     assert_eq!(scenario.state_dim(), 5);
+}
+
+// ---------------------------------------------------------------------------------------
+// Sizes that drive an allocation or the running time (`wholearm::scenario::limits`)
+
+#[test]
+fn a_test_grid_beyond_memory_is_refused_before_its_points_are_built() {
+    // 300² = 90 000 envs in one evaluation used to pass and take over 12 GB.
+    let message = expect_invalid(
+        parse_edited("dual_arm_large_box.ron", "grid: 10,", "grid: 300,"),
+        "test_region.grid",
+    );
+    assert!(
+        message.contains("at most 100") && message.contains("GB"),
+        "{message}"
+    );
+    assert_eq!(limits::MAX_TEST_GRID, 100);
+    // The largest allowed grid is accepted.
+    parse_edited("dual_arm_large_box.ron", "grid: 10,", "grid: 100,")
+        .unwrap_or_else(|e| panic!("{e}"));
+}
+
+#[test]
+fn a_hash_table_beyond_the_weight_budget_is_refused() {
+    let message = expect_invalid(
+        parse_edited(
+            "dual_arm_large_box.ron",
+            "hash_size: None,",
+            "hash_size: Some(1000000000),",
+        ),
+        "learner.hash_size",
+    );
+    // 10^9 × 27 actions × 4 bytes: the size, the limit and the largest allowed.
+    assert!(
+        message.contains("108.0 GB") && message.contains("4 GiB") && message.contains("39768215"),
+        "{message}"
+    );
+    parse_edited(
+        "dual_arm_large_box.ron",
+        "hash_size: None,",
+        "hash_size: Some(39768215),",
+    )
+    .unwrap_or_else(|e| panic!("{e}"));
+}
+
+#[test]
+fn too_many_tilings_are_refused() {
+    let message = expect_invalid(
+        parse_edited(
+            "dual_arm_large_box.ron",
+            "tilings: 4,",
+            "tilings: 100000000,",
+        ),
+        "learner.tilings",
+    );
+    assert!(message.contains("1024"), "{message}");
+}
+
+#[test]
+fn a_tile_grid_beyond_the_weight_budget_is_refused() {
+    // 7 tilings → 8 divisions: 8^9 × 7 × 27 × 4 bytes = 101 GB without hashing.
+    let text = edit("dual_arm_large_box.ron", "tiles: 4,", "tiles: 7,");
+    let text = text.replacen("tilings: 4,", "tilings: 7,", 1);
+    let message = expect_invalid(
+        Scenario::from_ron_str(&text, Path::new(BAD_FILE)),
+        "learner.tiles",
+    );
+    assert!(
+        message.contains("4 GiB") && message.contains("hash_size"),
+        "{message}"
+    );
+    // The same grid hashed fits.
+    let hashed = text.replacen("hash_size: None,", "hash_size: Some(1048576),", 1);
+    Scenario::from_ron_str(&hashed, Path::new(BAD_FILE)).unwrap_or_else(|e| panic!("{e}"));
+}
+
+#[test]
+fn an_rbf_grid_beyond_its_limit_is_refused() {
+    let text = edit(
+        "dual_arm_large_box.ron",
+        "features: Tiles,",
+        "features: Rbf,",
+    );
+    let text = text.replacen("tiles: 4,", "tiles: 100,", 1);
+    let message = expect_invalid(
+        Scenario::from_ron_str(&text, Path::new(BAD_FILE)),
+        "learner.tiles",
+    );
+    assert!(message.contains("RBF"), "{message}");
+}
+
+#[test]
+fn solver_iterations_are_bounded_by_time() {
+    let message = expect_invalid(
+        parse_edited(
+            "dual_arm_large_box.ron",
+            "solver_iterations: 4,",
+            "solver_iterations: 1000000,",
+        ),
+        "physics.solver_iterations",
+    );
+    assert!(message.contains("at most 64"), "{message}");
+}
+
+#[test]
+fn a_time_step_outside_its_bounds_is_refused() {
+    for (dt, bound) in [("0.000000001", "MIN_DT"), ("10.0", "MAX_DT")] {
+        let message = expect_invalid(
+            parse_edited(
+                "dual_arm_large_box.ron",
+                "dt: 0.016666668,",
+                &format!("dt: {dt},"),
+            ),
+            "physics.dt",
+        );
+        assert!(message.contains(bound), "{message}");
+    }
+}
+
+#[test]
+fn an_action_step_wider_than_the_joint_range_is_refused() {
+    // The links' range is [-0.3, 2.3]: 2.6 rad.
+    for delta in ["3.0", "1e30"] {
+        let text = edit(
+            "dual_arm_large_box.ron",
+            "delta: 0.1,",
+            &format!("delta: {delta},"),
+        );
+        let message = expect_invalid(
+            Scenario::from_ron_str(&text, Path::new(BAD_FILE)),
+            "control.delta",
+        );
+        assert!(message.contains("joint range"), "{message}");
+    }
+}
+
+#[test]
+fn a_huge_name_is_refused_without_being_echoed() {
+    let name = "x".repeat(1 << 20);
+    let message = expect_invalid(
+        parse_edited(
+            "dual_arm_large_box.ron",
+            "name: \"dual_arm_large_box\"",
+            &format!("name: \"{name}\""),
+        ),
+        "name",
+    );
+    assert!(message.contains("256"), "{message}");
+    assert!(
+        message.len() < 400,
+        "the name is echoed: {} bytes",
+        message.len()
+    );
+}
+
+#[test]
+fn a_compound_whose_contacts_could_exceed_the_closure_test_is_refused() {
+    let part = "Box(center: (-0.06, 0.04), half_extents: (0.05, 0.15)),";
+    let nine = [part; 8].join("\n");
+    let message = expect_invalid(
+        parse_edited("dual_arm_l_shape.ron", part, &nine),
+        "object.shape.parts",
+    );
+    assert!(message.contains("MAX_CLOSURE_CONTACTS"), "{message}");
+    // Eight parts (the bound) are accepted.
+    let eight = [part; 7].join("\n");
+    parse_edited("dual_arm_l_shape.ron", part, &eight).unwrap_or_else(|e| panic!("{e}"));
+}
+
+#[test]
+fn training_too_long_to_keep_is_refused() {
+    let message = expect_invalid(
+        parse_edited(
+            "dual_arm_large_box.ron",
+            "episodes: 50,",
+            "episodes: 1000000,",
+        ),
+        "learner.episodes",
+    );
+    assert!(message.contains("100000"), "{message}");
+    // 100 000 passes × 36 region starts = 3.6 million episodes: allowed; × 1000: not.
+    let long = edit(
+        "dual_arm_large_box.ron",
+        "episodes: 50,",
+        "episodes: 100000,",
+    );
+    Scenario::from_ron_str(&long, Path::new(BAD_FILE)).unwrap_or_else(|e| panic!("{e}"));
+    let message = expect_invalid(
+        Scenario::from_ron_str(
+            &long.replacen("region: 36,", "region: 1000,", 1),
+            Path::new(BAD_FILE),
+        ),
+        "learner.episodes",
+    );
+    assert!(message.contains("MAX_TRAINING_EPISODES"), "{message}");
+}
+
+// ---------------------------------------------------------------------------------------
+// Overrides (the options of `train` and `sweep`) go through the same checks
+
+#[test]
+fn overrides_are_checked_like_the_file_and_leave_the_scenario_unchanged_on_error() {
+    let sc = Scenario::load(scenarios_dir().join("dual_arm_large_box.ron")).unwrap();
+    let mut s = sc.clone();
+    let (field, reason) = s
+        .apply_overrides(&LearnerOverrides {
+            tilings: Some(100_000_000),
+            ..Default::default()
+        })
+        .unwrap_err();
+    assert_eq!(field, "learner.tilings", "{reason}");
+    assert_eq!(s, sc, "a refused override changed the scenario");
+    let (field, reason) = s
+        .apply_overrides(&LearnerOverrides {
+            hash_size: Some(1_000_000_000),
+            ..Default::default()
+        })
+        .unwrap_err();
+    assert_eq!(field, "learner.hash_size", "{reason}");
+    assert_eq!(s, sc);
+    // The learner spec alone checks its own values.
+    let mut spec = sc.learner.clone();
+    let (field, _) = spec
+        .apply(&LearnerOverrides {
+            gamma: Some(1.5),
+            ..Default::default()
+        })
+        .unwrap_err();
+    assert_eq!(field, "learner.gamma");
+    assert_eq!(spec, sc.learner);
+    // Accepted overrides land where the file would put them.
+    s.apply_overrides(&LearnerOverrides {
+        tiles: Some(3),
+        hash_size: Some(4096),
+        region_starts: Some(12),
+        timeout: Some(TimeoutMode::Truncate),
+        time_left: Some(true),
+        adaptive_step: Some(false),
+        epsilon: Some(parse_epsilon("linear:0.5,0.05,1000").unwrap()),
+        ..Default::default()
+    })
+    .unwrap();
+    assert_eq!(
+        (s.learner.tiles, s.learner.hash_size, s.training.region),
+        (3, Some(4096), 12)
+    );
+    assert_eq!(s.control.timeout, TimeoutMode::Truncate);
+    assert!(s.features.time_left && !s.learner.adaptive_step);
+    assert!(parse_epsilon("linear:0.5").is_err());
 }
