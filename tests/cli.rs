@@ -394,7 +394,8 @@ fn crafted_policy_sizes_are_refused_before_anything_is_allocated() {
     let valid = small_policy(DUAL_BOX);
     let scenario = manifest(DUAL_BOX);
     let scenario = scenario.to_str().unwrap();
-    // Each used to panic with `capacity overflow` (or overflow), or climb to 8 GB.
+    // Each used to panic (`capacity overflow`, an overflowing multiplication) or abort;
+    // with hashing the tilings were not bounded by the feature count.
     let cases: [(&str, Box<dyn Fn(&mut serde_json::Value)>, &str); 4] = [
         (
             "hash.bin",
@@ -411,12 +412,18 @@ fn crafted_policy_sizes_are_refused_before_anything_is_allocated() {
         ),
         (
             "tilings62.bin",
-            Box::new(|f| f["tilings"] = serde_json::json!(1u64 << 62)),
+            Box::new(|f| {
+                f["tilings"] = serde_json::json!(1u64 << 62);
+                f["hash_size"] = serde_json::json!(4096);
+            }),
             "declared tilings",
         ),
         (
             "tilings_ninth.bin",
-            Box::new(|f| f["tilings"] = serde_json::json!(u64::MAX / 9)),
+            Box::new(|f| {
+                f["tilings"] = serde_json::json!(u64::MAX / 9);
+                f["hash_size"] = serde_json::json!(4096);
+            }),
             "declared tilings",
         ),
     ];

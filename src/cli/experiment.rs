@@ -5,9 +5,10 @@ use std::time::Instant;
 
 use clap::Args;
 
-use wholearm::scenario::limits::{MAX_PASSES, MAX_TEST_GRID};
+use wholearm::learner::FeatureKind;
+use wholearm::scenario::limits::{learner_size, MAX_PASSES, MAX_TEST_GRID};
 
-use super::{check_seed_count, check_threads, outln, prepare_out_dir, progress};
+use super::{check_seed_count, check_threads, load, outln, prepare_out_dir, progress};
 
 /// `experiment` arguments.
 #[derive(Args, Debug)]
@@ -71,6 +72,21 @@ pub fn experiment(a: ExperimentArgs) -> anyhow::Result<()> {
             !g.is_empty() && g.iter().all(|&n| (1..=64).contains(&n)),
             "--grids: 1 to 64 divisions each"
         );
+        // The thesis learner (one tiling, no hashing) of every grid must fit each scenario.
+        for path in [&a.dual, &a.single, &a.long_rectangle] {
+            let sc = load(path)?;
+            for &n in g {
+                learner_size(
+                    FeatureKind::Tiles,
+                    n,
+                    1,
+                    None,
+                    sc.state_dim(),
+                    sc.action_count(),
+                )
+                .map_err(|e| anyhow::anyhow!("--grids {n} on {}: {}", path.display(), e.reason))?;
+            }
+        }
     }
     if let Some(g) = a.test_grid {
         anyhow::ensure!(
