@@ -388,6 +388,9 @@ fn crafted_policy(policy: &[u8], edit: impl Fn(&mut serde_json::Value)) -> Vec<u
     out
 }
 
+/// An edit of a policy header's feature layout.
+type LayoutEdit = dyn Fn(&mut serde_json::Value);
+
 #[test]
 fn crafted_policy_sizes_are_refused_before_anything_is_allocated() {
     let dir = tempfile::tempdir().unwrap();
@@ -396,7 +399,7 @@ fn crafted_policy_sizes_are_refused_before_anything_is_allocated() {
     let scenario = scenario.to_str().unwrap();
     // Each used to panic (`capacity overflow`, an overflowing multiplication) or abort;
     // with hashing the tilings were not bounded by the feature count.
-    let cases: [(&str, Box<dyn Fn(&mut serde_json::Value)>, &str); 4] = [
+    let cases: [(&str, Box<LayoutEdit>, &str); 4] = [
         (
             "hash.bin",
             Box::new(|f| f["hash_size"] = serde_json::json!(u64::MAX)),

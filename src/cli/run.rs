@@ -101,7 +101,7 @@ pub fn run(a: RunArgs) -> anyhow::Result<()> {
         wholearm::eval::write_atomic(path, serde_json::to_string_pretty(&v)?.as_bytes())?;
     }
     outln!(
-        "{} envs (K = {}), policy {} (no learner), {} episodes in {:.2} s\n  env physics steps/s  {:.0}\n  decisions (actions)/s {:.0}\n  episodes/s           {:.0}\n  outcomes: goal {}, too_far {}, arms_touch {}, timeout {}, non_finite {} (tunnelled steps {})\n  resident memory: built {:.1} MiB, warm (10% of the run) {:.1} MiB, end {:.1} MiB ({:.1} KiB per env)",
+        "{} envs (K = {}), policy {} (no learner), {} episodes in {:.2} s\n  env physics steps/s   {:.0}\n  decisions (actions)/s {:.0}\n  episodes/s            {:.0}\n  outcomes: goal {}, too_far {}, arms_touch {}, timeout {}, non_finite {} (tunnelled steps {})\n  resident memory: built {:.1} MiB, warm (10% of the run) {:.1} MiB, end {:.1} MiB ({:.1} KiB per env)",
         a.envs,
         engine.config().k,
         a.policy,
