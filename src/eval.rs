@@ -2,14 +2,14 @@
 //! files that report it (`summary.json`, `episodes.csv`).
 
 use std::io::Write;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use anyhow::Context;
 use serde::Serialize;
 
 use crate::components::Outcome;
 use crate::engine::{Engine, EngineConfig, EpisodeRecord, LearnerPlan, PolicyKind, StartPlan};
-use crate::scenario::{scenario_stem, Scenario};
+use crate::scenario::Scenario;
 
 /// What the `base` policy does, in one line (for help texts and reports).
 pub const BASE_POLICY: &str = "action 0 at every decision: every driven joint +Δ, closing the \
@@ -171,42 +171,6 @@ pub fn evaluate_packed(
     Ok((records, k))
 }
 
-/// The name of a saved policy in reports and folder names: its folder's name (with the
-/// sweep folder before a `seed-N` folder), or the file's stem when it has no folder.
-pub fn saved_policy_label(policy: &Path) -> String {
-    let name = |p: Option<&Path>| {
-        p.and_then(|p| p.file_name())
-            .map(|s| s.to_string_lossy().into_owned())
-    };
-    let parent = policy.parent().filter(|p| !p.as_os_str().is_empty());
-    match name(parent) {
-        Some(dir) if dir.starts_with("seed-") => match name(parent.and_then(Path::parent)) {
-            Some(sweep) => format!("{sweep}-{dir}"),
-            None => dir,
-        },
-        Some(dir) => dir,
-        None => name(Some(policy))
-            .map(|f| f.trim_end_matches(".bin").to_string())
-            .unwrap_or_else(|| "learned".into()),
-    }
-}
-
-/// Default output folder of `eval`: `runs/<scenario>-<policy>` for the fixed policies
-/// (`runs/dual_arm_large_box-base`); for a saved policy `runs/<policy>-eval`, or
-/// `runs/<policy>-eval-<scenario>` when the policy's name does not start with the
-/// scenario's (`runs/dual_arm_large_box-train-multiple-eval`).
-pub fn default_eval_out(scenario: &Path, policy: &str, saved: bool) -> PathBuf {
-    let stem = scenario_stem(scenario);
-    let name = if !saved {
-        format!("{stem}-{policy}")
-    } else if policy == stem || policy.starts_with(&format!("{stem}-")) {
-        format!("{policy}-eval")
-    } else {
-        format!("{policy}-eval-{stem}")
-    };
-    PathBuf::from("runs").join(name)
-}
-
 /// The base policy (action 0 always: deterministic, so one evaluation is its rate) from
 /// every test point at `rotation`: its records in test-point order and their summary.
 pub fn evaluate_base(
@@ -217,42 +181,6 @@ pub fn evaluate_base(
     let records = evaluate(sc, PolicyKind::Base, rotation, 0, 1, threads)?;
     let summary = Summary::from_records(&sc.name, "base", &records, rotation, 0, 1);
     Ok((records, summary))
-}
-
-/// Writes `summary.json` and `episodes.csv` into `dir` (created if needed); each file
-/// is written to a temporary name and renamed into place.
-pub fn write_results(
-    dir: &Path,
-    summary: &Summary,
-    records: &[EpisodeRecord],
-) -> anyhow::Result<()> {
-    std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
-    let json = serde_json::to_string_pretty(summary)?;
-    write_atomic(&dir.join("summary.json"), json.as_bytes())?;
-    let mut csv = Vec::with_capacity(128 * records.len());
-    writeln!(
-        csv,
-        "point,start_x,start_y,start_theta,outcome,return,steps,final_x,final_y,final_theta,touchers"
-    )?;
-    for r in records {
-        writeln!(
-            csv,
-            "{},{},{},{},{},{},{},{},{},{},{}",
-            r.env,
-            r.start[0],
-            r.start[1],
-            r.start[2],
-            r.outcome.as_str(),
-            r.ret,
-            r.steps,
-            r.final_pose[0],
-            r.final_pose[1],
-            r.final_pose[2],
-            touchers_name(r.touchers)
-        )?;
-    }
-    write_atomic(&dir.join("episodes.csv"), &csv)?;
-    Ok(())
 }
 
 /// A contact-owner mask as text: `torso`, `r0`…`r3` (right arm links from the shoulder),

@@ -5,7 +5,7 @@ use std::process::{Command, Output};
 
 fn wholearm(args: &[&str], extra: &[&Path]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_wholearm"))
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .current_dir(concat!(env!("CARGO_MANIFEST_DIR"), "/.."))
         .args(args)
         .args(extra)
         .output()
@@ -144,7 +144,7 @@ fn refuses(cmd: &str, name: &str, text: &str, needle: &str) {
 
 fn bundled(name: &str) -> String {
     std::fs::read_to_string(
-        Path::new(env!("CARGO_MANIFEST_DIR"))
+        Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/.."))
             .join("scenarios")
             .join(name),
     )
@@ -317,7 +317,7 @@ const SMALL_BOX: &str = "scenarios/single_arm_small_box.ron";
 const DUAL_BOX: &str = "scenarios/dual_arm_large_box.ron";
 
 fn manifest(path: &str) -> std::path::PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join(path)
+    Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/..")).join(path)
 }
 
 /// Runs `wholearm` under a 4 GB address-space limit (so an input that tries to take all
@@ -654,7 +654,7 @@ fn a_closed_stdout_ends_quietly_and_the_results_are_still_written() {
         let (reader, writer) = std::io::pipe().unwrap();
         drop(reader);
         let o = Command::new(env!("CARGO_BIN_EXE_wholearm"))
-            .current_dir(env!("CARGO_MANIFEST_DIR"))
+            .current_dir(concat!(env!("CARGO_MANIFEST_DIR"), "/.."))
             .args(&args)
             .stdout(writer)
             .output()

@@ -117,7 +117,7 @@ pub fn sweep(a: SweepArgs) -> anyhow::Result<()> {
     let mut summaries = Vec::new();
     for (sub, mode) in &modes {
         sc.control.timeout = *mode;
-        let result = wholearm::sweep::run_sweep(&sc, &seeds, &opts, &|| bar.inc(1))?;
+        let result = wholearm_cli::sweep::run_sweep(&sc, &seeds, &opts, &|| bar.inc(1))?;
         let dir = sub.map_or_else(|| out.clone(), |s| out.join(s));
         // Written before the next sweep starts: a later failure keeps it.
         summaries.push(result.write(&dir)?);
@@ -130,7 +130,7 @@ pub fn sweep(a: SweepArgs) -> anyhow::Result<()> {
     if let [f, t] = &summaries[..] {
         let fs: Vec<f64> = f.per_seed.iter().map(|r| r.success).collect();
         let ts: Vec<f64> = t.per_seed.iter().map(|r| r.success).collect();
-        let test = wholearm::stats::SignTest::of(&ts, &fs);
+        let test = wholearm_cli::stats::SignTest::of(&ts, &fs);
         outln!(
             "truncate vs failure (success, paired by seed): {}–{} (ties {}), sign test p = {:.3}",
             test.wins,

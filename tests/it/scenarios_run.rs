@@ -1,6 +1,6 @@
 //! Every bundled scenario runs, and the reference scenarios keep the task honest.
 
-mod common;
+use crate::common;
 
 use common::{assert_record_sane, bundled_files, load, run_once, DUAL, SINGLE};
 use wholearm::components::Outcome;
@@ -57,7 +57,7 @@ fn every_bundled_scenario_runs_base_and_random_episodes() {
 
 #[test]
 fn reference_base_policy_success_rates_are_honest() {
-    // REFERENCE.md: the base policy must succeed on 20% to 80% of the test points.
+    // docs/REFERENCE.md: the base policy must succeed on 20% to 80% of the test points.
     for file in [SINGLE, DUAL] {
         let sc = load(file);
         let recs =

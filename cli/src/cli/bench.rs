@@ -64,7 +64,7 @@ pub fn bench(a: BenchArgs) -> anyhow::Result<()> {
         .collect::<anyhow::Result<Vec<_>>>()?;
     let mut json = Vec::new();
     for sc in loaded {
-        let mut cfg = wholearm::bench::BenchConfig::new(sc);
+        let mut cfg = wholearm_cli::bench::BenchConfig::new(sc);
         cfg.envs = a.envs;
         cfg.envs_per_world = a.envs_per_world;
         cfg.threads = a.threads;
@@ -72,7 +72,7 @@ pub fn bench(a: BenchArgs) -> anyhow::Result<()> {
         if a.no_learning {
             cfg.policy = PolicyKind::Random;
         }
-        let report = wholearm::bench::run_bench(&cfg)?;
+        let report = wholearm_cli::bench::run_bench(&cfg)?;
         out!("{}", report.table())?;
         outln!()?;
         json.push(report.to_json());

@@ -94,7 +94,7 @@ pub fn experiment(a: ExperimentArgs) -> anyhow::Result<()> {
             "--test-grid: 1 to {MAX_TEST_GRID} points per side (MAX_TEST_GRID)"
         );
     }
-    let cfg = wholearm::experiment::ThesisConfig {
+    let cfg = wholearm_cli::experiment::ThesisConfig {
         dual: a.dual,
         single: a.single,
         long_rectangle: a.long_rectangle,
@@ -103,14 +103,14 @@ pub fn experiment(a: ExperimentArgs) -> anyhow::Result<()> {
         wholearm_passes: a.wholearm_passes,
         grids: a.grids,
         test_grid: a.test_grid,
-        out: a.out.unwrap_or_else(wholearm::experiment::default_out),
+        out: a.out.unwrap_or_else(wholearm_cli::experiment::default_out),
         threads: a.threads,
     };
-    let planned = wholearm::experiment::planned_passes(&cfg)?;
+    let planned = wholearm_cli::experiment::planned_passes(&cfg)?;
     prepare_out_dir(&cfg.out)?;
     let bar = progress(planned, "passes")?;
     let t0 = Instant::now();
-    let report = wholearm::experiment::run_thesis(&cfg, &|| bar.inc(1))?;
+    let report = wholearm_cli::experiment::run_thesis(&cfg, &|| bar.inc(1))?;
     bar.finish_and_clear();
     outln!(
         "wrote {} in {:.1} s",

@@ -5,10 +5,10 @@ use std::time::Instant;
 
 use clap::Args;
 
-use wholearm::bench::resident_bytes;
 use wholearm::engine::{Engine, EngineConfig, LearnerPlan, RunStats, StartPlan};
 use wholearm::eval::test_starts;
 use wholearm::scenario::limits::MAX_RUN_EPISODES;
+use wholearm_cli::bench::resident_bytes;
 
 use super::{
     check_envs, check_envs_per_world, check_out_file, check_threads, fixed_policy, load, outln,

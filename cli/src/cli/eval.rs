@@ -6,10 +6,9 @@ use std::time::Instant;
 
 use clap::Args;
 
-use wholearm::eval::{
-    default_eval_out, evaluate_packed, saved_policy_label, write_results, Summary, BASE_POLICY,
-};
+use wholearm::eval::{evaluate_packed, Summary, BASE_POLICY};
 use wholearm::train::{evaluate_learners, load_policy};
+use wholearm_cli::report::{default_eval_out, saved_policy_label, write_results};
 
 use super::{
     check_envs_per_world, check_threads, fixed_policy, load, out, outln, parse_seed,

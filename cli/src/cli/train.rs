@@ -6,10 +6,11 @@ use std::time::Instant;
 use anyhow::Context;
 use clap::Args;
 
-use wholearm::eval::{write_results, Summary, BASE_POLICY};
-use wholearm::plot::{line_chart, Series};
+use wholearm::eval::{Summary, BASE_POLICY};
 use wholearm::scenario::scenario_stem;
-use wholearm::train::{load_policy, save_policy, train_seeds, write_curve, TrainOptions, TrainRun};
+use wholearm::train::{load_policy, save_policy, train_seeds, TrainOptions, TrainRun};
+use wholearm_cli::plot::{line_chart, Series};
+use wholearm_cli::report::{write_curve, write_results};
 
 use super::{check_threads, load, out, outln, parse_seed, prepare_out_dir, progress, Overrides};
 
