@@ -10,6 +10,8 @@
 //! [`Scenario::validate`].
 
 mod learner;
+pub mod limits;
+mod overrides;
 mod validate;
 
 use std::f32::consts::PI;
@@ -19,7 +21,8 @@ use serde::{Deserialize, Serialize};
 
 pub use crate::learner::{Epsilon, FeatureKind, SarsaConfig, TraceKind};
 pub use learner::LearnerSpec;
-pub use validate::ScenarioError;
+pub use overrides::{parse_epsilon, LearnerOverrides};
+pub use validate::{io_reason, ScenarioError};
 
 /// A whole grasping problem, as read from a `.ron` file.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -400,9 +403,9 @@ impl Scenario {
     /// Reads, parses and validates a scenario file.
     pub fn load(path: impl AsRef<Path>) -> Result<Scenario, ScenarioError> {
         let path = path.as_ref();
-        let text = std::fs::read_to_string(path).map_err(|e| ScenarioError::Io {
+        let text = std::fs::read_to_string(path).map_err(|error| ScenarioError::Io {
             file: path.to_path_buf(),
-            source: e,
+            error,
         })?;
         Self::from_ron_str(&text, path)
     }
