@@ -34,9 +34,13 @@ fn main() -> anyhow::Result<()> {
         cfg.threads = env("WHOLEARM_BENCH_THREADS").unwrap_or(cfg.threads);
         cfg.seconds = env("WHOLEARM_BENCH_SECONDS").unwrap_or(cfg.seconds);
         cfg.policy = match std::env::var("WHOLEARM_BENCH_POLICY").as_deref() {
+            Err(_) => cfg.policy,
+            Ok("random") => PolicyKind::Random,
             Ok("base") => PolicyKind::Base,
             Ok("learner") => PolicyKind::Learner { train: true },
-            _ => cfg.policy,
+            Ok(other) => anyhow::bail!(
+                "WHOLEARM_BENCH_POLICY={other}: expected `random`, `base` or `learner`"
+            ),
         };
         let r = run_bench(&cfg)?;
         println!("{}", r.table());

@@ -149,7 +149,7 @@ impl BatchEnv {
 
     /// Number of actions.
     pub fn num_actions(&self) -> usize {
-        self.engine.config().actions
+        self.engine.step_params().actions
     }
 
     /// The engine underneath (statistics, stage times).

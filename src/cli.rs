@@ -9,6 +9,7 @@ use anyhow::Context;
 use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
 
+use wholearm::bench::resident_bytes;
 use wholearm::engine::{Engine, EngineConfig, LearnerPlan, PolicyKind, RunStats, StartPlan};
 use wholearm::eval::{evaluate, test_starts, write_results, Summary};
 use wholearm::learner::{Epsilon, FeatureKind, TraceKind};
@@ -722,18 +723,6 @@ fn parse_epsilon(text: &str) -> anyhow::Result<Epsilon> {
         }
         _ => Err(bad()),
     }
-}
-
-/// Resident memory of this process, bytes (4 KiB pages; 0 where /proc is unavailable).
-fn resident_bytes() -> u64 {
-    std::fs::read_to_string("/proc/self/statm")
-        .ok()
-        .and_then(|s| {
-            s.split_whitespace()
-                .nth(1)
-                .and_then(|p| p.parse::<u64>().ok())
-        })
-        .map_or(0, |pages| pages * 4096)
 }
 
 /// A progress bar on a terminal, hidden otherwise.

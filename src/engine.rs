@@ -26,6 +26,7 @@ use crate::learner::{Phi, Sarsa};
 use crate::components::*;
 use crate::scenario::{ActiveArms, Scenario};
 use crate::shard::{env_offset, object_props, ObjectProps, ShardPhysics};
+use crate::step::StepParams;
 use crate::systems::{build_schedule, Stage, STAGE_COUNT};
 
 /// A fixed policy, or who chooses actions.
@@ -42,6 +43,19 @@ pub enum PolicyKind {
         /// Explore (ε-greedy) and update; `false`: greedy and frozen.
         train: bool,
     },
+}
+
+impl std::fmt::Display for PolicyKind {
+    /// `base`, `random`, `external`, `learner (training)` or `learner (greedy)`.
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            PolicyKind::Base => "base",
+            PolicyKind::Random => "random",
+            PolicyKind::External => "external",
+            PolicyKind::Learner { train: true } => "learner (training)",
+            PolicyKind::Learner { train: false } => "learner (greedy)",
+        })
+    }
 }
 
 /// Where every env's episodes start.
@@ -158,7 +172,8 @@ pub struct EngineConfig {
     pub learners: LearnerPlan,
 }
 
-/// Everything the systems need to know about the problem, derived once.
+/// Everything the systems need to know about the problem besides the step parameters
+/// ([`StepParams`], a resource of its own), derived once.
 #[derive(Resource, Debug, Clone)]
 pub struct SimConfig {
     /// The scenario.
@@ -173,8 +188,6 @@ pub struct SimConfig {
     pub links_per_env: usize,
     /// Contact slots per env.
     pub contact_slots: usize,
-    /// Number of actions.
-    pub actions: usize,
     /// Length of the state vector.
     pub state_dim: usize,
     /// Arm reach, m.
@@ -321,6 +334,7 @@ pub struct Engine {
     /// The shards, in env order.
     pub shards: Vec<ShardWorld>,
     sim: SimConfig,
+    step: StepParams,
     pool: rayon::ThreadPool,
 }
 
@@ -432,7 +446,6 @@ impl Engine {
             links_per_env: 2 * n_links,
             contact_slots: ((2 * n_links + 1) * parts * 2)
                 .min(crate::closure::MAX_CLOSURE_CONTACTS),
-            actions: scenario.action_count(),
             state_dim: scenario.state_dim(),
             reach: scenario.reach(),
             object: object_props(scenario),
@@ -440,6 +453,7 @@ impl Engine {
             policy: cfg.policy,
             batch: cfg.policy == PolicyKind::External,
         };
+        let step = StepParams::new(scenario, &sim.object);
         let first_phase = if sim.batch {
             Phase::Waiting
         } else {
@@ -531,6 +545,7 @@ impl Engine {
             };
             world.insert_resource(phys);
             world.insert_resource(sim.clone());
+            world.insert_resource(step);
             world.insert_resource(Starts(cfg.plan.clone()));
             world.insert_resource(ActionBuffer(vec![0; count]));
             world.insert_resource(EpisodeLog {
@@ -552,7 +567,12 @@ impl Engine {
             }
             shards.push(ShardWorld { world, schedule });
         }
-        Ok(Engine { shards, sim, pool })
+        Ok(Engine {
+            shards,
+            sim,
+            step,
+            pool,
+        })
     }
 
     /// Runs one tick in every shard.
@@ -621,6 +641,11 @@ impl Engine {
         &self.sim
     }
 
+    /// The step parameters every shard runs with.
+    pub fn step_params(&self) -> &StepParams {
+        &self.step
+    }
+
     /// Takes the finished episodes recorded so far, in (env, episode) order.
     pub fn drain_episodes(&mut self) -> Vec<EpisodeRecord> {
         let mut out = Vec::new();
@@ -650,6 +675,40 @@ impl Engine {
     }
 }
 
+/// The [`Link`]s of one env with handles `h` at its zero pose, right arm first, each
+/// active unless it is on the left arm of a single-arm robot.
+pub fn env_links<'a>(
+    sc: &'a Scenario,
+    h: &'a crate::shard::EnvHandles,
+) -> impl Iterator<Item = Link> + 'a {
+    let n = sc.robot.links.len();
+    let left_active = sc.robot.active_arms == ActiveArms::Both;
+    h.links
+        .iter()
+        .enumerate()
+        .map(move |(k, &(body, collider, joint))| {
+            let side = if k < n { Side::Right } else { Side::Left };
+            let spec = &sc.robot.links[k % n];
+            Link {
+                side,
+                index: (k % n) as u8,
+                active: side == Side::Right || left_active,
+                body,
+                collider,
+                joint,
+                half_length: 0.5 * spec.length,
+                radius: spec.radius,
+                limits: spec.limits,
+                kp: spec.kp,
+                kd: spec.kd,
+                angle: 0.0,
+                velocity: 0.0,
+                target: 0.0,
+                target_dirty: false,
+            }
+        })
+}
+
 /// Spawns torso, arms, links, object and contact slots of every env, kind by kind, in
 /// env order (so that each kind's table is in env order).
 fn spawn_members(world: &mut World, sim: &SimConfig, phys: &ShardPhysics, envs: &[Entity]) {
@@ -674,30 +733,8 @@ fn spawn_members(world: &mut World, sim: &SimConfig, phys: &ShardPhysics, envs: 
     }
     let n = sim.links_per_arm;
     for (e, &env) in envs.iter().enumerate() {
-        for (k2, &(body, collider, joint)) in h(e).links.iter().enumerate() {
-            let side = if k2 < n { Side::Right } else { Side::Left };
-            let spec = &sc.robot.links[k2 % n];
-            world.spawn((
-                Link {
-                    side,
-                    index: (k2 % n) as u8,
-                    active: side == Side::Right || left_active,
-                    body,
-                    collider,
-                    joint,
-                    half_length: 0.5 * spec.length,
-                    radius: spec.radius,
-                    limits: spec.limits,
-                    kp: spec.kp,
-                    kd: spec.kd,
-                    angle: 0.0,
-                    velocity: 0.0,
-                    target: 0.0,
-                    target_dirty: false,
-                },
-                InEnv(env),
-                OfArm(arms[2 * e + (k2 / n)]),
-            ));
+        for (k2, link) in env_links(sc, h(e)).enumerate() {
+            world.spawn((link, InEnv(env), OfArm(arms[2 * e + (k2 / n)])));
         }
     }
     for (e, &env) in envs.iter().enumerate() {

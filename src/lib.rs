@@ -13,6 +13,7 @@ pub mod plot;
 pub mod scenario;
 pub mod shard;
 pub mod stats;
+pub mod step;
 pub mod sweep;
 #[path = "../systems/mod.rs"]
 pub mod systems;

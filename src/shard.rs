@@ -216,13 +216,7 @@ pub fn object_props(scenario: &Scenario) -> ObjectProps {
 impl ShardPhysics {
     /// Builds a world with `count` envs at their zero pose and the object at `start`.
     pub fn build(scenario: &Scenario, count: usize, starts: &[[f32; 3]]) -> ShardPhysics {
-        let phys = &scenario.physics;
-        let params = IntegrationParameters {
-            dt: phys.dt,
-            num_solver_iterations: phys.solver_iterations,
-            contact_recycling: false,
-            ..IntegrationParameters::default()
-        };
+        let params = crate::step::integration_parameters(&scenario.physics);
         let mut shard = ShardPhysics {
             bodies: RigidBodySet::new(),
             colliders: ColliderSet::new(),

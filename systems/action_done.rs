@@ -6,13 +6,14 @@ use bevy_ecs::prelude::*;
 
 use super::{table_mut, table_ref, Stage};
 use crate::components::{EnvState, Link, Phase};
-use crate::engine::{RunStats, SimConfig, StageTimes};
+use crate::engine::{RunStats, StageTimes};
+use crate::step::StepParams;
 
 /// An acting env's action ends when every active joint is within the joint tolerance of
-/// its target, after the step cap, or at once when its arms touched or its state went
+/// its target ([`StepParams::settled`]), after the step cap, or at once when its arms touched or its state went
 /// non-finite.
 pub fn finish_actions(
-    cfg: Res<SimConfig>,
+    step: Res<StepParams>,
     mut times: ResMut<StageTimes>,
     mut stats: ResMut<RunStats>,
     mut envs: Query<&mut EnvState>,
@@ -21,19 +22,14 @@ pub fn finish_actions(
     let t0 = Instant::now();
     table_mut!(envs, envs);
     table_ref!(links, links);
-    let c = &cfg.scenario.control;
-    let (tol, cap) = (c.joint_tolerance, c.step_cap);
+    let cap = step.step_cap;
     let mut decided = 0;
-    for (env, links) in envs.iter_mut().zip(links.chunks(cfg.links_per_env)) {
+    for (env, links) in envs.iter_mut().zip(links.chunks(step.links_per_env())) {
         if env.phase != Phase::Acting {
             continue;
         }
         env.steps_in_action += 1;
-        let settled = links
-            .iter()
-            .filter(|l| l.active)
-            .all(|l| (l.angle - l.target).abs() <= tol);
-        if settled || env.steps_in_action >= cap || env.arms_touched || env.non_finite {
+        if step.settled(links) || env.steps_in_action >= cap || env.arms_touched || env.non_finite {
             env.deciding = true;
             decided += 1;
         }

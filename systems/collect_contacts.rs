@@ -9,6 +9,7 @@ use crate::closure::ContactPoint;
 use crate::components::{Contact, EnvState, Toucher};
 use crate::engine::{SimConfig, StageTimes};
 use crate::shard::{ColliderTag, ShardPhysics};
+use crate::step::StepParams;
 
 /// Refills each deciding env's contact pool in place from its shard's contact
 /// manifolds: every tracked point between the object and a link or the torso whose
@@ -16,6 +17,7 @@ use crate::shard::{ColliderTag, ShardPhysics};
 /// and the inward normal, in the torso frame.
 pub fn collect_object_contacts(
     cfg: Res<SimConfig>,
+    step: Res<StepParams>,
     mut times: ResMut<StageTimes>,
     shard: Res<ShardPhysics>,
     mut envs: Query<&mut EnvState>,
@@ -26,7 +28,7 @@ pub fn collect_object_contacts(
     table_mut!(contacts, contacts);
     let shard: &ShardPhysics = &shard;
     let slots = cfg.contact_slots;
-    let tol = cfg.scenario.physics.contact_tolerance;
+    let tol = step.contact_tolerance;
     for (slot, (env, pool)) in envs.iter_mut().zip(contacts.chunks_mut(slots)).enumerate() {
         if env.deciding {
             let n = fill_contacts(shard, slot, env.offset, pool, tol);

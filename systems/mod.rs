@@ -42,7 +42,7 @@ mod reward;
 mod sync;
 mod table_friction;
 
-pub use act::{apply_actions, set_targets};
+pub use act::apply_actions;
 pub use action_done::finish_actions;
 pub use closure::check_force_closure;
 pub use collect_contacts::{collect_object_contacts, fill_contacts};

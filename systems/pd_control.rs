@@ -9,9 +9,7 @@ use crate::components::Link;
 use crate::engine::StageTimes;
 use crate::shard::ShardPhysics;
 
-/// Sends every dirty target to its motor: τ = Kp (q* − q) − Kd q̇, saturated at τ_max,
-/// solved implicitly by rapier's `ForceBased` motor. Only changed joints are touched,
-/// since each edit makes rapier re-assemble the world's joint constraints.
+/// Sends every changed target to its joint's motor ([`crate::step::drive_motors`]).
 pub fn drive_joint_motors(
     mut times: ResMut<StageTimes>,
     mut shard: ResMut<ShardPhysics>,
@@ -20,13 +18,6 @@ pub fn drive_joint_motors(
     let t0 = Instant::now();
     table_mut!(links, links);
     let shard = shard.bypass_change_detection();
-    for link in links.iter_mut().filter(|l| l.target_dirty) {
-        link.target_dirty = false;
-        if let Some(j) = shard.joints.get_mut(link.joint, true) {
-            if let Some(rev) = j.data.as_revolute_mut() {
-                rev.set_motor_position(link.side.sign() * link.target, link.kp, link.kd);
-            }
-        }
-    }
+    crate::step::drive_motors(&mut shard.joints, links);
     times.add(Stage::PdControl, t0);
 }

@@ -8,6 +8,7 @@ use super::{table_mut, table_ref, Stage};
 use crate::components::{EnvState, Link, Object, Outcome, Phase, StateVec, MAX_STATE};
 use crate::engine::{SimConfig, StageTimes};
 use crate::scenario::{RewardSpec, Scenario, TimeoutMode};
+use crate::step::StepParams;
 
 /// The state vector: active joint angles (right arm first), object x, y and θ wrapped
 /// into the orientation period (omitted when the period is `None`), then, with
@@ -77,6 +78,7 @@ pub fn classify(
 /// waiting for the batch API, or to its episode's end.
 pub fn score_transitions(
     cfg: Res<SimConfig>,
+    step: Res<StepParams>,
     mut times: ResMut<StageTimes>,
     mut envs: Query<&mut EnvState>,
     links: Query<&Link>,
@@ -88,7 +90,7 @@ pub fn score_transitions(
     table_ref!(objects, objects);
     let sc = &cfg.scenario;
     let (reach, gamma, batch) = (cfg.reach, cfg.gamma, cfg.batch);
-    let cap = sc.control.action_cap;
+    let cap = step.action_cap;
     let truncate = sc.control.timeout == TimeoutMode::Truncate;
     for ((env, links), obj) in envs
         .iter_mut()

@@ -9,10 +9,12 @@ use super::{table_mut, Stage};
 use crate::components::{EnvState, Link, Object, Phase, Side};
 use crate::engine::{RunStats, SimConfig, StageTimes};
 use crate::shard::{ColliderTag, ShardPhysics};
+use crate::step::StepParams;
 
 /// Copies the measured state of every acting env into its components.
 pub fn sync_body_state(
     cfg: Res<SimConfig>,
+    step: Res<StepParams>,
     mut times: ResMut<StageTimes>,
     shard: Res<ShardPhysics>,
     mut envs: Query<&mut EnvState>,
@@ -26,7 +28,7 @@ pub fn sync_body_state(
     table_mut!(objects, objects);
     let shard: &ShardPhysics = &shard;
     let l = cfg.links_per_env;
-    let tol = cfg.scenario.physics.contact_tolerance;
+    let tol = step.contact_tolerance;
     if !shard.awake {
         times.add(Stage::Sync, t0);
         return;
