@@ -9,19 +9,23 @@ use rapier2d::prelude::{ImpulseJointHandle, Vector};
 use wholearm::components::{EnvState, Phase, Side};
 use wholearm::engine::{PolicyKind, StartPlan};
 use wholearm::scenario::Scenario;
-use wholearm::shard::ShardPhysics;
+use wholearm::shard::{object_props, ShardPhysics};
+use wholearm::step::StepParams;
 
 /// Far ahead of the torso, out of the arms' way for small joint motions.
 const FAR: [f32; 3] = [0.0, 0.85, 0.0];
 
 // --- PD step response -------------------------------------------------------------
 
-/// Settling band, rad (REFERENCE.md).
-const BAND: f32 = 0.033;
-/// Steps within which a free 0.1 rad step must settle.
+/// Steps within which a free 0.1 rad step must settle (REFERENCE.md), inside the
+/// settling band `StepParams::joint_tolerance`, and stay settled until the action's step
+/// cap `StepParams::step_cap`.
 const SETTLE_BY: usize = 30;
-/// ... and stay settled until the action's step cap.
-const HOLD_UNTIL: usize = 60;
+
+/// The step parameters the engine runs `sc` with.
+fn step_params(sc: &Scenario) -> StepParams {
+    StepParams::new(sc, &object_props(sc))
+}
 
 /// The joint angle in the hugging-positive convention, read as `systems/sync.rs` does.
 fn joint_angle(shard: &ShardPhysics, jh: ImpulseJointHandle, side: Side) -> f32 {
@@ -55,6 +59,8 @@ fn step_response(
     moved: &[usize],
     step: f32,
 ) -> Result<usize, String> {
+    let p = step_params(sc);
+    let (band, hold_until) = (p.joint_tolerance, p.step_cap as usize);
     let mut shard = ShardPhysics::build(sc, 1, &[FAR]);
     let n = sc.robot.links.len();
     for &i in moved {
@@ -69,14 +75,14 @@ fn step_response(
         .collect();
     // Last step at which each moved joint was outside the band.
     let mut last_out = vec![0usize; moved.len()];
-    let mut trace = vec![Vec::with_capacity(HOLD_UNTIL); moved.len()];
-    for s in 1..=HOLD_UNTIL {
+    let mut trace = vec![Vec::with_capacity(hold_until); moved.len()];
+    for s in 1..=hold_until {
         shard.step();
         for (m, &jh) in handles.iter().enumerate() {
             let q = joint_angle(&shard, jh, side);
             assert!(q.is_finite(), "{file} {side:?} {moved:?}: non-finite angle");
             trace[m].push(q);
-            if (q - step).abs() > BAND {
+            if (q - step).abs() > band {
                 last_out[m] = s;
             }
         }
@@ -85,8 +91,8 @@ fn step_response(
         if last_out[m] >= SETTLE_BY {
             return Err(format!(
                 "{file}, {side:?} arm, joints {moved:?} stepped by {step}: joint {i} last \
-                 outside ±{BAND} at step {} (must settle by {SETTLE_BY} and stay until \
-                 {HOLD_UNTIL}); trace {:?}",
+                 outside ±{band} at step {} (must settle by {SETTLE_BY} and stay until \
+                 {hold_until}); trace {:?}",
                 last_out[m], trace[m]
             ));
         }
@@ -139,6 +145,7 @@ fn free_step_of_all_three_joints_reaches_the_band_together_within_30_steps() {
         let sc = load(file);
         for side in [Side::Right, Side::Left] {
             for step in [0.1f32, -0.1] {
+                let band = step_params(&sc).joint_tolerance;
                 let mut shard = ShardPhysics::build(&sc, 1, &[FAR]);
                 let n = sc.robot.links.len();
                 for i in 0..n {
@@ -150,7 +157,7 @@ fn free_step_of_all_three_joints_reaches_the_band_together_within_30_steps() {
                     shard.step();
                     let inside = (0..n).all(|i| {
                         let q = joint_angle(&shard, shard.envs[0].links[off + i].2, side);
-                        (q - step).abs() <= BAND
+                        (q - step).abs() <= band
                     });
                     if inside {
                         together = Some(s);
@@ -181,6 +188,7 @@ fn engine_action_of_all_joints_ends_when_settled_not_at_the_cap() {
             1,
             0,
         );
+        let step = *e.step_params();
         let mut ticks = 0;
         loop {
             e.tick();
@@ -189,22 +197,21 @@ fn engine_action_of_all_joints_ends_when_settled_not_at_the_cap() {
             let mut q = world.query::<&EnvState>();
             let s = q.single(world).unwrap();
             if s.actions_taken == 1 {
-                let tol = sc.control.joint_tolerance;
                 let n = sc.state_dim() - 3;
                 for (i, q) in s.obs[..n].iter().enumerate() {
-                    assert!((q - 0.1).abs() <= tol, "{file}: joint {i} at {q}");
+                    assert!(
+                        (q - step.delta).abs() <= step.joint_tolerance,
+                        "{file}: joint {i} at {q}"
+                    );
                 }
                 break;
             }
             assert!(
-                ticks <= 60,
+                ticks <= step.step_cap as usize,
                 "{file}: first action did not end within the cap"
             );
         }
-        assert!(
-            ticks < sc.control.step_cap as usize,
-            "{file}: ended at the cap"
-        );
+        assert!(ticks < step.step_cap as usize, "{file}: ended at the cap");
         assert!(
             ticks <= SETTLE_BY,
             "{file}: first action took {ticks} steps"
@@ -224,7 +231,7 @@ fn left_arm_is_the_mirror_image_of_the_right() {
             set_target(&mut shard, &sc, side, i, 0.1);
         }
     }
-    for _ in 0..HOLD_UNTIL {
+    for _ in 0..step_params(&sc).step_cap {
         shard.step();
         for i in 0..n {
             let r = joint_angle(&shard, shard.envs[0].links[i].2, Side::Right);
@@ -243,6 +250,49 @@ fn left_arm_is_the_mirror_image_of_the_right() {
         assert!(
             pr.y > 0.0,
             "link {i} of the right arm did not swing forward: {pr:?}"
+        );
+    }
+}
+
+#[test]
+fn every_shard_runs_with_the_step_params_of_its_scenario() {
+    // One source: the engine derives the step parameters once from the scenario, every
+    // shard world holds that resource, and its rapier world steps with the same dt.
+    let mut sc = load(DUAL);
+    sc.physics.dt = 1.0 / 120.0;
+    sc.physics.solver_iterations = 6;
+    sc.control.delta = 0.05;
+    sc.control.joint_tolerance = 0.02;
+    sc.control.step_cap = 90;
+    let e = engine(
+        &sc,
+        PolicyKind::Random,
+        StartPlan::cycle(vec![FAR], 6),
+        4,
+        1,
+        0,
+    );
+    let p = *e.step_params();
+    assert_eq!(p, step_params(&sc));
+    assert_eq!(
+        (
+            p.dt,
+            p.solver_iterations,
+            p.delta,
+            p.joint_tolerance,
+            p.step_cap
+        ),
+        (1.0 / 120.0, 6, 0.05, 0.02, 90)
+    );
+    let ph = &sc.physics;
+    assert!((p.table.dv - ph.mu_table * ph.gravity * ph.dt).abs() < 1e-9);
+    assert_eq!(e.shards.len(), 2);
+    for s in &e.shards {
+        assert_eq!(*s.world.resource::<StepParams>(), p);
+        let rapier = &s.world.resource::<ShardPhysics>().params;
+        assert_eq!(
+            (rapier.dt, rapier.num_solver_iterations),
+            (p.dt, p.solver_iterations)
         );
     }
 }
@@ -342,7 +392,7 @@ fn slide(file: &str, v0: Vector) {
     assert_eq!(v, Vector::ZERO, "{file}: still moving after 90 ticks");
     assert_eq!(w, 0.0, "{file}: started spinning");
     // Stopping time v0 / (μ g) within a step or two.
-    let t_stop = v0.length() / (p_.mu_table * p_.gravity * p_.dt);
+    let t_stop = v0.length() / (p_.mu_table * p_.gravity * e.step_params().dt);
     let stopped_at = stopped_at.expect("stopped") as f32;
     assert!(
         (stopped_at - t_stop).abs() <= 2.0,
