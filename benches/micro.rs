@@ -150,8 +150,9 @@ fn physics_step(c: &mut Criterion) {
 /// Rapier knobs and the edits the tick makes, on the K = 64 hugging world (dual arm):
 /// * `baseline`: as the engine builds it (solver iterations from the scenario: 4,
 ///   contact recycling off);
-/// * `touch_objects`: every object fetched with `bodies[h]` (a tracked mutable access,
-///   as table friction does) before each step;
+/// * `touch_objects`: every object fetched with `bodies[h]` (a tracked mutable access)
+///   before each step: what `bench`'s bare loop did before it shared the pipeline's
+///   table friction, which only reads objects at rest;
 /// * `retarget_one_env`: one env's motor targets re-sent (unchanged) before each step,
 ///   as a decision does;
 /// * `solver_iterations_2`, `solver_iterations_1`: fewer solver iterations;
