@@ -12,6 +12,7 @@ use crate::shard::{ColliderTag, ShardPhysics};
 use crate::step::StepParams;
 
 /// Copies the measured state of every acting env into its components.
+#[allow(clippy::too_many_arguments)] // one query per component table the stage reads
 pub fn sync_body_state(
     cfg: Res<SimConfig>,
     step: Res<StepParams>,
