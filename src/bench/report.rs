@@ -58,7 +58,7 @@ pub struct StageShare {
     pub us_per_env_step: f64,
 }
 
-/// Everything [`run_bench`] measured.
+/// Everything [`run_bench`](super::run_bench) measured.
 #[derive(Debug, Clone)]
 pub struct BenchReport {
     /// Scenario name.
