@@ -11,18 +11,18 @@
 //! long as the pipeline ends episodes only at the action cap (it also ends them at
 //! closure, arms touching or too far).
 //!
-//! [`TableFriction::apply`]: crate::step::TableFriction::apply
+//! [`TableFriction::apply`]: wholearm::step::TableFriction::apply
 
 use glam::Vec2;
 use rand_chacha::ChaCha8Rng;
 use rapier2d::prelude::RigidBodyHandle;
 use rayon::prelude::*;
 
-use crate::components::Link;
-use crate::engine::{env_links, env_rng, StartPlan};
-use crate::scenario::Scenario;
-use crate::shard::{env_offset, object_props, ShardPhysics};
-use crate::step::{drive_motors, StepParams};
+use wholearm::components::Link;
+use wholearm::engine::{env_links, env_rng, StartPlan};
+use wholearm::scenario::Scenario;
+use wholearm::shard::{env_offset, object_props, ShardPhysics};
+use wholearm::step::{drive_motors, StepParams};
 
 /// One env of the bare loop.
 #[derive(Debug, Clone)]
@@ -200,12 +200,12 @@ impl BareShard {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::components::Outcome;
-    use crate::engine::{Engine, EngineConfig, LearnerPlan, PolicyKind};
     use rapier2d::prelude::RigidBodySet;
+    use wholearm::components::Outcome;
+    use wholearm::engine::{Engine, EngineConfig, LearnerPlan, PolicyKind};
 
     fn scenario(name: &str) -> Scenario {
-        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        let path = std::path::Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/.."))
             .join("scenarios")
             .join(name);
         Scenario::load(path).unwrap()
@@ -227,7 +227,8 @@ mod tests {
         // at rest. Nothing touches the objects in the first steps: they rest.
         for name in SCENARIOS {
             let sc = scenario(name);
-            let plan = StartPlan::cycle(crate::eval::test_starts(&sc, sc.test_region.rotation), 8);
+            let plan =
+                StartPlan::cycle(wholearm::eval::test_starts(&sc, sc.test_region.rotation), 8);
             let mut bare = BareLoop::new(&sc, &plan, 4, 0);
             let pool = rayon::ThreadPoolBuilder::new()
                 .num_threads(1)
@@ -265,7 +266,7 @@ mod tests {
         for name in SCENARIOS {
             let sc = scenario(name);
             let (envs, k, seed) = (8, 4, 3);
-            let crate::scenario::Shape::Box {
+            let wholearm::scenario::Shape::Box {
                 half_extents: [_, h],
             } = sc.object.shape
             else {

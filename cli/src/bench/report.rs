@@ -50,7 +50,7 @@ impl Throughput {
 /// One stage's part of the pipeline's thread time.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct StageShare {
-    /// Stage name ([`crate::systems::Stage::name`]).
+    /// Stage name ([`wholearm::systems::Stage::name`]).
     pub stage: &'static str,
     /// Share of the summed stage time, %.
     pub percent: f64,

@@ -2,18 +2,18 @@
 //! same packing, measured in one process.
 //!
 //! [`run_bench`] builds two things from one scenario and one start plan
-//! ([`crate::engine::StartPlan::cycle`] over the test points):
+//! ([`wholearm::engine::StartPlan::cycle`] over the test points):
 //!
-//! * **pipeline**: an [`crate::engine::Engine`] (all 11 stages, `policy` choosing
+//! * **pipeline**: an [`wholearm::engine::Engine`] (all 11 stages, `policy` choosing
 //!   actions: by default the learner with ε = 1, its SARSA(λ) updates applied; `Random`
 //!   leaves the learner out), driven by `run_ticks(chunk)` as `wholearm run` drives it;
-//! * **bare**: the same rapier worlds ([`crate::shard::ShardPhysics::build`] with the same K envs per
+//! * **bare**: the same rapier worlds ([`wholearm::shard::ShardPhysics::build`] with the same K envs per
 //!   world, bodies, joints, motors, dt and solver settings), stepped without ECS, contact
 //!   reading, closure test or learning. Per env: a seeded random action (target =
 //!   measured angle plus its Δ, clamped, sent with `set_motor_position`) whenever every
 //!   active joint is within the joint tolerance of its target or the step cap ran out;
 //!   the same top-down table friction; a `ShardPhysics::reset_env` after `action_cap`
-//!   actions. Each of these rules is the pipeline's own function ([`crate::step`]), so
+//!   actions. Each of these rules is the pipeline's own function ([`wholearm::step`]), so
 //!   the two do the same physics work (`bare.rs`). Shards run in parallel (rayon), each
 //!   `chunk` steps in a row, as the engine runs them.
 //!
@@ -40,8 +40,8 @@ pub use run::{run_bench, BENCH_HASH_SIZE};
 
 use anyhow::Context;
 
-use crate::engine::PolicyKind;
-use crate::scenario::Scenario;
+use wholearm::engine::PolicyKind;
+use wholearm::scenario::Scenario;
 
 /// What to benchmark and for how long.
 #[derive(Debug, Clone)]
@@ -99,10 +99,10 @@ impl BenchConfig {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::systems::STAGE_COUNT;
+    use wholearm::systems::STAGE_COUNT;
 
     fn scenario(name: &str) -> Scenario {
-        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        let path = std::path::Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/.."))
             .join("scenarios")
             .join(name);
         Scenario::load(path).unwrap()

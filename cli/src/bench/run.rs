@@ -10,10 +10,10 @@ use super::procfs::{
     cpu_model, cpu_seconds, git_commit, load_average, resident_bytes, resident_bytes_trimmed,
 };
 use super::{BenchConfig, BenchReport, StageShare, Throughput};
-use crate::engine::{Engine, EngineConfig, LearnerPlan, PolicyKind, RunStats, StartPlan};
-use crate::eval::test_starts;
-use crate::scenario::Scenario;
-use crate::systems::{Stage, STAGE_COUNT};
+use wholearm::engine::{Engine, EngineConfig, LearnerPlan, PolicyKind, RunStats, StartPlan};
+use wholearm::eval::test_starts;
+use wholearm::scenario::Scenario;
+use wholearm::systems::{Stage, STAGE_COUNT};
 
 /// The learners of the measured pipeline: with `PolicyKind::Learner`, one tile-coded
 /// SARSA(λ) learner per shard (the scenario's learner settings, one tiling of its n,
@@ -25,12 +25,12 @@ fn bench_learners(sc: &Scenario, policy: PolicyKind, shards: usize) -> anyhow::R
         return Ok(LearnerPlan::None);
     }
     let mut spec = sc.learner.clone();
-    spec.features = crate::learner::FeatureKind::Tiles;
+    spec.features = wholearm::learner::FeatureKind::Tiles;
     spec.tilings = 1;
     spec.hash_size = Some(BENCH_HASH_SIZE);
     // Random actions, as in the bare loop, with every SARSA(λ) update still applied.
-    spec.epsilon = crate::learner::Epsilon::Constant(1.0);
-    let l = crate::train::new_learner(sc, &spec)?;
+    spec.epsilon = wholearm::learner::Epsilon::Constant(1.0);
+    let l = wholearm::train::new_learner(sc, &spec)?;
     Ok(LearnerPlan::PerShard(vec![l; shards]))
 }
 
@@ -46,7 +46,7 @@ pub fn run_bench(cfg: &BenchConfig) -> anyhow::Result<BenchReport> {
         "seconds must be finite and positive"
     );
     anyhow::ensure!(cfg.chunk > 0, "chunk must be at least 1 tick");
-    let threads = crate::engine::resolve_threads(cfg.threads);
+    let threads = wholearm::engine::resolve_threads(cfg.threads);
     let rounds = cfg.rounds.max(1);
     let sc = &cfg.scenario;
     let plan = StartPlan::cycle(test_starts(sc, sc.test_region.rotation), cfg.envs);
