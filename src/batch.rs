@@ -168,8 +168,7 @@ impl BatchEnv {
         for (shard, q) in self.engine.shards.iter_mut().zip(&mut self.queries) {
             for mut e in q.iter_mut(&mut shard.world) {
                 if e.phase != Phase::Idle {
-                    e.reset_pending = true;
-                    e.phase = Phase::Ended;
+                    e.phase = Phase::Reset;
                 }
             }
         }
@@ -196,14 +195,18 @@ impl BatchEnv {
             for mut e in q.iter_mut(&mut shard.world) {
                 match e.phase {
                     Phase::Waiting => e.phase = Phase::Decide,
-                    Phase::Ended => e.reset_pending = true,
+                    Phase::Ended(_) => e.phase = Phase::Reset,
                     _ => {}
                 }
             }
         }
         let busy = |w: &World, q: &QueryState<&'static mut EnvState>| {
-            q.iter_manual(w)
-                .any(|e| matches!(e.phase, Phase::Decide | Phase::Acting) || e.reset_pending)
+            q.iter_manual(w).any(|e| {
+                matches!(
+                    e.phase,
+                    Phase::Decide | Phase::Acting | Phase::Deciding { .. } | Phase::Reset
+                )
+            })
         };
         loop {
             let any = self
@@ -233,8 +236,10 @@ impl BatchEnv {
             for e in q.iter(&shard.world) {
                 let i = e.index as usize;
                 self.obs[i * d..(i + 1) * d].copy_from_slice(&e.obs[..d]);
-                let ended = e.phase == Phase::Ended;
-                let outcome = if ended { e.outcome } else { None };
+                let outcome = match e.phase {
+                    Phase::Ended(outcome) => Some(outcome),
+                    _ => None,
+                };
                 self.rewards[i] = e.reward;
                 let mode = self.timeout;
                 self.terminated[i] = outcome.is_some_and(|o| o.is_terminal(mode));

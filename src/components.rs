@@ -7,16 +7,15 @@
 //! | entity | components | one per |
 //! |---|---|---|
 //! | env | [`EnvState`], [`EnvRng`], [`Eligibility`] | environment |
-//! | torso | [`Torso`], [`InEnv`] | environment |
-//! | arm | [`Arm`], [`InEnv`] | arm (2 per env) |
-//! | link | [`Link`], [`InEnv`], [`OfArm`] | link (2 × links per env) |
-//! | object | [`Object`], [`InEnv`] | environment |
-//! | contact | [`Contact`], [`InEnv`] | contact slot (a fixed pool per env) |
+//! | link | [`Link`] | link (2 × links per env, right arm first) |
+//! | object | [`Object`] | environment |
+//! | contact | [`Contact`] | contact slot (a fixed pool per env) |
 //!
 //! Every kind of entity is spawned in environment order and never changes archetype, so
 //! each kind lives in one table whose rows are in env order: the systems take those
 //! tables as slices and walk them in step (`chunks(per-env count)`), without collecting
-//! or allocating.
+//! or allocating. The torso has no entity (nothing reads it; its rapier body and
+//! collider are in [`crate::shard::EnvHandles`]).
 
 use bevy_ecs::prelude::*;
 use glam::Vec2;
@@ -32,18 +31,33 @@ pub const MAX_STATE: usize = 12;
 /// A fixed-size state vector (only the first `state_dim` entries are used).
 pub type StateVec = [f32; MAX_STATE];
 
-/// Where an environment is in its cycle.
+/// Where an environment is in its cycle. One tick of the CLI's loop takes an env
+/// `Decide` → `Acting` (act stage) → … → `Deciding` (action_done stage, the tick its
+/// action ends) → `Decide` again, or, if the episode ended, reset in place and `Decide`
+/// (reset stage) — or `Idle` once its episodes are used up. Under the batch API the
+/// reset stage parks it instead: `Waiting` at a decision point, `Ended` after an
+/// episode's end, until the next `step` makes it `Decide` or `Reset`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Phase {
-    /// At a decision point: the next `act` stage gives it an action.
+    /// At a decision point: the next act stage gives it an action.
     Decide,
     /// Settling an action: stepped until its joints reach their targets.
     Acting,
-    /// Its episode ended and it waits to be reset (batch API, next-step auto-reset).
-    Ended,
-    /// Reached a decision point and waits for the batch API's next `step`.
+    /// Its action ended at this tick: the decision stages (collect_contacts … learn)
+    /// process it, the reward stage sets `outcome` (`Some` when the episode ended), and
+    /// the reset stage logs an ended episode and moves the env on.
+    Deciding {
+        /// How the episode ended, if it did at this decision.
+        outcome: Option<Outcome>,
+    },
+    /// Batch API: reached a decision point and waits for the next `step`.
     Waiting,
-    /// Ran out of start states: no longer stepped or decided.
+    /// Batch API: its episode ended this way; the next `step` resets it.
+    Ended(Outcome),
+    /// Reset (or retired, when its episodes are used up) at this tick's reset stage.
+    Reset,
+    /// Ran out of start states: no longer stepped or decided, its bodies out of the
+    /// simulation ([`crate::shard::ShardPhysics::retire_env`]).
     Idle,
 }
 
@@ -87,12 +101,8 @@ impl Outcome {
 pub struct EnvState {
     /// Global environment index.
     pub index: u32,
-    /// Cycle phase.
+    /// Cycle phase (with the outcome of an episode that ended).
     pub phase: Phase,
-    /// Its action ended this tick: the decision stages (contacts … reset) process it.
-    pub deciding: bool,
-    /// Reset it at this tick's reset stage.
-    pub reset_pending: bool,
     /// Origin of this env's cell in its shard's world, m.
     pub offset: Vec2,
     /// Action being executed.
@@ -120,8 +130,6 @@ pub struct EnvState {
     pub touchers: u16,
     /// Force closure at the last decision.
     pub closure: bool,
-    /// How the episode ended, once it has.
-    pub outcome: Option<Outcome>,
     /// Episodes finished by this env.
     pub episodes_done: u32,
     /// Start pose of the current episode (x, y, θ in the torso frame).
@@ -138,6 +146,18 @@ pub struct EnvState {
     pub learner: Option<u16>,
 }
 
+impl EnvState {
+    /// How its episode ended, while the env is at that decision (`Deciding`) or waits
+    /// to be reset after it (`Ended`); `None` otherwise.
+    pub fn outcome(&self) -> Option<Outcome> {
+        match self.phase {
+            Phase::Deciding { outcome } => outcome,
+            Phase::Ended(outcome) => Some(outcome),
+            _ => None,
+        }
+    }
+}
+
 /// Per-environment random stream, derived from (seed, env index).
 #[derive(Component)]
 pub struct EnvRng(pub ChaCha8Rng);
@@ -145,23 +165,6 @@ pub struct EnvRng(pub ChaCha8Rng);
 /// Per-environment eligibility traces (`None` unless a learner drives the env).
 #[derive(Component, Default)]
 pub struct Eligibility(pub Option<Traces>);
-
-/// Links a member entity to its environment.
-#[derive(Component, Debug, Clone, Copy)]
-pub struct InEnv(pub Entity);
-
-/// Links a link to its arm.
-#[derive(Component, Debug, Clone, Copy)]
-pub struct OfArm(pub Entity);
-
-/// The static torso.
-#[derive(Component, Debug, Clone)]
-pub struct Torso {
-    /// Rapier body.
-    pub body: RigidBodyHandle,
-    /// Rapier collider.
-    pub collider: ColliderHandle,
-}
 
 /// Which side an arm is on.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -180,15 +183,6 @@ impl Side {
             Side::Left => -1.0,
         }
     }
-}
-
-/// An arm.
-#[derive(Component, Debug, Clone)]
-pub struct Arm {
-    /// Its side.
-    pub side: Side,
-    /// Whether the policy moves it.
-    pub active: bool,
 }
 
 /// A link and the motorised joint at its proximal end.
@@ -286,10 +280,7 @@ pub struct Contact {
     pub active: bool,
     /// Point and inward normal, in the torso frame.
     pub point: ContactPoint,
-    /// What touches the object.
+    /// What touches the object (the episode records' contact-owner mask is made of
+    /// these).
     pub toucher: Toucher,
-    /// Normal impulse of the last step, N·s.
-    pub impulse: f32,
-    /// Signed distance, m (negative: penetration).
-    pub dist: f32,
 }

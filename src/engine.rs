@@ -12,7 +12,7 @@
 //! index), shards are independent worlds, and everything order-dependent (shared
 //! learner updates, episode logs) is merged in env order.
 
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 use bevy_ecs::prelude::*;
 use bevy_ecs::schedule::Schedule;
@@ -26,7 +26,7 @@ use crate::learner::{Phi, Sarsa};
 use crate::components::*;
 use crate::scenario::{ActiveArms, Scenario};
 use crate::shard::{env_offset, object_props, ObjectProps, ShardPhysics};
-use crate::systems::{build_schedule, Stage, STAGE_COUNT};
+use crate::systems::{build_schedule, StageClock, STAGE_COUNT};
 
 /// A fixed policy, or who chooses actions.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -268,16 +268,10 @@ impl RunStats {
     }
 }
 
-/// Accumulated wall time of each stage.
+/// Accumulated wall time of each stage, indexed by [`crate::systems::Stage`] (`times.0[Stage::Act as
+/// usize]`), charged by the schedule's laps ([`crate::systems`]).
 #[derive(Resource, Debug, Clone, Default)]
 pub struct StageTimes(pub [Duration; STAGE_COUNT]);
-
-impl StageTimes {
-    /// Adds the time since `t0` to `stage`.
-    pub fn add(&mut self, stage: Stage, t0: Instant) {
-        self.0[stage as usize] += t0.elapsed();
-    }
-}
 
 /// Number of the shard's envs not idle.
 #[derive(Resource, Debug, Clone, Default)]
@@ -423,7 +417,9 @@ impl Engine {
             .num_threads(cfg.threads)
             .build()?;
         let n_links = scenario.robot.links.len();
-        let parts = crate::shard::object_parts(&scenario.object.shape).len();
+        let parts = crate::scenario::object_parts(&scenario.object.shape)
+            .map_err(|(field, reason)| anyhow::anyhow!("{field}: {reason}"))?
+            .len();
         let sim = SimConfig {
             scenario: scenario.clone(),
             k,
@@ -485,8 +481,6 @@ impl Engine {
                 let state = EnvState {
                     index: e as u32,
                     phase: first_phase,
-                    deciding: false,
-                    reset_pending: false,
                     offset: env_offset(scenario, slot),
                     action: 0,
                     next_action: None,
@@ -500,7 +494,6 @@ impl Engine {
                     contact_count: 0,
                     touchers: 0,
                     closure: false,
-                    outcome: None,
                     episodes_done: 0,
                     start,
                     start_cursor: 1,
@@ -539,6 +532,7 @@ impl Engine {
             });
             world.insert_resource(RunStats::default());
             world.insert_resource(StageTimes::default());
+            world.insert_resource(StageClock::default());
             world.insert_resource(Live(count));
             world.insert_resource(Learners(slots));
             world.insert_resource(ShardInfo {
@@ -650,74 +644,50 @@ impl Engine {
     }
 }
 
-/// Spawns torso, arms, links, object and contact slots of every env, kind by kind, in
-/// env order (so that each kind's table is in env order).
+/// Spawns the links, object and contact slots of every env, kind by kind, in env order
+/// (so that each kind's table is in env order).
 fn spawn_members(world: &mut World, sim: &SimConfig, phys: &ShardPhysics, envs: &[Entity]) {
     let sc = &sim.scenario;
-    let h = |e: usize| &phys.envs[e];
-    for (e, &env) in envs.iter().enumerate() {
-        world.spawn((
-            Torso {
-                body: h(e).torso.0,
-                collider: h(e).torso.1,
-            },
-            InEnv(env),
-        ));
-    }
     let left_active = sc.robot.active_arms == ActiveArms::Both;
-    let mut arms = Vec::with_capacity(2 * envs.len());
-    for &env in envs {
-        for side in [Side::Right, Side::Left] {
-            let active = side == Side::Right || left_active;
-            arms.push(world.spawn((Arm { side, active }, InEnv(env))).id());
-        }
-    }
     let n = sim.links_per_arm;
-    for (e, &env) in envs.iter().enumerate() {
-        for (k2, &(body, collider, joint)) in h(e).links.iter().enumerate() {
+    for h in &phys.envs {
+        for (k2, &(body, collider, joint)) in h.links.iter().enumerate() {
             let side = if k2 < n { Side::Right } else { Side::Left };
             let spec = &sc.robot.links[k2 % n];
-            world.spawn((
-                Link {
-                    side,
-                    index: (k2 % n) as u8,
-                    active: side == Side::Right || left_active,
-                    body,
-                    collider,
-                    joint,
-                    half_length: 0.5 * spec.length,
-                    radius: spec.radius,
-                    limits: spec.limits,
-                    kp: spec.kp,
-                    kd: spec.kd,
-                    angle: 0.0,
-                    velocity: 0.0,
-                    target: 0.0,
-                    target_dirty: false,
-                },
-                InEnv(env),
-                OfArm(arms[2 * e + (k2 / n)]),
-            ));
+            world.spawn(Link {
+                side,
+                index: (k2 % n) as u8,
+                active: side == Side::Right || left_active,
+                body,
+                collider,
+                joint,
+                half_length: 0.5 * spec.length,
+                radius: spec.radius,
+                limits: spec.limits,
+                kp: spec.kp,
+                kd: spec.kd,
+                angle: 0.0,
+                velocity: 0.0,
+                target: 0.0,
+                target_dirty: false,
+            });
         }
     }
-    for (e, &env) in envs.iter().enumerate() {
+    for (h, &env) in phys.envs.iter().zip(envs) {
         let start = world
             .get::<EnvState>(env)
             .map(|s| s.start)
             .unwrap_or_default();
-        world.spawn((
-            Object {
-                body: h(e).object,
-                pose: start,
-                com: glam::Vec2::new(start[0], start[1]),
-                speed: 0.0,
-            },
-            InEnv(env),
-        ));
+        world.spawn(Object {
+            body: h.object,
+            pose: start,
+            com: glam::Vec2::new(start[0], start[1]),
+            speed: 0.0,
+        });
     }
-    for &env in envs {
+    for _ in envs {
         for _ in 0..sim.contact_slots {
-            world.spawn((Contact::default(), InEnv(env)));
+            world.spawn(Contact::default());
         }
     }
 }

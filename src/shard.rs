@@ -2,23 +2,91 @@
 //! cell `env_spacing` metres from the next, never interacting.
 //!
 //! Building a shard places every env's torso, links (with their motorised joints) and
-//! object; [`ShardPhysics::reset_env`] puts one env back at a start pose in place.
+//! object; [`ShardPhysics::reset_env`] puts one env back at a start pose in place and
+//! [`ShardPhysics::retire_env`] takes a finished env out of the simulation.
+//!
+//! **Envs never interact.** The cells are laid out in a square around the origin
+//! ([`env_offset`]), and the collision groups keep envs apart whatever their distance:
+//! each of the first [`GROUP_COLOURS`] envs of a world has its own three group bits, so in
+//! worlds of K ≤ 9 (the default is K = 1) the groups alone separate them, at no cost; in
+//! larger worlds the bits repeat (every 3 cells in x and in y, so same-coloured envs are
+//! never neighbours) and the [`SameEnvOnly`] contact filter drops any pair of colliders of
+//! two envs.
+//!
+//! **When contacts are read.** rapier computes the contact manifolds at the start of a
+//! step, before it integrates, so the contacts and the arms-touch test read after a
+//! step (`systems/collect_contacts.rs`, `systems/sync.rs`) describe the geometry one step
+//! earlier than the poses they are paired with: each distance is off by at most how far
+//! the two bodies moved relative to each other in that step, dt × the relative speed of
+//! their surface points. Measured over base- and random-policy episodes of the reference
+//! scenarios (`tests/episodes.rs`,
+//! `read_contacts_are_one_step_behind_the_poses_within_the_motion_bound`): at most
+//! 10.7 mm (at ~1 m/s, within its 16 mm bound), and about 1 % of the pairs read lie on the
+//! other side of the contact tolerance after the step. Reading fresh contacts would
+//! need a narrow-phase update per decision and would change every result.
 
 use bevy_ecs::prelude::Resource;
 use glam::Vec2;
 use rapier2d::prelude::*;
 
 use crate::components::Side;
-use crate::scenario::{ConvexPart, Scenario, Shape};
+use crate::scenario::{object_parts, ObjectPart, Scenario};
 
-/// Collision group of the torso.
-const G_TORSO: Group = Group::GROUP_1;
-/// Collision group of the right arm's links.
-const G_RIGHT: Group = Group::GROUP_2;
-/// Collision group of the left arm's links.
-const G_LEFT: Group = Group::GROUP_3;
-/// Collision group of the object.
-const G_OBJECT: Group = Group::GROUP_4;
+/// Number of distinct collision-group colours: 32 group bits, three per colour.
+pub const GROUP_COLOURS: usize = 9;
+
+/// What a collider is, for its collision groups.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Kind {
+    Torso,
+    Right,
+    Left,
+    Object,
+}
+
+/// The collision groups of a collider of `kind` in the env of colour `colour` (bits
+/// x, y, z = 3c, 3c + 1, 3c + 2): torso {x} against {z}, right links {x} against {y, z},
+/// left links {y} against {x, z}, object {z} against {x, y}. Within one colour exactly
+/// torso–object, link–object and right–left pairs collide; across colours nothing does.
+fn groups(kind: Kind, colour: usize) -> InteractionGroups {
+    let bit = |i: u32| Group::from_bits_truncate(1 << (3 * colour as u32 + i));
+    let (x, y, z) = (bit(0), bit(1), bit(2));
+    let (member, filter) = match kind {
+        Kind::Torso => (x, z),
+        Kind::Right => (x, y | z),
+        Kind::Left => (y, x | z),
+        Kind::Object => (z, x | y),
+    };
+    InteractionGroups::new(member, filter, InteractionTestMode::And)
+}
+
+/// The collision-group colour of env slot `slot`: its cell's (column mod 3, row mod 3),
+/// so that the nine cells of any 3 × 3 block of the layout (the first nine slots among
+/// them) differ.
+pub fn group_colour(slot: usize) -> usize {
+    let (c, r) = env_cell(slot);
+    (c.rem_euclid(3) + 3 * r.rem_euclid(3)) as usize
+}
+
+/// rapier contact filter of worlds of more than [`GROUP_COLOURS`] envs: a pair of
+/// colliders of two different envs (their [`ColliderTag`] slots differ) never collides.
+/// Called only for colliders built with `ActiveHooks::FILTER_CONTACT_PAIRS`, i.e. only in
+/// such worlds.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct SameEnvOnly;
+
+impl PhysicsHooks for SameEnvOnly {
+    fn filter_contact_pair(&self, context: &PairFilterContext) -> Option<SolverFlags> {
+        let slot = |h: ColliderHandle| {
+            context
+                .colliders
+                .get(h)
+                .and_then(|c| ColliderTag::decode(c.user_data))
+                .map(ColliderTag::slot)
+        };
+        (slot(context.collider1) == slot(context.collider2)).then(SolverFlags::default)
+    }
+}
 
 /// What a collider is, stored in its `user_data`: kind in the low byte, then the env's
 /// slot in its shard, the side and the link index.
@@ -56,6 +124,15 @@ impl ColliderTag {
                     | ((index as u128) << 48)
             }
             ColliderTag::Object { slot } => 3 | ((slot as u128) << 8),
+        }
+    }
+
+    /// The env slot of the collider.
+    pub fn slot(self) -> u32 {
+        match self {
+            ColliderTag::Torso { slot }
+            | ColliderTag::Link { slot, .. }
+            | ColliderTag::Object { slot } => slot,
         }
     }
 
@@ -137,45 +214,27 @@ pub struct ShardPhysics {
     pub awake: bool,
 }
 
-/// The object's convex parts as rapier shapes in the object frame.
-pub fn object_parts(shape: &Shape) -> Vec<(Pose, SharedShape)> {
-    fn poly(vertices: &[[f32; 2]]) -> SharedShape {
-        let pts: Vec<Vector> = vertices.iter().map(|v| Vector::new(v[0], v[1])).collect();
-        SharedShape::convex_polyline(pts.clone())
-            .or_else(|| SharedShape::convex_hull(&pts))
-            .unwrap_or_else(|| SharedShape::ball(1e-3))
-    }
-    match shape {
-        Shape::Box { half_extents } => vec![(
-            Pose::IDENTITY,
-            SharedShape::cuboid(half_extents[0], half_extents[1]),
-        )],
-        Shape::Circle { radius } => vec![(Pose::IDENTITY, SharedShape::ball(*radius))],
-        Shape::Polygon { vertices } => vec![(Pose::IDENTITY, poly(vertices))],
-        Shape::Compound { parts } => parts
-            .iter()
-            .map(|p| match p {
-                ConvexPart::Box {
-                    center,
-                    half_extents,
-                } => (
-                    Pose::new(Vector::new(center[0], center[1]), 0.0),
-                    SharedShape::cuboid(half_extents[0], half_extents[1]),
-                ),
-                ConvexPart::Polygon { vertices } => (Pose::IDENTITY, poly(vertices)),
-            })
-            .collect(),
-    }
+/// The object's parts ([`object_parts`]). A scenario that never went through validation
+/// and has a degenerate polygon, which rapier cannot build, gets a 1 mm disc instead
+/// ([`crate::engine::Engine::new`] refuses such a scenario).
+fn object_parts_or_dot(sc: &Scenario) -> Vec<ObjectPart> {
+    object_parts(&sc.object.shape).unwrap_or_else(|_| {
+        vec![ObjectPart {
+            name: "disc".into(),
+            pose: Pose::IDENTITY,
+            shape: SharedShape::ball(1e-3),
+        }]
+    })
 }
 
 /// Computes the object's area-weighted properties by sampling its footprint.
 pub fn object_props(scenario: &Scenario) -> ObjectProps {
-    let parts = object_parts(&scenario.object.shape);
+    let parts = object_parts_or_dot(scenario);
     let mass = scenario.object.mass;
     // Bounding box of all parts.
     let (mut lo, mut hi) = (Vec2::splat(f32::MAX), Vec2::splat(f32::MIN));
-    for (pose, shape) in &parts {
-        let aabb = shape.compute_aabb(pose);
+    for part in &parts {
+        let aabb = part.shape.compute_aabb(&part.pose);
         lo = lo.min(aabb.mins);
         hi = hi.max(aabb.maxs);
     }
@@ -188,7 +247,7 @@ pub fn object_props(scenario: &Scenario) -> ObjectProps {
             let p = lo + cell * Vec2::new(i as f32 + 0.5, j as f32 + 0.5);
             if parts
                 .iter()
-                .any(|(pose, s)| s.contains_local_point(pose.inverse() * p))
+                .any(|part| part.shape.contains_local_point(part.pose.inverse() * p))
             {
                 count += 1;
                 sum += p;
@@ -238,17 +297,32 @@ impl ShardPhysics {
             envs: Vec::with_capacity(count),
             awake: true,
         };
+        let count = count.min(starts.len());
+        // Beyond the colours, same-coloured envs share group bits: filter their pairs.
+        let hooks = if count > GROUP_COLOURS {
+            ActiveHooks::FILTER_CONTACT_PAIRS
+        } else {
+            ActiveHooks::empty()
+        };
         for (slot, &start) in starts.iter().enumerate().take(count) {
             let offset = env_offset(scenario, slot);
-            let h = shard.add_env(scenario, slot as u32, offset, start);
+            let h = shard.add_env(scenario, slot as u32, offset, start, hooks);
             shard.envs.push(h);
         }
         shard
     }
 
-    fn add_env(&mut self, sc: &Scenario, slot: u32, offset: Vec2, start: [f32; 3]) -> EnvHandles {
+    fn add_env(
+        &mut self,
+        sc: &Scenario,
+        slot: u32,
+        offset: Vec2,
+        start: [f32; 3],
+        hooks: ActiveHooks,
+    ) -> EnvHandles {
         let robot = &sc.robot;
         let mu = sc.physics.mu_robot;
+        let colour = group_colour(slot as usize);
         let tc = Vec2::from(robot.torso_center);
         let torso = self
             .bodies
@@ -256,11 +330,8 @@ impl ShardPhysics {
         let torso_col = self.colliders.insert_with_parent(
             ColliderBuilder::cuboid(robot.torso_half_extents[0], robot.torso_half_extents[1])
                 .friction(mu)
-                .collision_groups(InteractionGroups::new(
-                    G_TORSO,
-                    G_OBJECT,
-                    InteractionTestMode::And,
-                ))
+                .collision_groups(groups(Kind::Torso, colour))
+                .active_hooks(hooks)
                 .user_data(ColliderTag::Torso { slot }.encode()),
             torso,
             &mut self.bodies,
@@ -268,9 +339,9 @@ impl ShardPhysics {
         let mut links = Vec::with_capacity(2 * robot.links.len());
         for side in [Side::Right, Side::Left] {
             let s = side.sign();
-            let (member, other) = match side {
-                Side::Right => (G_RIGHT, G_LEFT),
-                Side::Left => (G_LEFT, G_RIGHT),
+            let kind = match side {
+                Side::Right => Kind::Right,
+                Side::Left => Kind::Left,
             };
             let mut parent = torso;
             // Joint position in the parent's frame.
@@ -289,11 +360,8 @@ impl ShardPhysics {
                     ColliderBuilder::capsule_x(half, l.radius)
                         .mass(l.mass)
                         .friction(mu)
-                        .collision_groups(InteractionGroups::new(
-                            member,
-                            other | G_OBJECT,
-                            InteractionTestMode::And,
-                        ))
+                        .collision_groups(groups(kind, colour))
+                        .active_hooks(hooks)
                         .user_data(
                             ColliderTag::Link {
                                 slot,
@@ -325,7 +393,7 @@ impl ShardPhysics {
                 x += l.length;
             }
         }
-        let (object, object_colliders) = self.add_object(sc, slot, offset, start);
+        let (object, object_colliders) = self.add_object(sc, slot, offset, start, hooks);
         EnvHandles {
             torso: (torso, torso_col),
             links,
@@ -340,11 +408,12 @@ impl ShardPhysics {
         slot: u32,
         offset: Vec2,
         start: [f32; 3],
+        hooks: ActiveHooks,
     ) -> (RigidBodyHandle, Vec<ColliderHandle>) {
-        let parts = object_parts(&sc.object.shape);
+        let parts = object_parts_or_dot(sc);
         let area: f32 = parts
             .iter()
-            .map(|(_, s)| s.mass_properties(1.0).mass())
+            .map(|p| p.shape.mass_properties(1.0).mass())
             .sum();
         let density = sc.object.mass / area;
         let body = self.bodies.insert(
@@ -353,17 +422,15 @@ impl ShardPhysics {
                 .can_sleep(false),
         );
         let mut cols = Vec::with_capacity(parts.len());
-        for (pose, shape) in parts {
+        let colour = group_colour(slot as usize);
+        for part in parts {
             let c = self.colliders.insert_with_parent(
-                ColliderBuilder::new(shape)
-                    .position(pose)
+                ColliderBuilder::new(part.shape)
+                    .position(part.pose)
                     .density(density)
                     .friction(sc.physics.mu_robot)
-                    .collision_groups(InteractionGroups::new(
-                        G_OBJECT,
-                        G_TORSO | G_RIGHT | G_LEFT,
-                        InteractionTestMode::And,
-                    ))
+                    .collision_groups(groups(Kind::Object, colour))
+                    .active_hooks(hooks)
                     .user_data(ColliderTag::Object { slot }.encode()),
                 body,
                 &mut self.bodies,
@@ -409,6 +476,22 @@ impl ShardPhysics {
         rb.set_angvel(0.0, true);
     }
 
+    /// Takes env `slot` out of the simulation for good (its episodes are used up): its
+    /// bodies, colliders and joints are disabled where they stand, so that later steps of
+    /// the world neither move them (no drift without table friction, into a neighbour's
+    /// cell or anywhere) nor spend time on them. Poses stay readable.
+    pub fn retire_env(&mut self, slot: usize) {
+        let h = &self.envs[slot];
+        let bodies = std::iter::once(h.torso.0)
+            .chain(h.links.iter().map(|l| l.0))
+            .chain(std::iter::once(h.object));
+        for body in bodies {
+            if let Some(rb) = self.bodies.get_mut(body) {
+                rb.set_enabled(false);
+            }
+        }
+    }
+
     /// Angle (rapier's convention: child relative to parent, counter-clockwise) and
     /// relative angular velocity of a revolute joint.
     pub fn joint_angle(&self, joint: ImpulseJointHandle) -> Option<(f32, f32)> {
@@ -433,15 +516,35 @@ impl ShardPhysics {
             &mut self.multibody,
             &mut self.soft,
             &mut self.ccd,
-            &(),
+            &SameEnvOnly,
             &(),
         );
     }
 }
 
-/// Origin of env slot `slot`'s cell: a square grid of cells `env_spacing` apart.
+/// Origin of env slot `slot`'s cell: cells `env_spacing` apart on a square spiral around
+/// the origin (slot 0 at the origin, slots 1–8 around it, 9–24 the next ring, …), so that
+/// whatever K, the K envs of a world fill a square of side about √K cells centred on the
+/// origin: coordinates stay within ⌈√K⌉/2 × `env_spacing` (160 m for K = 1024 at the
+/// default 10 m), where f32 resolves 15 µm.
 pub fn env_offset(sc: &Scenario, slot: usize) -> Vec2 {
-    const ROW: usize = 8;
-    let d = sc.physics.env_spacing;
-    Vec2::new((slot % ROW) as f32 * d, (slot / ROW) as f32 * d)
+    let (c, r) = env_cell(slot);
+    sc.physics.env_spacing * Vec2::new(c as f32, r as f32)
+}
+
+/// (column, row) of slot `slot` on the square spiral of [`env_offset`].
+pub fn env_cell(slot: usize) -> (i64, i64) {
+    if slot == 0 {
+        return (0, 0);
+    }
+    // Ring m holds the slots (2m − 1)² ..< (2m + 1)², four sides of 2m cells each.
+    let m = (slot.isqrt() as i64 + 1) / 2;
+    let t = slot as i64 - (2 * m - 1) * (2 * m - 1);
+    let (side, k) = (t / (2 * m), t % (2 * m));
+    match side {
+        0 => (m, -m + 1 + k),
+        1 => (m - 1 - k, m),
+        2 => (-m, m - 1 - k),
+        _ => (-m + 1 + k, -m),
+    }
 }

@@ -1,14 +1,12 @@
 //! Stage 1: envs at a decision point get an action and their joint targets.
 
-use std::time::Instant;
-
 use bevy_ecs::prelude::*;
 use rand::RngExt;
 
 use super::learn::choose_first_actions;
-use super::{table_mut, Stage};
+use super::table_mut;
 use crate::components::{Eligibility, EnvRng, EnvState, Link, Phase};
-use crate::engine::{ActionBuffer, Learners, PolicyKind, SimConfig, StageTimes};
+use crate::engine::{ActionBuffer, Learners, PolicyKind, SimConfig};
 
 /// Joint delta of `digit` (0: +Δ, 1: 0, 2: −Δ).
 fn digit_delta(digit: usize, delta: f32) -> f32 {
@@ -42,14 +40,12 @@ pub fn set_targets(links: &mut [Link], action: usize, driven: usize, delta: f32)
 pub fn apply_actions(
     cfg: Res<SimConfig>,
     buffer: Res<ActionBuffer>,
-    mut times: ResMut<StageTimes>,
     mut envs: Query<&mut EnvState>,
     mut rngs: Query<&mut EnvRng>,
     mut links: Query<&mut Link>,
     mut learners: ResMut<Learners>,
     mut traces: Query<&mut Eligibility>,
 ) {
-    let t0 = Instant::now();
     table_mut!(envs, envs);
     table_mut!(rngs, rngs);
     table_mut!(links, links);
@@ -91,5 +87,4 @@ pub fn apply_actions(
         env.arms_touched = false;
         set_targets(links, a, driven, delta);
     }
-    times.add(Stage::Act, t0);
 }

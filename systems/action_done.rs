@@ -1,24 +1,20 @@
 //! Stage 6: envs whose action ended reach a decision point.
 
-use std::time::Instant;
-
 use bevy_ecs::prelude::*;
 
-use super::{table_mut, table_ref, Stage};
+use super::{table_mut, table_ref};
 use crate::components::{EnvState, Link, Phase};
-use crate::engine::{RunStats, SimConfig, StageTimes};
+use crate::engine::{RunStats, SimConfig};
 
 /// An acting env's action ends when every active joint is within the joint tolerance of
 /// its target, after the step cap, or at once when its arms touched or its state went
 /// non-finite.
 pub fn finish_actions(
     cfg: Res<SimConfig>,
-    mut times: ResMut<StageTimes>,
     mut stats: ResMut<RunStats>,
     mut envs: Query<&mut EnvState>,
     links: Query<&Link>,
 ) {
-    let t0 = Instant::now();
     table_mut!(envs, envs);
     table_ref!(links, links);
     let c = &cfg.scenario.control;
@@ -34,10 +30,9 @@ pub fn finish_actions(
             .filter(|l| l.active)
             .all(|l| (l.angle - l.target).abs() <= tol);
         if settled || env.steps_in_action >= cap || env.arms_touched || env.non_finite {
-            env.deciding = true;
+            env.phase = Phase::Deciding { outcome: None };
             decided += 1;
         }
     }
     stats.decisions += decided;
-    times.add(Stage::ActionDone, t0);
 }

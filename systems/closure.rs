@@ -1,25 +1,21 @@
 //! Stage 8: the force-closure test on each deciding env's contacts.
 
-use std::time::Instant;
-
 use bevy_ecs::prelude::*;
 
-use super::{table_mut, table_ref, Stage};
+use super::{table_mut, table_ref};
 use crate::closure::{is_force_closure, ContactPoint, MAX_CLOSURE_CONTACTS};
-use crate::components::{Contact, EnvState, Object};
-use crate::engine::{SimConfig, StageTimes};
+use crate::components::{Contact, EnvState, Object, Phase};
+use crate::engine::SimConfig;
 
 /// Sets `closure` on every deciding env: the friction-cone wrenches of its contacts
 /// (μ = the robot's friction, torques about the object's centre of mass scaled by its
 /// radius of gyration) positively span the wrench space.
 pub fn check_force_closure(
     cfg: Res<SimConfig>,
-    mut times: ResMut<StageTimes>,
     mut envs: Query<&mut EnvState>,
     objects: Query<&Object>,
     contacts: Query<&Contact>,
 ) {
-    let t0 = Instant::now();
     table_mut!(envs, envs);
     table_ref!(objects, objects);
     table_ref!(contacts, contacts);
@@ -30,7 +26,7 @@ pub fn check_force_closure(
         .zip(objects.iter())
         .zip(contacts.chunks(cfg.contact_slots))
     {
-        if !env.deciding {
+        if !matches!(env.phase, Phase::Deciding { .. }) {
             continue;
         }
         let mut pts = [ContactPoint::default(); MAX_CLOSURE_CONTACTS];
@@ -41,5 +37,4 @@ pub fn check_force_closure(
         }
         env.closure = is_force_closure(&pts[..n], obj.com, mu, scale);
     }
-    times.add(Stage::Closure, t0);
 }

@@ -1,13 +1,11 @@
 //! Stage 7: robot–object contact points of the deciding envs into their contact slots.
 
-use std::time::Instant;
-
 use bevy_ecs::prelude::*;
 
-use super::{table_mut, Stage};
+use super::table_mut;
 use crate::closure::ContactPoint;
-use crate::components::{Contact, EnvState, Toucher};
-use crate::engine::{SimConfig, StageTimes};
+use crate::components::{Contact, EnvState, Phase, Toucher};
+use crate::engine::SimConfig;
 use crate::shard::{ColliderTag, ShardPhysics};
 
 /// Refills each deciding env's contact pool in place from its shard's contact
@@ -16,25 +14,22 @@ use crate::shard::{ColliderTag, ShardPhysics};
 /// and the inward normal, in the torso frame.
 pub fn collect_object_contacts(
     cfg: Res<SimConfig>,
-    mut times: ResMut<StageTimes>,
     shard: Res<ShardPhysics>,
     mut envs: Query<&mut EnvState>,
     mut contacts: Query<&mut Contact>,
 ) {
-    let t0 = Instant::now();
     table_mut!(envs, envs);
     table_mut!(contacts, contacts);
     let shard: &ShardPhysics = &shard;
     let slots = cfg.contact_slots;
     let tol = cfg.scenario.physics.contact_tolerance;
     for (slot, (env, pool)) in envs.iter_mut().zip(contacts.chunks_mut(slots)).enumerate() {
-        if env.deciding {
+        if matches!(env.phase, Phase::Deciding { .. }) {
             let n = fill_contacts(shard, slot, env.offset, pool, tol);
             env.contact_count = n as u16;
             env.touchers = pool[..n].iter().fold(0, |m, c| m | c.toucher.bit());
         }
     }
-    times.add(Stage::CollectContacts, t0);
 }
 
 /// Fills `pool` with the object contacts of env `slot` (cell origin `offset`) of
@@ -88,8 +83,6 @@ pub fn fill_contacts(
                             normal: inward,
                         },
                         toucher,
-                        impulse: p.data.impulse,
-                        dist: p.dist,
                     };
                     n += 1;
                 }

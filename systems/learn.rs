@@ -1,12 +1,10 @@
 //! Stage 10: learner updates and next actions, in env order.
 
-use std::time::Instant;
-
 use bevy_ecs::prelude::*;
 
-use super::{table_mut, Stage};
-use crate::components::{Eligibility, EnvRng, EnvState, Outcome};
-use crate::engine::{LearnerRef, Learners, PolicyKind, SimConfig, StageTimes};
+use super::table_mut;
+use crate::components::{Eligibility, EnvRng, EnvState, Outcome, Phase};
+use crate::engine::{LearnerRef, Learners, PolicyKind, SimConfig};
 
 /// For every deciding, learner-driven env, in env order: the SARSA(λ) update of the
 /// transition (s, a, r, s′) just completed and, unless the episode ended, the next
@@ -17,15 +15,12 @@ use crate::engine::{LearnerRef, Learners, PolicyKind, SimConfig, StageTimes};
 /// from.
 pub fn update_learners(
     cfg: Res<SimConfig>,
-    mut times: ResMut<StageTimes>,
     mut learners: ResMut<Learners>,
     mut envs: Query<&mut EnvState>,
     mut rngs: Query<&mut EnvRng>,
     mut traces: Query<&mut Eligibility>,
 ) {
-    let t0 = Instant::now();
     if learners.0.is_empty() {
-        times.add(Stage::Learn, t0);
         return;
     }
     table_mut!(envs, envs);
@@ -36,7 +31,7 @@ pub fn update_learners(
     let d = cfg.state_dim;
     let timeout = cfg.scenario.control.timeout;
     for ((env, rng), tr) in envs.iter_mut().zip(rngs.iter_mut()).zip(traces.iter_mut()) {
-        let (Some(li), true) = (env.learner, env.deciding) else {
+        let (Some(li), Phase::Deciding { outcome }) = (env.learner, env.phase) else {
             continue;
         };
         let slot = &mut learners.0[li as usize];
@@ -46,7 +41,7 @@ pub fn update_learners(
             (LearnerRef::Owned(l), Some(tr)) if train => {
                 l.features().encode(&env.prev_obs[..d], &mut slot.phi);
                 let a = env.action as usize;
-                match env.outcome {
+                match outcome {
                     // A broken simulation teaches nothing: no update, traces dropped.
                     Some(Outcome::NonFinite) => tr.clear(),
                     Some(o) if o.is_terminal(timeout) => {
@@ -64,17 +59,16 @@ pub fn update_learners(
                 }
             }
             (l, _) => {
-                if env.outcome.is_none() {
+                if outcome.is_none() {
                     env.next_action = Some(l.get().greedy(&slot.phi_next) as u16);
                 }
             }
         }
     }
-    times.add(Stage::Learn, t0);
 }
 
 /// Chooses the first action of every learner-driven env that starts an episode (in
-/// [`crate::components::Phase::Decide`] with no action chosen yet), in env order, and
+/// [`Phase::Decide`] with no action chosen yet), in env order, and
 /// clears its traces.
 pub fn choose_first_actions(
     train: bool,
@@ -88,7 +82,7 @@ pub fn choose_first_actions(
         let Some(li) = env.learner else {
             continue;
         };
-        if env.phase != crate::components::Phase::Decide || env.next_action.is_some() {
+        if env.phase != Phase::Decide || env.next_action.is_some() {
             continue;
         }
         let slot = &mut learners.0[li as usize];

@@ -3,32 +3,16 @@
 //! just ended. Each shard is its own ECS world with its own schedule; the engine runs
 //! many ticks of one shard while its data is hot, shards in parallel on rayon.
 //!
-//! Stages, in run order ([`Stage`] lists them; [`build_schedule`] chains them once):
+//! The stages are the variants of [`Stage`], in run order: the one list
+//! (the `stages!` invocation below) makes the enum, [`Stage::ALL`], [`Stage::name`] and the
+//! chained schedule, and the schedule times every stage in one place (a lap of the
+//! [`StageClock`] after each stage's system, into [`crate::engine::StageTimes`]); the
+//! systems themselves do not time anything.
 //!
-//! 1. **act** ([`apply_actions`]): envs at a decision point get an action (policy,
-//!    learner or the batch API's buffer) and their joint targets (measured angle + Δ,
-//!    clamped to the limits).
-//! 2. **pd_control** ([`drive_joint_motors`]): changed targets go to the joints'
-//!    force-based motors (the PD law solved implicitly by rapier).
-//! 3. **table_friction** ([`apply_table_friction`]): top-down Coulomb friction on each
-//!    object, never reversing its motion.
-//! 4. **physics_step** ([`step_physics_worlds`]): one rapier step per shard with an
-//!    acting env.
-//! 5. **sync** ([`sync_body_state`]): joint angles and object pose back into
-//!    components; arms touching and non-finite states detected at every step.
-//! 6. **action_done** ([`finish_actions`]): envs whose joints are within tolerance,
-//!    whose step cap ran out, or whose arms touched, reach a decision point.
-//! 7. **collect_contacts** ([`collect_object_contacts`]): robot–object contact points
-//!    (distance ≤ tolerance) into each deciding env's contact slots.
-//! 8. **closure** ([`check_force_closure`]): the force-closure test on those contacts.
-//! 9. **reward** ([`score_transitions`]): reward, terminal status and return.
-//! 10. **learn** ([`update_learners`]): SARSA(λ) updates and next actions, in env order.
-//! 11. **reset** ([`reset_finished_envs`]): finished episodes are logged and their envs
-//!     respawn in place at their next start.
-//!
-//! Stages 2–6 touch only acting envs, stages 7–11 only deciding ones: an env still
-//! settling its action skips the decision stages and no env waits for another. Every
-//! system is a plain serial loop over its shard's tables: parallelism is across shards.
+//! Stages 2–6 touch only acting envs, stages 7–10 only deciding ones (stage 11 moves
+//! them on): an env still settling its action skips the decision stages and no env waits
+//! for another. Every system is a plain serial loop over its shard's tables: parallelism
+//! is across shards.
 
 mod act;
 mod action_done;
@@ -54,81 +38,110 @@ pub use reward::{classify, observe, score_transitions};
 pub use sync::sync_body_state;
 pub use table_friction::apply_table_friction;
 
+use std::time::Instant;
+
 use bevy_ecs::prelude::*;
 use bevy_ecs::schedule::{
     LogLevel, Schedule, ScheduleBuildSettings, ScheduleLabel, SingleThreadedExecutor,
 };
 
+use crate::engine::StageTimes;
+
 /// The tick schedule's label.
 #[derive(ScheduleLabel, Debug, Clone, PartialEq, Eq, Hash)]
 pub struct Tick;
 
-/// The stages of a tick, in run order.
-#[derive(SystemSet, Debug, Clone, Copy, PartialEq, Eq, Hash)]
-pub enum Stage {
-    /// 1. Choose actions and set joint targets.
-    Act,
-    /// 2. Send changed targets to the joint motors.
-    PdControl,
-    /// 3. Table friction on the objects.
-    TableFriction,
-    /// 4. One physics step per shard.
-    PhysicsStep,
-    /// 5. Read poses back; detect arms touching.
-    Sync,
-    /// 6. Mark envs whose action ended.
-    ActionDone,
-    /// 7. Contacts of deciding envs.
-    CollectContacts,
-    /// 8. Force closure of deciding envs.
-    Closure,
-    /// 9. Rewards and terminal states.
-    Reward,
-    /// 10. Learner updates.
-    Learn,
-    /// 11. Log and reset finished episodes.
-    Reset,
+/// Declares the stages once, in run order: each line is a stage's doc, its variant, its
+/// name (as `bench` prints it) and its system.
+macro_rules! stages {
+    ($( $(#[doc = $doc:literal])* $variant:ident ($name:ident) => $system:path; )+) => {
+        /// The stages of a tick, in run order.
+        #[derive(SystemSet, Debug, Clone, Copy, PartialEq, Eq, Hash)]
+        pub enum Stage {
+            $( $(#[doc = $doc])* $variant, )+
+        }
+
+        /// Number of stages.
+        pub const STAGE_COUNT: usize = [$(Stage::$variant),+].len();
+
+        impl Stage {
+            /// All stages in run order.
+            pub const ALL: [Stage; STAGE_COUNT] = [$(Stage::$variant),+];
+
+            /// Stage name as printed by `bench` (the system's file in `systems/`).
+            pub fn name(self) -> &'static str {
+                match self {
+                    $( Stage::$variant => stringify!($name), )+
+                }
+            }
+        }
+
+        /// Adds every stage to `s`: its system, then the lap that times it, the stages
+        /// chained in run order.
+        fn add_stages(s: &mut Schedule) {
+            s.configure_sets(($(Stage::$variant,)+).chain());
+            $( s.add_systems(($system, lap(Stage::$variant)).chain().in_set(Stage::$variant)); )+
+        }
+    };
 }
 
-/// Number of stages.
-pub const STAGE_COUNT: usize = 11;
+stages! {
+    /// 1. Envs at a decision point get an action (policy, learner or the batch API's
+    /// buffer) and their joint targets (measured angle + Δ, clamped to the limits).
+    Act(act) => apply_actions;
+    /// 2. Changed targets go to the joints' force-based motors (the PD law solved
+    /// implicitly by rapier).
+    PdControl(pd_control) => drive_joint_motors;
+    /// 3. Top-down Coulomb friction on each object, never reversing its motion.
+    TableFriction(table_friction) => apply_table_friction;
+    /// 4. One rapier step per shard with an acting env.
+    PhysicsStep(physics_step) => step_physics_worlds;
+    /// 5. Joint angles and object pose back into components; arms touching and
+    /// non-finite states detected at every step.
+    Sync(sync) => sync_body_state;
+    /// 6. Envs whose joints are within tolerance, whose step cap ran out, or whose arms
+    /// touched, reach a decision point (`Phase::Deciding`).
+    ActionDone(action_done) => finish_actions;
+    /// 7. Robot–object contact points (distance ≤ tolerance) into each deciding env's
+    /// contact slots.
+    CollectContacts(collect_contacts) => collect_object_contacts;
+    /// 8. The force-closure test on those contacts.
+    Closure(closure) => check_force_closure;
+    /// 9. Reward, terminal status and return.
+    Reward(reward) => score_transitions;
+    /// 10. SARSA(λ) updates and next actions, in env order.
+    Learn(learn) => update_learners;
+    /// 11. Finished episodes are logged and their envs respawn in place at their next
+    /// start (or retire); deciding envs move on to their next phase.
+    Reset(reset) => reset_finished_envs;
+}
 
-impl Stage {
-    /// All stages in run order.
-    pub const ALL: [Stage; STAGE_COUNT] = [
-        Stage::Act,
-        Stage::PdControl,
-        Stage::TableFriction,
-        Stage::PhysicsStep,
-        Stage::Sync,
-        Stage::ActionDone,
-        Stage::CollectContacts,
-        Stage::Closure,
-        Stage::Reward,
-        Stage::Learn,
-        Stage::Reset,
-    ];
+/// When the last stage of the running tick ended (or the tick began).
+#[derive(Resource, Debug, Clone, Copy)]
+pub struct StageClock(pub Instant);
 
-    /// Stage name as printed by `bench`.
-    pub fn name(self) -> &'static str {
-        match self {
-            Stage::Act => "act",
-            Stage::PdControl => "pd_control",
-            Stage::TableFriction => "table_friction",
-            Stage::PhysicsStep => "physics_step",
-            Stage::Sync => "sync",
-            Stage::ActionDone => "action_done",
-            Stage::CollectContacts => "collect_contacts",
-            Stage::Closure => "closure",
-            Stage::Reward => "reward",
-            Stage::Learn => "learn",
-            Stage::Reset => "reset",
-        }
+impl Default for StageClock {
+    fn default() -> Self {
+        StageClock(Instant::now())
     }
 }
 
-/// Builds the tick schedule: single-threaded executor (rayon is the one pool), stages
-/// ordered as [`Stage::ALL`] lists them, ambiguities an error.
+/// Starts a tick's clock.
+fn start_clock(mut clock: ResMut<StageClock>) {
+    clock.0 = Instant::now();
+}
+
+/// The system that charges the time since the previous lap to `stage`.
+fn lap(stage: Stage) -> impl FnMut(ResMut<StageTimes>, ResMut<StageClock>) {
+    move |mut times, mut clock| {
+        let now = Instant::now();
+        times.0[stage as usize] += now - clock.0;
+        clock.0 = now;
+    }
+}
+
+/// Builds the tick schedule: single-threaded executor (rayon is the one pool), the
+/// stages chained in run order, each timed by its lap, ambiguities an error.
 pub fn build_schedule() -> Schedule {
     let mut s = Schedule::new(Tick);
     s.set_executor(SingleThreadedExecutor::new());
@@ -136,23 +149,8 @@ pub fn build_schedule() -> Schedule {
         ambiguity_detection: LogLevel::Error,
         ..Default::default()
     });
-    // The run order is written once, in `Stage::ALL`.
-    for pair in Stage::ALL.windows(2) {
-        s.configure_sets(pair[0].before(pair[1]));
-    }
-    s.add_systems((
-        apply_actions.in_set(Stage::Act),
-        drive_joint_motors.in_set(Stage::PdControl),
-        apply_table_friction.in_set(Stage::TableFriction),
-        step_physics_worlds.in_set(Stage::PhysicsStep),
-        sync_body_state.in_set(Stage::Sync),
-        finish_actions.in_set(Stage::ActionDone),
-        collect_object_contacts.in_set(Stage::CollectContacts),
-        check_force_closure.in_set(Stage::Closure),
-        score_transitions.in_set(Stage::Reward),
-        update_learners.in_set(Stage::Learn),
-        reset_finished_envs.in_set(Stage::Reset),
-    ));
+    s.add_systems(start_clock.before(Stage::Act));
+    add_stages(&mut s);
     s
 }
 
@@ -184,3 +182,71 @@ macro_rules! table_ref {
     };
 }
 pub(crate) use table_ref;
+
+#[cfg(test)]
+mod tests {
+    use std::time::Instant;
+
+    use super::*;
+    use crate::engine::{Engine, EngineConfig, LearnerPlan, PolicyKind, StartPlan};
+    use crate::scenario::Scenario;
+
+    #[test]
+    fn stages_are_listed_once_in_run_order_with_names_from_the_variants() {
+        for (i, st) in Stage::ALL.iter().enumerate() {
+            assert_eq!(*st as usize, i, "{st:?}");
+            // The name is the variant in snake case (and the system's file).
+            let mut snake = String::new();
+            for (k, c) in format!("{st:?}").chars().enumerate() {
+                if c.is_uppercase() && k > 0 {
+                    snake.push('_');
+                }
+                snake.push(c.to_ascii_lowercase());
+            }
+            assert_eq!(st.name(), snake);
+            let file = format!("{}/systems/{}.rs", env!("CARGO_MANIFEST_DIR"), st.name());
+            assert!(std::path::Path::new(&file).exists(), "{file}");
+        }
+        assert_eq!(STAGE_COUNT, 11);
+    }
+
+    #[test]
+    fn every_stage_is_timed_and_the_laps_cover_the_tick() {
+        let sc = Scenario::load(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/scenarios/single_arm_small_box.ron"
+        ))
+        .unwrap();
+        let starts = crate::eval::test_starts(&sc, 0.0);
+        let mut e = Engine::new(
+            &sc,
+            EngineConfig {
+                envs_per_world: 4,
+                seed: 0,
+                threads: 1,
+                policy: PolicyKind::Random,
+                plan: StartPlan::cycle(starts, 8),
+                record_episodes: false,
+                learners: LearnerPlan::None,
+            },
+        )
+        .unwrap();
+        let t0 = Instant::now();
+        for s in &mut e.shards {
+            s.run(300);
+        }
+        let wall = t0.elapsed();
+        let times = e.stage_times();
+        for st in Stage::ALL {
+            assert!(!times.0[st as usize].is_zero(), "{st:?} never timed");
+        }
+        // The laps partition each tick: they sum to no more than the wall time, and to
+        // most of it (the rest is the loop around the schedule).
+        let sum: std::time::Duration = times.0.iter().sum();
+        assert!(
+            sum <= wall,
+            "stage times {sum:?} exceed the wall time {wall:?}"
+        );
+        assert!(2 * sum >= wall, "stage times {sum:?} of {wall:?}");
+    }
+}

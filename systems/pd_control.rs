@@ -1,23 +1,15 @@
 //! Stage 2: changed joint targets go to the joints' force-based motors.
 
-use std::time::Instant;
-
 use bevy_ecs::prelude::*;
 
-use super::{table_mut, Stage};
+use super::table_mut;
 use crate::components::Link;
-use crate::engine::StageTimes;
 use crate::shard::ShardPhysics;
 
 /// Sends every dirty target to its motor: τ = Kp (q* − q) − Kd q̇, saturated at τ_max,
 /// solved implicitly by rapier's `ForceBased` motor. Only changed joints are touched,
 /// since each edit makes rapier re-assemble the world's joint constraints.
-pub fn drive_joint_motors(
-    mut times: ResMut<StageTimes>,
-    mut shard: ResMut<ShardPhysics>,
-    mut links: Query<&mut Link>,
-) {
-    let t0 = Instant::now();
+pub fn drive_joint_motors(mut shard: ResMut<ShardPhysics>, mut links: Query<&mut Link>) {
     table_mut!(links, links);
     let shard = shard.bypass_change_detection();
     for link in links.iter_mut().filter(|l| l.target_dirty) {
@@ -28,5 +20,4 @@ pub fn drive_joint_motors(
             }
         }
     }
-    times.add(Stage::PdControl, t0);
 }

@@ -1,24 +1,20 @@
 //! Stage 4: one rapier step of the shard's world, if any of its envs is acting.
 
-use std::time::Instant;
-
 use bevy_ecs::prelude::*;
 
-use super::{table_ref, Stage};
+use super::table_ref;
 use crate::components::{EnvState, Phase};
-use crate::engine::{RunStats, StageTimes};
+use crate::engine::RunStats;
 use crate::shard::ShardPhysics;
 
 /// Steps the shard's world when at least one env is acting. When none is (all decided,
 /// ended or idle), the world is not stepped; in a packed shard with one acting env, its
 /// waiting neighbours are stepped too (their motors hold them).
 pub fn step_physics_worlds(
-    mut times: ResMut<StageTimes>,
     mut stats: ResMut<RunStats>,
     mut shard: ResMut<ShardPhysics>,
     envs: Query<&EnvState>,
 ) {
-    let t0 = Instant::now();
     table_ref!(envs, envs);
     let shard = shard.bypass_change_detection();
     let acting = envs.iter().filter(|e| e.phase == Phase::Acting).count() as u64;
@@ -28,5 +24,4 @@ pub fn step_physics_worlds(
     }
     stats.ticks += 1;
     stats.env_steps += acting;
-    times.add(Stage::PhysicsStep, t0);
 }

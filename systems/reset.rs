@@ -1,23 +1,21 @@
 //! Stage 11: finished episodes are logged; their envs respawn in place.
 
-use std::time::Instant;
-
 use bevy_ecs::prelude::*;
 
-use super::{table_mut, Stage};
+use super::table_mut;
 use crate::components::{EnvState, Link, Object, Phase};
-use crate::engine::{
-    start_state, EpisodeLog, EpisodeRecord, Live, RunStats, SimConfig, StageTimes, Starts,
-};
+use crate::engine::{start_state, EpisodeLog, EpisodeRecord, Live, RunStats, SimConfig, Starts};
 use crate::shard::ShardPhysics;
 
-/// Logs every episode that ended this tick (in env order), then resets each env marked
-/// `reset_pending` at its next start — or retires it when its episodes are used up.
+/// Moves every deciding env on, in env order: an ended episode is logged and its env
+/// reset at its next start (batch API: parked in `Ended` until the next `step`), a
+/// continuing one goes to its next decision (batch API: `Waiting`). Every env in
+/// `Reset` is reset in place — or, when its episodes are used up, retired: `Idle`, its
+/// bodies out of the simulation.
 #[allow(clippy::too_many_arguments)]
 pub fn reset_finished_envs(
     cfg: Res<SimConfig>,
     starts: Res<Starts>,
-    mut times: ResMut<StageTimes>,
     mut log: ResMut<EpisodeLog>,
     mut stats: ResMut<RunStats>,
     mut live: ResMut<Live>,
@@ -26,7 +24,6 @@ pub fn reset_finished_envs(
     mut links: Query<&mut Link>,
     mut objects: Query<&mut Object>,
 ) {
-    let t0 = Instant::now();
     table_mut!(envs, envs);
     table_mut!(links, links);
     table_mut!(objects, objects);
@@ -40,32 +37,40 @@ pub fn reset_finished_envs(
         .zip(objects.iter_mut())
         .enumerate()
     {
-        if env.deciding {
-            env.deciding = false;
-            if let Some(outcome) = env.outcome {
-                stats.count(outcome);
-                if log.enabled {
-                    log.records.push(EpisodeRecord {
-                        env: env.index,
-                        episode: env.episodes_done,
-                        start: env.start,
-                        outcome,
-                        ret: env.ret,
-                        steps: env.actions_taken,
-                        final_pose: obj.pose,
-                        touchers: env.touchers,
-                    });
+        if let Phase::Deciding { outcome } = env.phase {
+            env.phase = match (outcome, cfg.batch) {
+                (Some(outcome), batch) => {
+                    stats.count(outcome);
+                    if log.enabled {
+                        log.records.push(EpisodeRecord {
+                            env: env.index,
+                            episode: env.episodes_done,
+                            start: env.start,
+                            outcome,
+                            ret: env.ret,
+                            steps: env.actions_taken,
+                            final_pose: obj.pose,
+                            touchers: env.touchers,
+                        });
+                    }
+                    env.episodes_done += 1;
+                    if batch {
+                        Phase::Ended(outcome)
+                    } else {
+                        Phase::Reset
+                    }
                 }
-                env.episodes_done += 1;
-            }
+                (None, true) => Phase::Waiting,
+                (None, false) => Phase::Decide,
+            };
         }
-        if !env.reset_pending {
+        if env.phase != Phase::Reset {
             continue;
         }
-        env.reset_pending = false;
         if env.episodes_left == 0 {
             env.phase = Phase::Idle;
             live.0 -= 1;
+            shard.retire_env(slot);
             continue;
         }
         if env.episodes_left != u32::MAX {
@@ -85,7 +90,6 @@ pub fn reset_finished_envs(
         obj.speed = 0.0;
         begin_episode(env, start_state(sc, start), start, cfg.batch);
     }
-    times.add(Stage::Reset, t0);
 }
 
 /// Clears an env's episode state for a new episode from `start`.
@@ -110,5 +114,4 @@ pub fn begin_episode(
     env.contact_count = 0;
     env.touchers = 0;
     env.closure = false;
-    env.outcome = None;
 }

@@ -1,12 +1,10 @@
 //! Stage 9: reward, terminal status and return of each deciding env.
 
-use std::time::Instant;
-
 use bevy_ecs::prelude::*;
 
-use super::{table_mut, table_ref, Stage};
+use super::{table_mut, table_ref};
 use crate::components::{EnvState, Link, Object, Outcome, Phase, StateVec, MAX_STATE};
-use crate::engine::{SimConfig, StageTimes};
+use crate::engine::SimConfig;
 use crate::scenario::{RewardSpec, Scenario, TimeoutMode};
 
 /// The state vector: active joint angles (right arm first), object x, y and θ wrapped
@@ -73,21 +71,19 @@ pub fn classify(
     }
 }
 
-/// Scores every deciding env's transition and moves it on: to the next decision, to
-/// waiting for the batch API, or to its episode's end.
+/// Scores every deciding env's transition: its reward, return and outcome (the reset
+/// stage moves it on).
 pub fn score_transitions(
     cfg: Res<SimConfig>,
-    mut times: ResMut<StageTimes>,
     mut envs: Query<&mut EnvState>,
     links: Query<&Link>,
     objects: Query<&Object>,
 ) {
-    let t0 = Instant::now();
     table_mut!(envs, envs);
     table_ref!(links, links);
     table_ref!(objects, objects);
     let sc = &cfg.scenario;
-    let (reach, gamma, batch) = (cfg.reach, cfg.gamma, cfg.batch);
+    let (reach, gamma) = (cfg.reach, cfg.gamma);
     let cap = sc.control.action_cap;
     let truncate = sc.control.timeout == TimeoutMode::Truncate;
     for ((env, links), obj) in envs
@@ -95,7 +91,7 @@ pub fn score_transitions(
         .zip(links.chunks(cfg.links_per_env))
         .zip(objects.iter())
     {
-        if !env.deciding {
+        if !matches!(env.phase, Phase::Deciding { .. }) {
             continue;
         }
         env.prev_obs = env.obs;
@@ -121,16 +117,6 @@ pub fn score_transitions(
         };
         env.ret += env.discount * scored;
         env.discount *= gamma;
-        env.outcome = outcome;
-        env.phase = match (outcome, batch) {
-            (Some(_), true) => Phase::Ended,
-            (Some(_), false) => {
-                env.reset_pending = true;
-                Phase::Ended
-            }
-            (None, true) => Phase::Waiting,
-            (None, false) => Phase::Decide,
-        };
+        env.phase = Phase::Deciding { outcome };
     }
-    times.add(Stage::Reward, t0);
 }

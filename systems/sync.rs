@@ -1,26 +1,22 @@
 //! Stage 5: joint angles and object poses back into components; arms touching and
 //! non-finite states detected at every physics step.
 
-use std::time::Instant;
-
 use bevy_ecs::prelude::*;
 
-use super::{table_mut, Stage};
+use super::table_mut;
 use crate::components::{EnvState, Link, Object, Phase, Side};
-use crate::engine::{RunStats, SimConfig, StageTimes};
+use crate::engine::{RunStats, SimConfig};
 use crate::shard::{ColliderTag, ShardPhysics};
 
 /// Copies the measured state of every acting env into its components.
 pub fn sync_body_state(
     cfg: Res<SimConfig>,
-    mut times: ResMut<StageTimes>,
     shard: Res<ShardPhysics>,
     mut envs: Query<&mut EnvState>,
     mut links: Query<&mut Link>,
     mut objects: Query<&mut Object>,
     mut stats: ResMut<RunStats>,
 ) {
-    let t0 = Instant::now();
     table_mut!(envs, envs);
     table_mut!(links, links);
     table_mut!(objects, objects);
@@ -28,7 +24,6 @@ pub fn sync_body_state(
     let l = cfg.links_per_env;
     let tol = cfg.scenario.physics.contact_tolerance;
     if !shard.awake {
-        times.add(Stage::Sync, t0);
         return;
     }
     for (slot, ((env, links), obj)) in envs
@@ -62,7 +57,6 @@ pub fn sync_body_state(
             env.arms_touched = arms_touch(shard, slot as u32, links, tol);
         }
     }
-    times.add(Stage::Sync, t0);
 }
 
 /// True when a right-arm link of env `slot` is within `tol` of a left-arm link.

@@ -1,13 +1,11 @@
 //! Stage 3: top-down Coulomb friction between the table and each object.
 
-use std::time::Instant;
-
 use bevy_ecs::prelude::*;
 use rapier2d::prelude::Vector;
 
-use super::{table_ref, Stage};
+use super::table_ref;
 use crate::components::{EnvState, Object, Phase};
-use crate::engine::{SimConfig, StageTimes};
+use crate::engine::SimConfig;
 use crate::shard::ShardPhysics;
 
 /// Takes the impulse of one step of table friction off the object of every env the
@@ -17,12 +15,10 @@ use crate::shard::ShardPhysics;
 /// clamped at zero so friction never reverses the motion.
 pub fn apply_table_friction(
     cfg: Res<SimConfig>,
-    mut times: ResMut<StageTimes>,
     mut shard: ResMut<ShardPhysics>,
     envs: Query<&EnvState>,
     objects: Query<&Object>,
 ) {
-    let t0 = Instant::now();
     table_ref!(envs, envs);
     table_ref!(objects, objects);
     let shard = shard.bypass_change_detection();
@@ -31,7 +27,6 @@ pub fn apply_table_friction(
     let o = &cfg.object;
     let dw = p.mu_table * o.mass * p.gravity * o.friction_radius * p.dt / o.inertia.max(1e-12);
     if !envs.iter().any(|e| e.phase == Phase::Acting) {
-        times.add(Stage::TableFriction, t0);
         return;
     }
     for (env, obj) in envs.iter().zip(objects) {
@@ -63,5 +58,4 @@ pub fn apply_table_friction(
             rb.set_angvel(nw, true);
         }
     }
-    times.add(Stage::TableFriction, t0);
 }

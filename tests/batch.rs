@@ -7,7 +7,7 @@ use common::{load, DUAL, SINGLE};
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use wholearm::batch::BatchEnv;
-use wholearm::components::Outcome;
+use wholearm::components::{EnvState, Outcome, Phase};
 use wholearm::engine::start_state;
 use wholearm::eval::test_starts;
 use wholearm::scenario::{Scenario, TimeoutMode};
@@ -197,6 +197,42 @@ fn episode_end_is_flagged_once_then_auto_reset() {
             episodes >= 12,
             "{file}: only {episodes} episodes in 30 steps"
         );
+    }
+}
+
+#[test]
+fn between_steps_each_env_is_waiting_or_ended_with_the_outcome_it_reported() {
+    // The phase is the whole cycle state: after `step` returns, an env is `Waiting` at a
+    // decision point or `Ended(outcome)` with exactly the outcome `step` reported, and
+    // nothing half-way (deciding, to be reset, acting).
+    let mut sc = load(SINGLE);
+    sc.control.action_cap = 3;
+    for k in [1, 4] {
+        let mut env = BatchEnv::new(&sc, 8, 0, k).unwrap();
+        let mut ended = 0;
+        for t in 0..12u16 {
+            let actions: Vec<u16> = (0..8).map(|i| (i * 5 + t) % 27).collect();
+            let infos = env.step(&actions).infos.to_vec();
+            let mut seen = 0;
+            for shard in &env.engine().shards {
+                let q = shard.world.try_query::<&EnvState>().expect("env states");
+                for s in q.iter_manual(&shard.world) {
+                    let info = infos[s.index as usize];
+                    match s.phase {
+                        Phase::Waiting => assert_eq!(info.outcome, None, "env {}", s.index),
+                        Phase::Ended(o) => {
+                            assert_eq!(info.outcome, Some(o), "env {}", s.index);
+                            ended += 1;
+                        }
+                        p => panic!("env {} left in {p:?} between steps", s.index),
+                    }
+                    assert_eq!(s.outcome(), info.outcome);
+                    seen += 1;
+                }
+            }
+            assert_eq!(seen, 8);
+        }
+        assert!(ended > 0, "K = {k}: no episode ended");
     }
 }
 

@@ -1,6 +1,7 @@
 //! Terminal states and rewards (REFERENCE.md "Terminal states and reward"): the
-//! classification of constructed decision points, and every outcome reached end to end
-//! through the engine and the batch API.
+//! classification of constructed decision points, every outcome reached end to end
+//! through the engine and the batch API, and how far the contacts a decision reads can
+//! be from the geometry after the step.
 
 mod common;
 
@@ -9,9 +10,15 @@ use std::sync::OnceLock;
 use common::{engine, load, run_once, with_single_start, DUAL, SINGLE};
 use wholearm::batch::BatchEnv;
 use wholearm::components::{EnvState, Outcome, Phase};
-use wholearm::engine::{start_state, ActionBuffer, Engine, EpisodeRecord, PolicyKind, StartPlan};
+use wholearm::engine::{
+    start_state, ActionBuffer, Engine, EpisodeRecord, Live, PolicyKind, StartPlan,
+};
 use wholearm::eval::{evaluate, test_starts};
 use wholearm::scenario::{RewardSpec, Scenario, Shape, TimeoutMode};
+use wholearm::shard::{ColliderTag, ShardPhysics};
+
+use rapier2d::parry::query;
+use rapier2d::prelude::{ColliderHandle, RigidBodyHandle};
 
 /// Action 13 = digits (1, 1, 1): every joint holds.
 const HOLD: u16 = 13;
@@ -107,10 +114,9 @@ fn arms_touch_beats_too_far_and_timeout() {
         let sc = scenario_with(file, 1);
         let mut h = Harness::new(&sc, [0.0, 0.95, 0.0]);
         let s = h.act_once(|s| s.arms_touched = true);
-        assert!(s.deciding || s.phase == Phase::Ended, "{file}: not decided");
-        assert_eq!(s.outcome, Some(Outcome::ArmsTouch), "{file}");
+        assert_eq!(s.phase, Phase::Ended(Outcome::ArmsTouch), "{file}");
+        assert_eq!(s.outcome(), Some(Outcome::ArmsTouch), "{file}");
         assert_eq!(s.reward, -3.0, "{file}");
-        assert_eq!(s.phase, Phase::Ended);
     }
 }
 
@@ -119,11 +125,11 @@ fn too_far_beats_timeout() {
     for file in [SINGLE, DUAL] {
         let sc = scenario_with(file, 1);
         let s = Harness::new(&sc, [0.0, 0.95, 0.0]).act_once(|_| {});
-        assert_eq!(s.outcome, Some(Outcome::TooFar), "{file}");
+        assert_eq!(s.outcome(), Some(Outcome::TooFar), "{file}");
         assert_eq!(s.reward, -7.0, "{file}");
         // Just inside the reach: a time-out, a failure state with its own reward.
         let s = Harness::new(&sc, [0.0, 0.85, 0.0]).act_once(|_| {});
-        assert_eq!(s.outcome, Some(Outcome::Timeout), "{file}");
+        assert_eq!(s.outcome(), Some(Outcome::Timeout), "{file}");
         assert_eq!(s.reward, -11.0, "{file}");
         assert_eq!(s.ret, -11.0, "{file}");
         assert_eq!(s.contact_count, 0);
@@ -132,7 +138,7 @@ fn too_far_beats_timeout() {
         let mut sc = sc.clone();
         sc.control.timeout = TimeoutMode::Truncate;
         let s = Harness::new(&sc, [0.0, 0.85, 0.0]).act_once(|_| {});
-        assert_eq!(s.outcome, Some(Outcome::Timeout), "{file}");
+        assert_eq!(s.outcome(), Some(Outcome::Timeout), "{file}");
         assert_eq!(s.reward, -2.0, "{file}");
         assert_eq!(s.ret, -11.0, "{file}");
     }
@@ -145,7 +151,7 @@ fn non_finite_state_beats_everything() {
         s.arms_touched = true;
         s.non_finite = true;
     });
-    assert_eq!(s.outcome, Some(Outcome::NonFinite));
+    assert_eq!(s.outcome(), Some(Outcome::NonFinite));
     assert_eq!(s.reward, 0.0);
     assert!(!Outcome::Timeout.is_terminal(TimeoutMode::Truncate));
     assert!(Outcome::Timeout.is_terminal(TimeoutMode::Failure));
@@ -186,7 +192,7 @@ fn contact_count_rewards_follow_the_contact_tolerance() {
             let tol = sc.physics.contact_tolerance;
             for gap in [0.0005, 0.8 * tol] {
                 let s = torso_contact(&sc, gap, false);
-                assert_eq!(s.outcome, None, "{file}: {:?}", s.outcome);
+                assert_eq!(s.outcome(), None, "{file}: {:?}", s.outcome());
                 assert_eq!(
                     (s.contact_count, s.reward),
                     (2, spec.multi_contact),
@@ -252,7 +258,7 @@ fn replay_goal(
         }
         let s = h.tick(0);
         n += 1;
-        if s.phase == Phase::Ended {
+        if matches!(s.phase, Phase::Ended(_)) {
             return (n, s);
         }
         assert!(n < 35 * 61, "no end");
@@ -265,7 +271,7 @@ fn goal_beats_timeout_and_arms_touch_beats_goal() {
     // The goal at the very last allowed action is a goal, not a time-out.
     let sc = scenario_with(SINGLE, g.steps);
     let (ticks, s) = replay_goal(&sc, None, |_| {});
-    assert_eq!(s.outcome, Some(Outcome::Goal), "{g:?}");
+    assert_eq!(s.outcome(), Some(Outcome::Goal), "{g:?}");
     assert_eq!(s.actions_taken, g.steps);
     assert_eq!(s.reward, 1.0);
     assert!(s.closure && s.contact_count >= 2);
@@ -276,7 +282,7 @@ fn goal_beats_timeout_and_arms_touch_beats_goal() {
         s.closure,
         "the replay's last decision is still in force closure"
     );
-    assert_eq!(s.outcome, Some(Outcome::ArmsTouch));
+    assert_eq!(s.outcome(), Some(Outcome::ArmsTouch));
     assert_eq!(s.reward, -3.0);
 }
 
@@ -519,4 +525,187 @@ fn reset_env_is_clean_episodes_do_not_depend_on_the_previous_one() {
         assert_eq!(strip(&recs[0]), strip(&recs[3]), "{file}: start A");
         assert_eq!(strip(&recs[1]), strip(&recs[2]), "{file}: start B");
     }
+}
+
+// --- When contacts are read ----------------------------------------------------------
+
+/// Centre of mass and angle of every body of a shard, by handle.
+/// Signed distance of two placed shapes (negative: penetration), if parry answers.
+fn signed_distance(
+    p1: &rapier2d::prelude::Pose,
+    s1: &dyn rapier2d::parry::shape::Shape,
+    p2: &rapier2d::prelude::Pose,
+    s2: &dyn rapier2d::parry::shape::Shape,
+) -> Option<f32> {
+    // Parry's contact query now and then finds no answer for touching shapes: then the
+    // distance query, which is exact while they are apart.
+    match query::contact(p1, s1, p2, s2, 1.0) {
+        Ok(Some(c)) => Some(c.dist),
+        _ => match query::distance(p1, s1, p2, s2) {
+            Ok(d) if d.distance > 0.0 => Some(d.distance),
+            _ => None,
+        },
+    }
+}
+
+fn body_poses(
+    phys: &ShardPhysics,
+) -> std::collections::HashMap<RigidBodyHandle, (glam::Vec2, f32)> {
+    phys.bodies
+        .iter()
+        .map(|(h, rb)| (h, (rb.center_of_mass(), rb.rotation().angle())))
+        .collect()
+}
+
+#[test]
+fn read_contacts_are_one_step_behind_the_poses_within_the_motion_bound() {
+    // rapier computes contacts before it integrates, so the contacts and the arms-touch
+    // test read after a step describe the geometry of one step earlier
+    // (src/shard.rs, "When contacts are read"). Over whole base- and random-policy
+    // episodes, every contact pair the decisions read (the object against the torso or a
+    // link, a right-arm link against a left-arm one): its distance as read (the deepest
+    // manifold point) against the true signed distance of the two shapes after the step
+    // differs by at most how far the two colliders' points moved in that step: for each
+    // body |Δ centre of mass| + |Δθ| × (its collider's reach about the centre of mass),
+    // i.e. dt × the largest relative point speed. Measured (--nocapture): worst 10.7 mm
+    // against a 16 mm bound, at ~1 m/s; about 1 % of the pairs read are on the other side
+    // of the 5 mm contact tolerance after the step.
+    let mut worst = (0.0f32, 0.0f32); // (error, the bound it was checked against)
+    let mut worst_bound = 0.0f32;
+    let (mut pairs, mut unresolved, mut flipped) = (0usize, 0usize, 0usize);
+    let mut worst_pre = 0.0f32;
+    for file in [SINGLE, DUAL] {
+        let sc = load(file);
+        let starts: Vec<_> = test_starts(&sc, 0.0).into_iter().step_by(7).collect();
+        for policy in [PolicyKind::Base, PolicyKind::Random] {
+            let mut e = engine(&sc, policy, StartPlan::each_once(starts.clone()), 1, 1, 5);
+            while e.live() > 0 {
+                let before: Vec<_> = e
+                    .shards
+                    .iter()
+                    .map(|s| body_poses(s.world.resource::<ShardPhysics>()))
+                    .collect();
+                let before_c: Vec<
+                    std::collections::HashMap<ColliderHandle, rapier2d::prelude::Pose>,
+                > = e
+                    .shards
+                    .iter()
+                    .map(|s| {
+                        s.world
+                            .resource::<ShardPhysics>()
+                            .colliders
+                            .iter()
+                            .map(|(h, c)| (h, *c.position()))
+                            .collect()
+                    })
+                    .collect();
+                let ran_before: Vec<usize> = e
+                    .shards
+                    .iter()
+                    .map(|s| s.world.resource::<Live>().0)
+                    .collect();
+                e.tick();
+                for (k, ((s, before), before_cols)) in
+                    e.shards.iter().zip(&before).zip(&before_c).enumerate()
+                {
+                    let phys = s.world.resource::<ShardPhysics>();
+                    if !phys.awake || ran_before[k] == 0 {
+                        continue; // not stepped this tick
+                    }
+                    let moved = |c: ColliderHandle| -> f32 {
+                        let co = &phys.colliders[c];
+                        let b = co.parent().expect("attached");
+                        let rb = &phys.bodies[b];
+                        let (com0, a0) = before[&b];
+                        let com = rb.center_of_mass();
+                        let turn = (rb.rotation().angle() - a0 + std::f32::consts::PI)
+                            .rem_euclid(std::f32::consts::TAU)
+                            - std::f32::consts::PI;
+                        let aabb = co.compute_aabb();
+                        let reach = [
+                            aabb.mins,
+                            aabb.maxs,
+                            glam::Vec2::new(aabb.mins.x, aabb.maxs.y),
+                            glam::Vec2::new(aabb.maxs.x, aabb.mins.y),
+                        ]
+                        .iter()
+                        .map(|p| (*p - com).length())
+                        .fold(0.0, f32::max);
+                        (com - com0).length() + turn.abs() * reach
+                    };
+                    for pair in phys.narrow.contact_pairs() {
+                        let tag =
+                            |c: ColliderHandle| ColliderTag::decode(phys.colliders[c].user_data);
+                        let read = match (tag(pair.collider1), tag(pair.collider2)) {
+                            (Some(ColliderTag::Object { .. }), _)
+                            | (_, Some(ColliderTag::Object { .. })) => true,
+                            (
+                                Some(ColliderTag::Link { side: a, .. }),
+                                Some(ColliderTag::Link { side: b, .. }),
+                            ) => a != b,
+                            _ => false,
+                        };
+                        let d_read = pair
+                            .manifolds()
+                            .iter()
+                            .flat_map(|m| m.points.iter().map(|p| p.dist))
+                            .fold(f32::INFINITY, f32::min);
+                        if !read || !d_read.is_finite() {
+                            continue;
+                        }
+                        let (c1, c2) = (
+                            &phys.colliders[pair.collider1],
+                            &phys.colliders[pair.collider2],
+                        );
+                        let (p1, p2) = (c1.position(), c2.position());
+                        let Some(now) = signed_distance(p1, c1.shape(), p2, c2.shape()) else {
+                            unresolved += 1;
+                            continue;
+                        };
+                        let (q1, q2) =
+                            (&before_cols[&pair.collider1], &before_cols[&pair.collider2]);
+                        if let Some(pre) = signed_distance(q1, c1.shape(), q2, c2.shape()) {
+                            worst_pre = worst_pre.max((pre - d_read).abs());
+                        }
+                        let bound = moved(pair.collider1) + moved(pair.collider2);
+                        let error = (now - d_read).abs();
+                        assert!(
+                            error <= bound + 1e-5,
+                            "{file} {policy:?}: contact read at {d_read} m, {now} m after the \
+                             step, but the shapes moved at most {bound} m"
+                        );
+                        let tol = sc.physics.contact_tolerance;
+                        flipped += ((d_read <= tol) != (now <= tol)) as usize;
+                        if error > worst.0 {
+                            worst = (error, bound);
+                        }
+                        worst_bound = worst_bound.max(bound);
+                        pairs += 1;
+                    }
+                }
+            }
+        }
+    }
+    println!(
+        "{pairs} contact pairs read ({unresolved} touching pairs without a distance query \
+         answer): worst error against the geometry after the step {:.3} mm (its bound \
+         {:.3} mm), against the geometry before it {:.4} mm; largest one-step motion {:.3} \
+         mm; {flipped} pairs on the other side of the contact tolerance after the step",
+        1e3 * worst.0,
+        1e3 * worst.1,
+        1e3 * worst_pre,
+        1e3 * worst_bound
+    );
+    assert!(pairs > 1000, "too few contacts to measure: {pairs}");
+    assert!(
+        unresolved * 100 < pairs,
+        "{unresolved} of {pairs} pairs unmeasured"
+    );
+    assert!(worst.0 > 0.0, "contacts read after the step are exact?");
+    // What is read is the geometry before the step (up to the manifolds' own rounding of
+    // the contact features).
+    assert!(
+        worst_pre < 1e-3,
+        "read contacts off the pre-step geometry by {worst_pre} m"
+    );
 }

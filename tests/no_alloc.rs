@@ -219,13 +219,19 @@ fn episodes_done(engine: &mut Engine) -> Vec<u32> {
 const ENVS: usize = 8;
 const TICKS: u64 = 300;
 
-/// A warmed engine: every env has finished, and been reset after, an episode.
+/// A warmed engine of 4 envs per world: every env has finished, and been reset after, an
+/// episode.
 fn warm_engine(sc: &Scenario, policy: PolicyKind) -> Engine {
-    let plan = StartPlan::cycle(test_starts(sc, sc.test_region.rotation), ENVS);
+    warm_engine_k(sc, policy, 4, ENVS)
+}
+
+/// A warmed engine of `envs` envs, `k` per world.
+fn warm_engine_k(sc: &Scenario, policy: PolicyKind, k: usize, envs: usize) -> Engine {
+    let plan = StartPlan::cycle(test_starts(sc, sc.test_region.rotation), envs);
     let mut engine = Engine::new(
         sc,
         EngineConfig {
-            envs_per_world: 4,
+            envs_per_world: k,
             seed: 1,
             threads: 1,
             policy,
@@ -235,7 +241,7 @@ fn warm_engine(sc: &Scenario, policy: PolicyKind) -> Engine {
                 let mut spec = sc.learner.clone();
                 spec.hash_size = Some(4096);
                 let l = wholearm::train::new_learner(sc, &spec).unwrap();
-                wholearm::engine::LearnerPlan::PerShard(vec![l; ENVS.div_ceil(4)])
+                wholearm::engine::LearnerPlan::PerShard(vec![l; envs.div_ceil(k)])
             } else {
                 wholearm::engine::LearnerPlan::None
             },
@@ -244,7 +250,7 @@ fn warm_engine(sc: &Scenario, policy: PolicyKind) -> Engine {
     .unwrap();
     let mut warm = 0;
     while warm < 300
-        || engine.stats().episodes <= ENVS as u64
+        || engine.stats().episodes <= envs as u64
         || episodes_done(&mut engine).contains(&0)
     {
         engine.run_ticks(50);
@@ -290,19 +296,25 @@ fn engine_ticks_allocate_only_inside_rapier_and_rayon() {
     let _one = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
     init_tracing();
     let mut failures = Vec::new();
-    for name in SCENARIOS {
+    // The six reference cases at K = 4, and one world of 12 envs: beyond the nine
+    // collision-group colours, where the contact filter runs.
+    let cases = SCENARIOS
+        .iter()
+        .flat_map(|&name| POLICIES.iter().map(move |&p| (name, p, 4, ENVS)))
+        .chain([(SCENARIOS[1], PolicyKind::Base, 12, 12)]);
+    for (name, policy, k, envs) in cases {
         let sc = scenario(name);
-        for policy in POLICIES {
-            let mut engine = warm_engine(&sc, policy);
+        {
+            let mut engine = warm_engine_k(&sc, policy, k, envs);
             let before = engine.stats();
-            assert!(before.episodes > ENVS as u64, "{name} {policy:?}");
+            assert!(before.episodes > envs as u64, "{name} {policy:?}");
             let windows = count_ticks(&mut engine);
             let resets = engine.stats().episodes - before.episodes;
             assert!(resets > 0, "{name} {policy:?}: no reset while counting");
             let shard_steps = 3 * TICKS as usize * engine.shards.len();
             let physics: usize = windows.iter().map(|w| w.physics).sum();
             println!(
-                "{name} {policy:?}: {resets} resets; outside rapier: direct {:?}, \
+                "{name} {policy:?} K = {k}: {resets} resets; outside rapier: direct {:?}, \
                  run_ticks(1)x{TICKS} {:?}, run_ticks({TICKS}) {:?}; inside rapier {physics} \
                  ({:.2} per world step)",
                 windows[0].other,

@@ -9,6 +9,7 @@
 //! [`Scenario::load`] parses and validates; nothing runs on a scenario that did not pass
 //! [`Scenario::validate`].
 
+mod geometry;
 mod validate;
 
 use std::f32::consts::PI;
@@ -17,6 +18,7 @@ use std::path::Path;
 use serde::{Deserialize, Serialize};
 
 pub use crate::learner::{Epsilon, FeatureKind, TraceKind};
+pub use geometry::{object_parts, ObjectPart};
 pub use validate::ScenarioError;
 
 /// A whole grasping problem, as read from a `.ron` file.

@@ -10,7 +10,7 @@ use std::path::PathBuf;
 
 use parry2d::math::{Pose, Vector};
 use parry2d::query;
-use parry2d::shape::{Ball, Capsule, ConvexPolygon, Cuboid, Shape as ParryShape};
+use parry2d::shape::{Capsule, Cuboid, Shape as ParryShape};
 
 use super::{
     ControlSpec, ConvexPart, Epsilon, FeatureSpec, LearnerSpec, LinkSpec, ObjectSpec, PhysicsSpec,
@@ -550,40 +550,17 @@ fn check_start(
     Ok(())
 }
 
-/// The object's convex pieces in its own frame.
+/// The object's convex pieces in its own frame, as the physics builds them
+/// ([`super::geometry::object_parts`]).
 fn object_parts(shape: &Shape) -> Result<Vec<Placed>, Problem> {
-    let polygon = |at: String, vertices: &[[f32; 2]]| -> Result<Placed, Problem> {
-        let points = vertices.iter().map(|v| Vector::new(v[0], v[1])).collect();
-        match ConvexPolygon::from_convex_polyline_unmodified(points) {
-            Some(p) => Ok(Placed::new("polygon", Pose::identity(), p)),
-            None => Err((at, "degenerate polygon".into())),
-        }
-    };
-    Ok(match shape {
-        Shape::Box { half_extents } => {
-            vec![Placed::new("box", Pose::identity(), cuboid(*half_extents))]
-        }
-        Shape::Circle { radius } => vec![Placed::new("disc", Pose::identity(), Ball::new(*radius))],
-        Shape::Polygon { vertices } => vec![polygon("object.shape.vertices".into(), vertices)?],
-        Shape::Compound { parts } => {
-            let mut out = Vec::with_capacity(parts.len());
-            for (i, part) in parts.iter().enumerate() {
-                out.push(match part {
-                    ConvexPart::Box {
-                        center,
-                        half_extents,
-                    } => {
-                        let pose = Pose::translation(center[0], center[1]);
-                        Placed::new(format!("part {i}"), pose, cuboid(*half_extents))
-                    }
-                    ConvexPart::Polygon { vertices } => {
-                        polygon(format!("object.shape.parts[{i}].vertices"), vertices)?
-                    }
-                });
-            }
-            out
-        }
-    })
+    Ok(super::geometry::object_parts(shape)?
+        .into_iter()
+        .map(|p| Placed {
+            name: p.name,
+            pose: p.pose,
+            shape: p.shape.clone_dyn(),
+        })
+        .collect())
 }
 
 fn cuboid(half_extents: [f32; 2]) -> Cuboid {
