@@ -19,7 +19,7 @@ use crate::engine::{
     Engine, EngineConfig, EpisodeRecord, LearnerPlan, PolicyKind, StageTimes, StartPlan,
 };
 use crate::eval::{test_starts, write_atomic, Summary};
-use crate::learner::{splitmix64, FeatureKind, FeatureMap, Sarsa, SarsaConfig, SarsaMeta};
+use crate::learner::{splitmix64, FeatureMap, Sarsa, SarsaMeta};
 use crate::scenario::{LearnerSpec, Scenario, TrainingCase};
 
 /// Policy file format version.
@@ -28,21 +28,8 @@ const MAGIC: &[u8] = b"WHOLEARM-POLICY 1\n";
 
 /// A fresh learner for `sc` with the learner settings `spec`.
 pub fn new_learner(sc: &Scenario, spec: &LearnerSpec) -> anyhow::Result<Sarsa> {
-    let bounds = sc.state_bounds();
-    let features = match spec.features {
-        FeatureKind::Tiles => FeatureMap::tiles(bounds, spec.tiles, spec.tilings, spec.hash_size)?,
-        FeatureKind::Rbf => FeatureMap::rbf(bounds, spec.tiles)?,
-    };
-    let config = SarsaConfig::new(
-        spec.gamma,
-        spec.lambda,
-        spec.alpha,
-        spec.adaptive_step,
-        spec.traces,
-        spec.epsilon.clone(),
-    )
-    .with_default_prior(spec.default_prior);
-    Ok(Sarsa::new(config, features, sc.action_count())?)
+    let features = FeatureMap::from_layout(&spec.feature_layout(sc.state_bounds()))?;
+    Ok(Sarsa::new(spec.sarsa.clone(), features, sc.action_count())?)
 }
 
 /// Trains `learners` (one env each, envs in a thread pool of `threads`) for one pass
@@ -399,46 +386,6 @@ fn train_run(
         summary,
         rotated,
     })
-}
-
-/// Writes a run's per-pass curve (`curve.csv`: training episodes' success and return,
-/// and the greedy evaluation where one was made) and its training episodes
-/// (`train_episodes.csv`) into `dir`.
-pub fn write_curve(dir: &Path, run: &TrainRun) -> anyhow::Result<()> {
-    let mut csv = String::from(
-        "pass,episodes,train_success,train_return,train_secs,greedy_success,greedy_return,greedy_timeout,greedy_arms_touch,greedy_too_far\n",
-    );
-    for p in &run.passes {
-        csv.push_str(&format!(
-            "{},{},{},{},{}",
-            p.pass, p.episodes, p.train_success, p.train_return, p.train_secs
-        ));
-        match &p.greedy {
-            Some(g) => csv.push_str(&format!(
-                ",{},{},{},{},{}\n",
-                g.success_rate,
-                g.mean_return,
-                g.failures.timeout,
-                g.failures.arms_touch,
-                g.failures.too_far
-            )),
-            None => csv.push_str(",,,,,\n"),
-        }
-    }
-    write_atomic(&dir.join("curve.csv"), csv.as_bytes())?;
-    let mut eps = String::from("episode,pass,start_x,start_y,start_theta,outcome,return,steps\n");
-    for (i, (pass, r)) in run.episodes.iter().enumerate() {
-        eps.push_str(&format!(
-            "{i},{pass},{},{},{},{},{},{}\n",
-            r.start[0],
-            r.start[1],
-            r.start[2],
-            r.outcome.as_str(),
-            r.ret,
-            r.steps
-        ));
-    }
-    write_atomic(&dir.join("train_episodes.csv"), eps.as_bytes())
 }
 
 /// The JSON header of a policy file.

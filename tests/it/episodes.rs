@@ -1,9 +1,9 @@
-//! Terminal states and rewards (REFERENCE.md "Terminal states and reward"): the
+//! Terminal states and rewards (docs/REFERENCE.md "Terminal states and reward"): the
 //! classification of constructed decision points, every outcome reached end to end
 //! through the engine and the batch API, and how far the contacts a decision reads can
 //! be from the geometry after the step.
 
-mod common;
+use crate::common;
 
 use std::sync::OnceLock;
 
