@@ -9,6 +9,7 @@
 //! [`Scenario::load`] parses and validates; nothing runs on a scenario that did not pass
 //! [`Scenario::validate`].
 
+mod geometry;
 mod learner;
 pub mod limits;
 mod overrides;
@@ -20,6 +21,7 @@ use std::path::Path;
 use serde::{Deserialize, Serialize};
 
 pub use crate::learner::{Epsilon, FeatureKind, SarsaConfig, TraceKind};
+pub use geometry::{object_parts, ObjectPart};
 pub use learner::LearnerSpec;
 pub use overrides::{parse_epsilon, LearnerOverrides};
 pub use validate::{io_reason, ScenarioError};

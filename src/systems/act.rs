@@ -1,13 +1,11 @@
 //! Stage 1: envs at a decision point get an action and their joint targets.
 
-use std::time::Instant;
-
 use bevy_ecs::prelude::*;
 
 use super::learn::choose_first_actions;
-use super::{table_mut, Stage};
+use super::table_mut;
 use crate::components::{Eligibility, EnvRng, EnvState, Link, Phase};
-use crate::engine::{ActionBuffer, Learners, PolicyKind, SimConfig, StageTimes};
+use crate::engine::{ActionBuffer, Learners, PolicyKind, SimConfig};
 use crate::step::StepParams;
 
 /// Gives every env in [`Phase::Decide`] its action: the learner's pending choice, the
@@ -18,14 +16,12 @@ pub fn apply_actions(
     cfg: Res<SimConfig>,
     step: Res<StepParams>,
     buffer: Res<ActionBuffer>,
-    mut times: ResMut<StageTimes>,
     mut envs: Query<&mut EnvState>,
     mut rngs: Query<&mut EnvRng>,
     mut links: Query<&mut Link>,
     mut learners: ResMut<Learners>,
     mut traces: Query<&mut Eligibility>,
 ) {
-    let t0 = Instant::now();
     table_mut!(envs, envs);
     table_mut!(rngs, rngs);
     table_mut!(links, links);
@@ -65,5 +61,4 @@ pub fn apply_actions(
         env.arms_touched = false;
         step.set_targets(links, a);
     }
-    times.add(Stage::Act, t0);
 }

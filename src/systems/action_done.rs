@@ -1,12 +1,10 @@
 //! Stage 6: envs whose action ended reach a decision point.
 
-use std::time::Instant;
-
 use bevy_ecs::prelude::*;
 
-use super::{table_mut, table_ref, Stage};
+use super::{table_mut, table_ref};
 use crate::components::{EnvState, Link, Phase};
-use crate::engine::{RunStats, StageTimes};
+use crate::engine::RunStats;
 use crate::step::StepParams;
 
 /// An acting env's action ends when every active joint is within the joint tolerance of
@@ -14,12 +12,10 @@ use crate::step::StepParams;
 /// non-finite.
 pub fn finish_actions(
     step: Res<StepParams>,
-    mut times: ResMut<StageTimes>,
     mut stats: ResMut<RunStats>,
     mut envs: Query<&mut EnvState>,
     links: Query<&Link>,
 ) {
-    let t0 = Instant::now();
     table_mut!(envs, envs);
     table_ref!(links, links);
     let cap = step.step_cap;
@@ -30,10 +26,9 @@ pub fn finish_actions(
         }
         env.steps_in_action += 1;
         if step.settled(links) || env.steps_in_action >= cap || env.arms_touched || env.non_finite {
-            env.deciding = true;
+            env.phase = Phase::Deciding { outcome: None };
             decided += 1;
         }
     }
     stats.decisions += decided;
-    times.add(Stage::ActionDone, t0);
 }

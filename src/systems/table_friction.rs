@@ -1,12 +1,9 @@
 //! Stage 3: top-down Coulomb friction between the table and each object.
 
-use std::time::Instant;
-
 use bevy_ecs::prelude::*;
 
-use super::{table_ref, Stage};
+use super::table_ref;
 use crate::components::{EnvState, Object, Phase};
-use crate::engine::StageTimes;
 use crate::shard::ShardPhysics;
 use crate::step::StepParams;
 
@@ -16,12 +13,10 @@ use crate::step::StepParams;
 /// table. Objects at rest are only read.
 pub fn apply_table_friction(
     step: Res<StepParams>,
-    mut times: ResMut<StageTimes>,
     mut shard: ResMut<ShardPhysics>,
     envs: Query<&EnvState>,
     objects: Query<&Object>,
 ) {
-    let t0 = Instant::now();
     table_ref!(envs, envs);
     table_ref!(objects, objects);
     let shard = shard.bypass_change_detection();
@@ -32,5 +27,4 @@ pub fn apply_table_friction(
             }
         }
     }
-    times.add(Stage::TableFriction, t0);
 }
