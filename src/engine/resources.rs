@@ -1,0 +1,146 @@
+//! The resources of a shard world that the systems read and write: the derived problem
+//! configuration, the learners, the batch API's action buffer, the start plan, the episode
+//! log, run counters, stage times and shard bookkeeping.
+
+use super::plan::{LearnerSlot, PolicyKind, StartPlan};
+use std::time::Duration;
+
+use bevy_ecs::prelude::*;
+
+use crate::components::*;
+use crate::scenario::Scenario;
+use crate::shard::ObjectProps;
+use crate::systems::STAGE_COUNT;
+
+/// The learners of a shard, indexed by [`EnvState::learner`].
+#[derive(Resource, Debug, Default)]
+pub struct Learners(pub Vec<LearnerSlot>);
+
+/// Everything the systems need to know about the problem besides the step parameters
+/// ([`StepParams`](crate::step::StepParams), a resource of its own), derived once.
+#[derive(Resource, Debug, Clone)]
+pub struct SimConfig {
+    /// The scenario.
+    pub scenario: Scenario,
+    /// Envs per world.
+    pub k: usize,
+    /// Number of envs.
+    pub envs: usize,
+    /// Links per arm.
+    pub links_per_arm: usize,
+    /// Links per env (both arms).
+    pub links_per_env: usize,
+    /// Contact slots per env.
+    pub contact_slots: usize,
+    /// Length of the state vector.
+    pub state_dim: usize,
+    /// Arm reach, m.
+    pub reach: f32,
+    /// Object properties.
+    pub object: ObjectProps,
+    /// Discount of the reported return.
+    pub gamma: f32,
+    /// Who chooses actions.
+    pub policy: PolicyKind,
+    /// Batch-API mode: envs wait at decision points and reset on the next step.
+    pub batch: bool,
+}
+
+/// Actions for the next decision of each env (batch API).
+#[derive(Resource, Debug, Clone, Default)]
+pub struct ActionBuffer(pub Vec<u16>);
+
+/// The start plan as a resource.
+#[derive(Resource, Debug, Clone)]
+pub struct Starts(pub StartPlan);
+
+/// One finished episode.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct EpisodeRecord {
+    /// Env index.
+    pub env: u32,
+    /// Episode number of that env (0-based).
+    pub episode: u32,
+    /// Start pose (x, y, θ).
+    pub start: [f32; 3],
+    /// How it ended.
+    pub outcome: Outcome,
+    /// Discounted return.
+    pub ret: f32,
+    /// Actions taken.
+    pub steps: u32,
+    /// Final object pose (x, y, θ).
+    pub final_pose: [f32; 3],
+    /// Which robot parts touched the object at the last decision (for a goal: the
+    /// closing contact set), as a [`crate::components::Toucher::bit`] mask.
+    pub touchers: u16,
+}
+
+/// Finished episodes, in (tick, env) order; the capacity is reserved up front and the
+/// driver drains it between ticks.
+#[derive(Resource, Debug, Default)]
+pub struct EpisodeLog {
+    /// Whether to record.
+    pub enabled: bool,
+    /// The records.
+    pub records: Vec<EpisodeRecord>,
+}
+
+/// Counters of a run.
+#[derive(Resource, Debug, Clone, Default, serde::Serialize)]
+pub struct RunStats {
+    /// Ticks run.
+    pub ticks: u64,
+    /// Env physics steps (acting envs stepped).
+    pub env_steps: u64,
+    /// Decisions (actions completed).
+    pub decisions: u64,
+    /// Episodes finished.
+    pub episodes: u64,
+    /// Episodes ending in each way: goal, too far, arms touch, time out, non-finite.
+    pub goal: u64,
+    /// Too-far failures.
+    pub too_far: u64,
+    /// Arms-touch failures.
+    pub arms_touch: u64,
+    /// Time-outs.
+    pub timeout: u64,
+    /// Envs reset because their state became non-finite (or the object tunnelled).
+    pub non_finite: u64,
+    /// Physics steps at which an object's centre of mass was inside the torso or a link.
+    pub tunnelled: u64,
+}
+
+impl RunStats {
+    /// Counts one finished episode.
+    pub fn count(&mut self, o: Outcome) {
+        self.episodes += 1;
+        match o {
+            Outcome::Goal => self.goal += 1,
+            Outcome::TooFar => self.too_far += 1,
+            Outcome::ArmsTouch => self.arms_touch += 1,
+            Outcome::Timeout => self.timeout += 1,
+            Outcome::NonFinite => self.non_finite += 1,
+        }
+    }
+}
+
+/// Accumulated wall time of each stage, indexed by [`crate::systems::Stage`] (`times.0[Stage::Act as
+/// usize]`), charged by the schedule's laps ([`crate::systems`]).
+#[derive(Resource, Debug, Clone, Default)]
+pub struct StageTimes(pub [Duration; STAGE_COUNT]);
+
+/// Number of the shard's envs not idle.
+#[derive(Resource, Debug, Clone, Default)]
+pub struct Live(pub usize);
+
+/// Which envs a shard world holds.
+#[derive(Resource, Debug, Clone)]
+pub struct ShardInfo {
+    /// Shard index.
+    pub index: u32,
+    /// Global index of its first env.
+    pub first_env: u32,
+    /// Number of envs.
+    pub len: u32,
+}
