@@ -18,7 +18,6 @@
 //! * `sarsa_decision`: one decision's learner work with tiles: encode s′, choose a′
 //!   (ε-greedy), update.
 
-use std::path::Path;
 use std::time::Duration;
 
 use criterion::{
@@ -39,12 +38,7 @@ use wholearm::scenario::Scenario;
 use wholearm::shard::ShardPhysics;
 
 fn scenario(name: &str) -> Scenario {
-    Scenario::load(
-        Path::new(env!("CARGO_MANIFEST_DIR"))
-            .join("scenarios")
-            .join(name),
-    )
-    .expect("reference scenario")
+    Scenario::bundled(name).expect("bundled scenario")
 }
 
 const DUAL: &str = "dual_arm_large_box.ron";

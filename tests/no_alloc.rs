@@ -29,7 +29,6 @@
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
 use std::collections::BTreeMap;
-use std::path::Path;
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering::Relaxed};
 use std::sync::Mutex;
 
@@ -198,12 +197,7 @@ fn print_traces() {
 }
 
 fn scenario(name: &str) -> Scenario {
-    Scenario::load(
-        Path::new(env!("CARGO_MANIFEST_DIR"))
-            .join("scenarios")
-            .join(name),
-    )
-    .expect("reference scenario")
+    Scenario::bundled(name).expect("bundled scenario")
 }
 
 /// Every env's finished episodes, in shard order.

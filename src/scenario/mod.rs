@@ -401,7 +401,17 @@ impl TrainingCase {
     }
 }
 
+/// The folder of the scenarios bundled with the core crate (`scenarios/` beside its
+/// `Cargo.toml`, as built).
+pub const BUNDLED_DIR: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/scenarios");
+
 impl Scenario {
+    /// Loads the bundled scenario `file` (e.g. `"dual_arm_large_box.ron"`) from
+    /// [`BUNDLED_DIR`].
+    pub fn bundled(file: &str) -> Result<Scenario, ScenarioError> {
+        Scenario::load(Path::new(BUNDLED_DIR).join(file))
+    }
+
     /// Reads, parses and validates a scenario file.
     pub fn load(path: impl AsRef<Path>) -> Result<Scenario, ScenarioError> {
         let path = path.as_ref();

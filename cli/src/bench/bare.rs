@@ -205,10 +205,7 @@ mod tests {
     use wholearm::engine::{Engine, EngineConfig, LearnerPlan, PolicyKind};
 
     fn scenario(name: &str) -> Scenario {
-        let path = std::path::Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/.."))
-            .join("scenarios")
-            .join(name);
-        Scenario::load(path).unwrap()
+        Scenario::bundled(name).expect("bundled scenario")
     }
 
     const SCENARIOS: [&str; 2] = ["dual_arm_large_box.ron", "single_arm_small_box.ron"];

@@ -102,10 +102,7 @@ mod tests {
     use wholearm::systems::STAGE_COUNT;
 
     fn scenario(name: &str) -> Scenario {
-        let path = std::path::Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/.."))
-            .join("scenarios")
-            .join(name);
-        Scenario::load(path).unwrap()
+        Scenario::bundled(name).expect("bundled scenario")
     }
 
     #[test]

@@ -29,8 +29,8 @@ pub struct EvalArgs {
     /// the file's: every test point clear of the robot.
     #[arg(long, allow_negative_numbers = true)]
     pub rotation: Option<f32>,
-    /// Output folder (default: runs/<scenario>-<policy>/; for a saved policy
-    /// runs/<policy folder>-eval/).
+    /// Output folder (default: runs/SCENARIO-POLICY/; for a saved policy
+    /// runs/POLICY_FOLDER-eval/).
     #[arg(long)]
     pub out: Option<PathBuf>,
     /// Seed of the random streams (a non-negative integer).

@@ -25,7 +25,7 @@ pub struct SweepArgs {
     /// after the last pass).
     #[arg(long, default_value_t = 5)]
     pub eval_every: usize,
-    /// Output folder (default: runs/<scenario>-sweep-<case>/).
+    /// Output folder (default: runs/SCENARIO-sweep-CASE/).
     #[arg(long)]
     pub out: Option<PathBuf>,
     /// Worker threads (default: all cores); seeds run in parallel.
