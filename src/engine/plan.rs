@@ -3,7 +3,6 @@
 
 use std::sync::Arc;
 
-
 use crate::learner::{Phi, Sarsa};
 
 /// A fixed policy, or who chooses actions.
