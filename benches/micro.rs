@@ -35,7 +35,7 @@ use wholearm::engine::{Engine, EngineConfig, PolicyKind, StartPlan};
 use wholearm::eval::test_starts;
 use wholearm::learner::{FeatureMap, Phi, Sarsa, SarsaConfig, Traces};
 use wholearm::scenario::Scenario;
-use wholearm::shard::ShardPhysics;
+use wholearm::shard::{Layout, ShardPhysics};
 
 fn scenario(name: &str) -> Scenario {
     Scenario::bundled(name).expect("bundled scenario")
@@ -120,7 +120,7 @@ fn hugging_world_with(sc: &Scenario, k: usize, tweak: Tweak) -> ShardPhysics {
         .cycle()
         .take(k)
         .collect();
-    let mut phys = ShardPhysics::build(sc, k, &starts);
+    let mut phys = ShardPhysics::build(sc, k, &starts, Layout::for_envs_per_world(k));
     tweak(&mut phys);
     hug(&mut phys, sc, HUG);
     for _ in 0..240 {
@@ -222,7 +222,7 @@ fn contact_collection(c: &mut Criterion) {
     let tol = sc.physics.contact_tolerance;
     let phys = hugging_world(&sc, 64);
     let mut pool = vec![wholearm::components::Contact::default(); 14];
-    let offset = |s: usize| wholearm::shard::env_offset(&sc, s);
+    let offset = |s: usize| phys.envs[s].offset;
     let found: usize = (0..64)
         .map(|s| fill_contacts(&phys, s, offset(s), &mut pool, tol))
         .sum();

@@ -53,6 +53,9 @@ pub struct Summary {
     pub seed: u64,
     /// Envs per physics world used (K), which may be fewer than asked for.
     pub envs_per_world: usize,
+    /// Whether every episode ran bit for bit as it does alone (K at most
+    /// [`crate::engine::EXACT_ENVS_PER_WORLD`]).
+    pub exact: bool,
 }
 
 impl Summary {
@@ -89,6 +92,7 @@ impl Summary {
             rotation,
             seed,
             envs_per_world: k,
+            exact: k <= crate::engine::EXACT_ENVS_PER_WORLD,
         }
     }
 
@@ -178,8 +182,15 @@ pub fn evaluate_base(
     rotation: f32,
     threads: usize,
 ) -> anyhow::Result<(Vec<EpisodeRecord>, Summary)> {
-    let records = evaluate(sc, PolicyKind::Base, rotation, 0, 1, threads)?;
-    let summary = Summary::from_records(&sc.name, "base", &records, rotation, 0, 1);
+    let (records, k) = evaluate_packed(
+        sc,
+        PolicyKind::Base,
+        rotation,
+        0,
+        crate::engine::EXACT_ENVS_PER_WORLD,
+        threads,
+    )?;
+    let summary = Summary::from_records(&sc.name, "base", &records, rotation, 0, k);
     Ok((records, summary))
 }
 

@@ -1,14 +1,16 @@
-//! Physics worlds: one rapier2d world ("shard") holds K environments, each in its own
-//! cell `env_spacing` metres from the next, never interacting.
+//! Physics worlds: one rapier2d world ("shard") holds K environments that never interact:
+//! stacked at the origin in worlds of up to [`crate::engine::EXACT_ENVS_PER_WORLD`] envs
+//! (each then runs bit for bit as alone), in cells `env_spacing` metres apart beyond
+//! ([`Layout`]).
 //!
 //! Building a shard places every env's torso, links (with their motorised joints) and
 //! object; [`ShardPhysics::reset_env`] puts one env back at a start pose in place and
 //! [`ShardPhysics::retire_env`] takes a finished env out of the simulation.
 //!
-//! **Envs never interact.** The cells are laid out in a square around the origin
-//! ([`env_offset`]), and the collision groups keep envs apart whatever their distance:
+//! **Envs never interact.** The collision groups keep envs apart whatever their distance
+//! (stacked, or in cells laid out in a square around the origin, [`env_offset`]):
 //! each of the first [`GROUP_COLOURS`] envs of a world has its own three group bits, so in
-//! worlds of K ≤ 9 (the default is K = 1) the groups alone separate them, at no cost; in
+//! worlds of K ≤ 9 the groups alone separate them, at no cost; in
 //! larger worlds the bits repeat (every 3 cells in x and in y, so same-coloured envs are
 //! never neighbours) and the [`SameEnvOnly`] contact filter drops any pair of colliders of
 //! two envs.
@@ -167,6 +169,44 @@ pub struct EnvHandles {
     pub object: RigidBodyHandle,
     /// Object colliders, one per part (consecutive handles are not guaranteed: kept all).
     pub object_colliders: Vec<ColliderHandle>,
+    /// Origin of the env's cell in world coordinates ([`Layout`]).
+    pub offset: Vec2,
+}
+
+/// Where the envs of one world are placed.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Layout {
+    /// Every env at the origin, on top of each other, kept apart by the collision groups
+    /// and the contact filter alone: an env computes at exactly the coordinates it has in
+    /// a world of its own, so (with rapier's colour thresholds at
+    /// [`crate::step::PARALLEL_COLOUR_THRESHOLD`]) its trajectory is bit for bit the one
+    /// it has alone. The layout of worlds of at most
+    /// [`crate::engine::EXACT_ENVS_PER_WORLD`] envs.
+    Stacked,
+    /// Cells `physics.env_spacing` apart on a square spiral around the origin
+    /// ([`env_offset`]): far fewer broad-phase pairs than [`Layout::Stacked`] in large
+    /// worlds, but an env's coordinates (and so its last bits) depend on its slot.
+    Spread,
+}
+
+impl Layout {
+    /// The layout of worlds of `k` envs: [`Layout::Stacked`] up to
+    /// [`crate::engine::EXACT_ENVS_PER_WORLD`], [`Layout::Spread`] beyond.
+    pub fn for_envs_per_world(k: usize) -> Layout {
+        if k <= crate::engine::EXACT_ENVS_PER_WORLD {
+            Layout::Stacked
+        } else {
+            Layout::Spread
+        }
+    }
+
+    /// Origin of slot `slot`'s cell.
+    pub fn offset(self, sc: &Scenario, slot: usize) -> Vec2 {
+        match self {
+            Layout::Stacked => Vec2::ZERO,
+            Layout::Spread => env_offset(sc, slot),
+        }
+    }
 }
 
 /// Mass properties of the object that the pipeline needs besides rapier's.
@@ -273,9 +313,16 @@ pub fn object_props(scenario: &Scenario) -> ObjectProps {
 }
 
 impl ShardPhysics {
-    /// Builds a world with `count` envs at their zero pose and the object at `start`.
-    pub fn build(scenario: &Scenario, count: usize, starts: &[[f32; 3]]) -> ShardPhysics {
-        let params = crate::step::integration_parameters(&scenario.physics);
+    /// Builds a world with `count` envs at their zero pose and the object at `start`,
+    /// placed by `layout`.
+    pub fn build(
+        scenario: &Scenario,
+        count: usize,
+        starts: &[[f32; 3]],
+        layout: Layout,
+    ) -> ShardPhysics {
+        let count = count.min(starts.len());
+        let params = crate::step::integration_parameters(&scenario.physics, count);
         let mut shard = ShardPhysics {
             bodies: RigidBodySet::new(),
             colliders: ColliderSet::new(),
@@ -291,7 +338,6 @@ impl ShardPhysics {
             envs: Vec::with_capacity(count),
             awake: true,
         };
-        let count = count.min(starts.len());
         // Beyond the colours, same-coloured envs share group bits: filter their pairs.
         let hooks = if count > GROUP_COLOURS {
             ActiveHooks::FILTER_CONTACT_PAIRS
@@ -299,7 +345,7 @@ impl ShardPhysics {
             ActiveHooks::empty()
         };
         for (slot, &start) in starts.iter().enumerate().take(count) {
-            let offset = env_offset(scenario, slot);
+            let offset = layout.offset(scenario, slot);
             let h = shard.add_env(scenario, slot as u32, offset, start, hooks);
             shard.envs.push(h);
         }
@@ -393,6 +439,7 @@ impl ShardPhysics {
             links,
             object,
             object_colliders,
+            offset,
         }
     }
 

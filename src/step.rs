@@ -62,24 +62,45 @@ pub struct TableFriction {
     pub dw: f32,
 }
 
-/// Rapier's integration parameters of a shard's world: `physics.dt` and
+/// Rapier's integration parameters of a shard's world of `envs` envs: `physics.dt` and
 /// `physics.solver_iterations`, contact recycling off (the closure test needs fresh
-/// contact normals at every step), rapier's defaults otherwise.
-pub fn integration_parameters(physics: &PhysicsSpec) -> IntegrationParameters {
+/// contact normals at every step), rapier's constraint colours all on its parallel path
+/// ([`PARALLEL_COLOUR_THRESHOLD`]) in a world of several envs and all on its serial path
+/// in a world of one (where SIMD lanes would mostly be padding), rapier's defaults
+/// otherwise. Both colour settings give a world of one env the same trajectory, bit for
+/// bit.
+pub fn integration_parameters(physics: &PhysicsSpec, envs: usize) -> IntegrationParameters {
+    let colours = if envs > 1 {
+        PARALLEL_COLOUR_THRESHOLD
+    } else {
+        usize::MAX
+    };
     IntegrationParameters {
         dt: physics.dt,
         num_solver_iterations: physics.solver_iterations,
         contact_recycling: false,
+        min_parallel_color_joints: colours,
+        min_parallel_color_contact_chunks: colours,
         ..IntegrationParameters::default()
     }
 }
+
+/// The smallest constraint colour (joints, or chunks of contact manifolds, over a whole
+/// world) that rapier solves on its parallel SIMD path in a world of several envs;
+/// smaller colours wait for a serial tail. Stock rapier uses 64 joints / 32 chunks, so
+/// whether an env's colour is parallel depends on how many world-mates share it, and
+/// packed envs couple. At 1 every colour is parallel: an env's Gauss–Seidel order is its
+/// own, packed envs (up to [`crate::engine::EXACT_ENVS_PER_WORLD`]) follow their one-env
+/// trajectories bit for bit, and the solver is faster (ARCHITECTURE.md, "Packed worlds
+/// that stay exact").
+pub const PARALLEL_COLOUR_THRESHOLD: usize = 1;
 
 impl StepParams {
     /// The step parameters of `sc`, whose object has the properties `object`
     /// ([`crate::shard::object_props`]).
     pub fn new(sc: &Scenario, object: &ObjectProps) -> StepParams {
         let (p, c) = (&sc.physics, &sc.control);
-        let ip = integration_parameters(p);
+        let ip = integration_parameters(p, 1);
         StepParams {
             dt: ip.dt,
             solver_iterations: ip.num_solver_iterations,

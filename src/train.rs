@@ -67,6 +67,22 @@ pub fn train_pass_timed(
     seed: u64,
     threads: usize,
 ) -> anyhow::Result<(Vec<Sarsa>, Vec<EpisodeRecord>, StageTimes)> {
+    let streams = (0..learners.len() as u64).map(|i| (seed, i)).collect();
+    let k = crate::engine::EXACT_ENVS_PER_WORLD;
+    training_batch(sc, learners, starts, passes, streams, k, threads)
+}
+
+/// One batch of training episodes: env i trains learner i over `passes` passes of
+/// `starts[i]`, with the random stream `streams[i]`, `k` envs per world.
+fn training_batch(
+    sc: &Scenario,
+    learners: Vec<Sarsa>,
+    starts: &[Vec<[f32; 3]>],
+    passes: u32,
+    streams: Vec<(u64, u64)>,
+    k: usize,
+    threads: usize,
+) -> anyhow::Result<(Vec<Sarsa>, Vec<EpisodeRecord>, StageTimes)> {
     ensure!(learners.len() == starts.len(), "one start list per learner");
     let len = starts.first().map_or(0, |s| s.len());
     ensure!(
@@ -74,15 +90,16 @@ pub fn train_pass_timed(
         "every learner of a batch needs the same, non-zero number of starts"
     );
     let per_env = len as u32 * passes;
-    let plan = PerEnvPlan::new(starts, per_env);
+    let mut plan = PerEnvPlan::new(starts, per_env).0;
+    plan.streams = streams;
     let mut engine = Engine::new(
         sc,
         EngineConfig {
-            envs_per_world: 1,
-            seed,
+            envs_per_world: k,
+            seed: 0,
             threads,
             policy: PolicyKind::Learner { train: true },
-            plan: plan.0,
+            plan,
             record_episodes: true,
             learners: LearnerPlan::Owned(learners),
         },
@@ -112,12 +129,15 @@ impl PerEnvPlan {
             starts: table,
             first,
             episodes_per_env: Some(episodes),
+            streams: Vec::new(),
         })
     }
 }
 
 /// Greedy evaluation of several frozen learners, each from every test point at
 /// `rotation`, all in one batch; returns per learner its records in test-point order.
+/// [`crate::engine::EXACT_ENVS_PER_WORLD`] envs per world: the records are the ones each
+/// test point has alone.
 pub fn evaluate_learners(
     sc: &Scenario,
     learners: &[Arc<Sarsa>],
@@ -125,6 +145,36 @@ pub fn evaluate_learners(
     seed: u64,
     threads: usize,
 ) -> anyhow::Result<Vec<Vec<EpisodeRecord>>> {
+    let k = crate::engine::EXACT_ENVS_PER_WORLD;
+    evaluate_learners_packed(sc, learners, rotation, seed, k, threads).map(|(r, _)| r)
+}
+
+/// [`evaluate_learners`] with `envs_per_world` envs per physics world; also returns the
+/// K used (fewer when there are fewer envs).
+pub fn evaluate_learners_packed(
+    sc: &Scenario,
+    learners: &[Arc<Sarsa>],
+    rotation: f32,
+    seed: u64,
+    envs_per_world: usize,
+    threads: usize,
+) -> anyhow::Result<(Vec<Vec<EpisodeRecord>>, usize)> {
+    let seeds = vec![seed; learners.len()];
+    evaluate_learners_seeded(sc, learners, &seeds, rotation, envs_per_world, threads)
+}
+
+/// [`evaluate_learners_packed`] with a seed per learner: learner i's episode from test
+/// point j has the random stream (`seeds[i]`, j), as in an evaluation of learner i
+/// alone.
+fn evaluate_learners_seeded(
+    sc: &Scenario,
+    learners: &[Arc<Sarsa>],
+    seeds: &[u64],
+    rotation: f32,
+    envs_per_world: usize,
+    threads: usize,
+) -> anyhow::Result<(Vec<Vec<EpisodeRecord>>, usize)> {
+    ensure!(seeds.len() == learners.len(), "one seed per learner");
     let points = test_starts(sc, rotation);
     let p = points.len();
     let mut starts = Vec::with_capacity(p * learners.len());
@@ -133,12 +183,16 @@ pub fn evaluate_learners(
         starts.extend_from_slice(&points);
         of_env.extend(std::iter::repeat_n(i as u32, p));
     }
-    let plan = StartPlan::each_once(starts);
+    let mut plan = StartPlan::each_once(starts);
+    plan.streams = seeds
+        .iter()
+        .flat_map(|&seed| (0..p as u64).map(move |j| (seed, j)))
+        .collect();
     let mut engine = Engine::new(
         sc,
         EngineConfig {
-            envs_per_world: 1,
-            seed,
+            envs_per_world,
+            seed: 0,
             threads,
             policy: PolicyKind::Learner { train: false },
             plan,
@@ -150,6 +204,7 @@ pub fn evaluate_learners(
         },
     )?;
     engine.run_until_idle(256, |_| {});
+    let k = engine.config().k;
     let mut records = engine.drain_episodes();
     records.sort_by_key(|r| r.env);
     let mut out: Vec<Vec<EpisodeRecord>> = vec![Vec::with_capacity(p); learners.len()];
@@ -158,7 +213,12 @@ pub fn evaluate_learners(
         r.env %= p as u32;
         out[i].push(r);
     }
-    Ok(out)
+    Ok((out, k))
+}
+
+/// The envs per world [`evaluate_learners`] used for `records` of one learner.
+fn packed_k(records: &[EpisodeRecord]) -> usize {
+    crate::engine::EXACT_ENVS_PER_WORLD.min(records.len().max(1))
 }
 
 /// The listed training start poses of a case (empty for `Region`: see [`pass_starts`]).
@@ -273,8 +333,15 @@ impl TrainOptions {
 }
 
 /// Trains one learner per seed on `sc` (its `learner` section: case, passes and
-/// settings), the seeds in parallel, each exactly as a run of that seed alone; calls
-/// `on_pass` after every pass of every run. Results are in seed order.
+/// settings), every seed exactly as a run of that seed alone; calls `on_pass` after every
+/// pass of every run. Results are in seed order.
+///
+/// The seeds run in lockstep, in one batch per pass: one engine trains every seed's
+/// learner (one env each, its own random stream, at most
+/// [`crate::engine::EXACT_ENVS_PER_WORLD`] per world, so each env runs bit for bit as
+/// alone), then one engine evaluates every seed's greedy policy. A run's
+/// [`PassReport::train_secs`] is then the batch's training time divided by the number of
+/// seeds.
 pub fn train_seeds(
     sc: &Scenario,
     seeds: &[u64],
@@ -282,121 +349,126 @@ pub fn train_seeds(
     on_pass: &(dyn Fn() + Sync),
 ) -> anyhow::Result<Vec<TrainRun>> {
     ensure!(!seeds.is_empty(), "no seeds to train");
-    if seeds.len() == 1 {
-        return Ok(vec![train_run(sc, seeds[0], opts, opts.threads, on_pass)?]);
-    }
-    // Plain OS threads taking seeds from a shared counter: a rayon worker waiting on an
-    // engine's own pool would steal other seeds' runs meanwhile and skew their timing.
-    let workers = crate::engine::resolve_threads(opts.threads).min(seeds.len());
-    let next = std::sync::atomic::AtomicUsize::new(0);
-    let slots: Vec<std::sync::Mutex<Option<anyhow::Result<TrainRun>>>> =
-        seeds.iter().map(|_| std::sync::Mutex::new(None)).collect();
-    std::thread::scope(|scope| {
-        for _ in 0..workers {
-            scope.spawn(|| loop {
-                let i = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-                let Some(&seed) = seeds.get(i) else { break };
-                let r = train_run(sc, seed, opts, 1, on_pass);
-                *slots[i].lock().unwrap_or_else(|e| e.into_inner()) = Some(r);
-            });
-        }
-    });
-    slots
-        .into_iter()
-        .map(|m| {
-            m.into_inner()
-                .unwrap_or_else(|e| e.into_inner())
-                .context("a training thread panicked")?
-        })
-        .collect()
-}
-
-/// One training run: `sc.learner.episodes` passes over the case's starts, greedy
-/// evaluations as `opts.eval_every` says, engines on `threads` threads.
-fn train_run(
-    sc: &Scenario,
-    seed: u64,
-    opts: &TrainOptions,
-    threads: usize,
-    on_pass: &(dyn Fn() + Sync),
-) -> anyhow::Result<TrainRun> {
+    let n = seeds.len();
+    let threads = opts.threads;
+    // Training worlds small enough that every thread gets one.
+    let workers = crate::engine::resolve_threads(threads);
+    let k_train = crate::engine::EXACT_ENVS_PER_WORLD
+        .min(n.div_ceil(workers))
+        .max(1);
     let case = sc.learner.case;
-    let mut learner = match &opts.init {
+    let fresh = match &opts.init {
         Some(l) => l.clone(),
         None => new_learner(sc, &sc.learner)?,
     };
+    let mut learners = vec![fresh; n];
     let passes = sc.learner.episodes;
     let rotation = sc.test_region.rotation;
     let label = format!("sarsa-{}", case.name());
-    let mut episodes = Vec::new();
-    let mut reports = Vec::with_capacity(passes);
+    let mut episodes: Vec<Vec<(usize, EpisodeRecord)>> = vec![Vec::new(); n];
+    let mut reports: Vec<Vec<PassReport>> = vec![Vec::with_capacity(passes); n];
     let mut train_secs = 0.0;
-    let mut last: Option<(Vec<EpisodeRecord>, Summary)> = None;
-    let mut rotated = Vec::new();
+    let mut last: Vec<Option<(Vec<EpisodeRecord>, Summary)>> = vec![None; n];
+    let mut rotated: Vec<Vec<(f32, Summary, Vec<EpisodeRecord>)>> = vec![Vec::new(); n];
     for pass in 0..passes {
         let numbered = (opts.first_pass + pass) as u64;
-        let starts = pass_starts(sc, case, seed, numbered);
-        let t0 = std::time::Instant::now();
-        let (mut l, records) = train_pass(
-            sc,
-            vec![learner],
-            std::slice::from_ref(&starts),
-            1,
-            pass_seed(seed, numbered),
-            threads,
-        )?;
-        train_secs += t0.elapsed().as_secs_f64();
-        learner = l.remove(0);
-        let n = records.len().max(1) as f64;
-        let train_success = records
+        let starts: Vec<Vec<[f32; 3]>> = seeds
             .iter()
-            .filter(|r| r.outcome == crate::components::Outcome::Goal)
-            .count() as f64
-            / n;
-        let train_return = records.iter().map(|r| r.ret as f64).sum::<f64>() / n;
+            .map(|&seed| pass_starts(sc, case, seed, numbered))
+            .collect();
+        let streams = seeds
+            .iter()
+            .map(|&seed| (pass_seed(seed, numbered), 0))
+            .collect();
+        let t0 = std::time::Instant::now();
+        let (trained, records, _) =
+            training_batch(sc, learners, &starts, 1, streams, k_train, threads)?;
+        train_secs += t0.elapsed().as_secs_f64() / n as f64;
+        learners = trained;
+        let mut per_run: Vec<Vec<EpisodeRecord>> = vec![Vec::new(); n];
+        for r in records {
+            per_run[r.env as usize].push(r);
+        }
         let is_last = pass + 1 == passes;
         let evaluate = is_last || (opts.eval_every > 0 && (pass + 1) % opts.eval_every == 0);
-        let greedy = if evaluate {
-            let frozen = Arc::new(learner);
-            let recs =
-                evaluate_learners(sc, &[Arc::clone(&frozen)], rotation, seed, threads)?.remove(0);
+        let mut greedy: Vec<Option<Summary>> = vec![None; n];
+        if evaluate {
+            let frozen: Vec<Arc<Sarsa>> = learners.into_iter().map(Arc::new).collect();
+            let k = crate::engine::EXACT_ENVS_PER_WORLD;
+            let (recs, _) = evaluate_learners_seeded(sc, &frozen, seeds, rotation, k, threads)?;
             if is_last {
                 for &rot in &opts.rotations {
-                    let r = evaluate_learners(sc, &[Arc::clone(&frozen)], rot, seed, threads)?
-                        .remove(0);
-                    let s = Summary::from_records(&sc.name, &label, &r, rot, seed, 1);
-                    rotated.push((rot, s, r));
+                    let (r, _) = evaluate_learners_seeded(sc, &frozen, seeds, rot, k, threads)?;
+                    for (i, r) in r.into_iter().enumerate() {
+                        let s = Summary::from_records(
+                            &sc.name,
+                            &label,
+                            &r,
+                            rot,
+                            seeds[i],
+                            packed_k(&r),
+                        );
+                        rotated[i].push((rot, s, r));
+                    }
                 }
             }
-            learner = Arc::try_unwrap(frozen)
-                .map_err(|_| anyhow::anyhow!("an evaluation kept its learner"))?;
-            let summary = Summary::from_records(&sc.name, &label, &recs, rotation, seed, 1);
-            last = Some((recs, summary.clone()));
-            Some(summary)
-        } else {
-            None
-        };
-        episodes.extend(records.into_iter().map(|r| (opts.first_pass + pass, r)));
-        reports.push(PassReport {
-            pass: opts.first_pass + pass + 1,
-            episodes: episodes.len(),
-            train_success,
-            train_return,
-            train_secs,
-            greedy,
-        });
-        on_pass();
+            learners = frozen
+                .into_iter()
+                .map(|f| {
+                    Arc::try_unwrap(f)
+                        .map_err(|_| anyhow::anyhow!("an evaluation kept its learner"))
+                })
+                .collect::<anyhow::Result<_>>()?;
+            for (i, recs) in recs.into_iter().enumerate() {
+                let summary = Summary::from_records(
+                    &sc.name,
+                    &label,
+                    &recs,
+                    rotation,
+                    seeds[i],
+                    packed_k(&recs),
+                );
+                greedy[i] = Some(summary.clone());
+                last[i] = Some((recs, summary));
+            }
+        }
+        for (i, records) in per_run.into_iter().enumerate() {
+            let m = records.len().max(1) as f64;
+            let train_success = records
+                .iter()
+                .filter(|r| r.outcome == crate::components::Outcome::Goal)
+                .count() as f64
+                / m;
+            let train_return = records.iter().map(|r| r.ret as f64).sum::<f64>() / m;
+            episodes[i].extend(records.into_iter().map(|mut r| {
+                r.env = 0;
+                (opts.first_pass + pass, r)
+            }));
+            reports[i].push(PassReport {
+                pass: opts.first_pass + pass + 1,
+                episodes: episodes[i].len(),
+                train_success,
+                train_return,
+                train_secs,
+                greedy: greedy[i].take(),
+            });
+            on_pass();
+        }
     }
-    let (records, summary) = last.context("a run has at least one pass")?;
-    Ok(TrainRun {
-        seed,
-        learner: opts.keep_learner.then_some(learner),
-        episodes,
-        passes: reports,
-        records,
-        summary,
-        rotated,
-    })
+    let mut runs = Vec::with_capacity(n);
+    for (i, learner) in learners.into_iter().enumerate() {
+        let (records, summary) = last[i].take().context("a run has at least one pass")?;
+        runs.push(TrainRun {
+            seed: seeds[i],
+            learner: opts.keep_learner.then_some(learner),
+            episodes: std::mem::take(&mut episodes[i]),
+            passes: std::mem::take(&mut reports[i]),
+            records,
+            summary,
+            rotated: std::mem::take(&mut rotated[i]),
+        });
+    }
+    Ok(runs)
 }
 
 /// The JSON header of a policy file.

@@ -13,8 +13,9 @@
 //!   offset tilings, base-action prior), evaluated after every tenth of its passes.
 //!
 //! Every (configuration, case, n, seed) run is `wholearm train` of that seed
-//! ([`wholearm::train::train_seeds`]): its figures do not depend on the other runs, and its
-//! learning time is its own thread time. Rotated tests (0, π/4, π/2) use the policies
+//! ([`wholearm::train::train_seeds`]): its figures do not depend on the other runs (the
+//! seeds train in lockstep, one batch per pass, every env bit for bit as alone), and its
+//! learning time is the batch's training time divided by the seeds. Rotated tests (0, π/4, π/2) use the policies
 //! trained at rotation 0, on both reference scenarios and on the long rectangle.
 
 use std::f32::consts::{FRAC_PI_2, FRAC_PI_4};
@@ -754,7 +755,7 @@ fn scenario_section(
         time_at(TrainingCase::Multiple, hi),
     ) {
         claims.push(format!(
-            "| {}: learning time grows with the training starts, the passes and n | multiple > single; more episodes and more tiles take longer (Fig 4-5) | after {} passes, own thread time per run: single n={lo} {:.3} s, multiple n={lo} {:.3} s, multiple n={hi} {:.3} s | {} |",
+            "| {}: learning time grows with the training starts, the passes and n | multiple > single; more episodes and more tiles take longer (Fig 4-5) | after {} passes, training time per run (a batch's ÷ its seeds): single n={lo} {:.3} s, multiple n={lo} {:.3} s, multiple n={hi} {:.3} s | {} |",
             sc.name,
             cfg.passes,
             sl.mean,
@@ -853,7 +854,7 @@ fn learning_figures(
     line_chart_with(
         &out.join(format!("{label}_time.svg")),
         &format!(
-            "{}: learning time per run (own thread time, thesis configuration)",
+            "{}: learning time per run (a batch's training time ÷ its seeds, thesis configuration)",
             sc.name
         ),
         "passes over the training starts (episode count)",

@@ -7,10 +7,13 @@
 //! acting env, the decision stages for the envs whose action just ended) → episode
 //! records and run statistics, gathered across shards.
 //!
-//! Results depend on (scenario, seed, K, number of envs, start plan) and never on the
+//! Results depend on (scenario, seed, number of envs, start plan) and never on the
 //! number of threads: every env has its own random stream derived from (seed, env
 //! index), shards are independent worlds, and everything order-dependent (shared
-//! learner updates, episode logs) is merged in env order.
+//! learner updates, episode logs) is merged in env order. Up to
+//! [`EXACT_ENVS_PER_WORLD`] envs per world they do not depend on K either: every env
+//! runs bit for bit as in a world of its own (ARCHITECTURE.md, "Packed worlds that stay
+//! exact"); beyond, an env's last bits depend on its cell and its world-mates.
 
 use bevy_ecs::prelude::*;
 use bevy_ecs::schedule::Schedule;
@@ -23,12 +26,19 @@ use crate::learner::Sarsa;
 
 use crate::components::*;
 use crate::scenario::{ActiveArms, Scenario};
-use crate::shard::{env_offset, object_props, ShardPhysics};
+use crate::shard::{object_props, Layout, ShardPhysics};
 use crate::step::StepParams;
 use crate::systems::{build_schedule, StageClock};
 
 mod plan;
 mod resources;
+
+/// The most envs one physics world holds while every env still runs bit for bit as in a
+/// world of its own (stacked at the origin, [`Layout::Stacked`], with rapier's colour
+/// thresholds at [`crate::step::PARALLEL_COLOUR_THRESHOLD`]), whatever phase its
+/// world-mates are at; the default of every command and of the batch API. Larger worlds
+/// are faster per env-step only a little and couple envs (`tests/it/packing.rs`).
+pub const EXACT_ENVS_PER_WORLD: usize = 16;
 
 pub use plan::*;
 pub use resources::*;
@@ -108,6 +118,11 @@ impl Engine {
         anyhow::ensure!(envs > 0, "no environments to run");
         anyhow::ensure!(!cfg.plan.starts.is_empty(), "no start states");
         anyhow::ensure!(
+            cfg.plan.streams.is_empty() || cfg.plan.streams.len() == envs,
+            "{} random streams for {envs} envs",
+            cfg.plan.streams.len()
+        );
+        anyhow::ensure!(
             cfg.envs_per_world > 0,
             "--envs-per-world must be at least 1"
         );
@@ -169,6 +184,7 @@ impl Engine {
         let sim = SimConfig {
             scenario: scenario.clone(),
             k,
+            layout: Layout::for_envs_per_world(k),
             envs,
             links_per_arm: n_links,
             links_per_env: 2 * n_links,
@@ -195,7 +211,7 @@ impl Engine {
             let starts: Vec<[f32; 3]> = (first..first + count)
                 .map(|e| cfg.plan.start(e, 0))
                 .collect();
-            let phys = ShardPhysics::build(scenario, count, &starts);
+            let phys = ShardPhysics::build(scenario, count, &starts, sim.layout);
             let mut world = World::new();
             let mut env_entities = Vec::with_capacity(count);
             let mut slots = Vec::new();
@@ -227,7 +243,7 @@ impl Engine {
                 let state = EnvState {
                     index: e as u32,
                     phase: first_phase,
-                    offset: env_offset(scenario, slot),
+                    offset: phys.envs[slot].offset,
                     action: 0,
                     next_action: None,
                     steps_in_action: 0,
@@ -254,7 +270,10 @@ impl Engine {
                 let id = world
                     .spawn((
                         state,
-                        EnvRng(env_rng(cfg.seed, e as u64)),
+                        EnvRng(match cfg.plan.streams.get(e) {
+                            Some(&(seed, stream)) => env_rng(seed, stream),
+                            None => env_rng(cfg.seed, e as u64),
+                        }),
                         Eligibility(traces),
                     ))
                     .id();

@@ -43,6 +43,10 @@ pub struct StartPlan {
     pub first: Vec<u32>,
     /// Episodes each env runs before going idle (`None`: unbounded).
     pub episodes_per_env: Option<u32>,
+    /// Per env, the (seed, stream) of its random stream ([`super::env_rng`]); empty: the
+    /// engine's seed and the env's index. Lets one engine run envs exactly as they run in
+    /// engines of their own (several training runs in one batch).
+    pub streams: Vec<(u64, u64)>,
 }
 
 impl StartPlan {
@@ -53,6 +57,7 @@ impl StartPlan {
             starts,
             first,
             episodes_per_env: Some(1),
+            streams: Vec::new(),
         }
     }
 
@@ -63,6 +68,7 @@ impl StartPlan {
             starts,
             first: (0..envs as u32).map(|i| i % n).collect(),
             episodes_per_env: None,
+            streams: Vec::new(),
         }
     }
 

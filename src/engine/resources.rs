@@ -24,6 +24,8 @@ pub struct SimConfig {
     pub scenario: Scenario,
     /// Envs per world.
     pub k: usize,
+    /// How the envs of a world are placed ([`Layout::for_envs_per_world`] of `k`).
+    pub layout: crate::shard::Layout,
     /// Number of envs.
     pub envs: usize,
     /// Links per arm.

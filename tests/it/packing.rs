@@ -216,3 +216,95 @@ fn packed_cells_fill_a_square_around_the_origin() {
         }
     }
 }
+
+/// Each env's episodes, in order, and at the end of the run the poses of its bodies,
+/// from a run of `plan` at K envs per world.
+type PackedRun = (
+    Vec<wholearm::engine::EpisodeRecord>,
+    Vec<Vec<(f32, f32, f32)>>,
+);
+
+fn run_packed(
+    sc: &wholearm::scenario::Scenario,
+    policy: PolicyKind,
+    plan: &StartPlan,
+    k: usize,
+    seed: u64,
+) -> PackedRun {
+    let mut e = engine(sc, policy, plan.clone(), k, 2, seed);
+    e.run_until_idle(64, |_| {});
+    let mut r = e.drain_episodes();
+    r.sort_by_key(|r| (r.env, r.episode));
+    let k = e.config().k;
+    let poses = (0..plan.first.len())
+        .map(|i| shard_body_poses(&e, i / k, i % k))
+        .collect();
+    (r, poses)
+}
+
+/// Bodies (links, then the object) of env `slot` of shard `shard`: position and angle.
+fn shard_body_poses(e: &Engine, shard: usize, slot: usize) -> Vec<(f32, f32, f32)> {
+    let phys = e.shards[shard].world.resource::<ShardPhysics>();
+    let h = &phys.envs[slot];
+    h.links
+        .iter()
+        .map(|l| l.0)
+        .chain([h.object])
+        .map(|b| {
+            let rb = &phys.bodies[b];
+            let t = rb.translation() - h.offset;
+            (t.x, t.y, rb.rotation().angle())
+        })
+        .collect()
+}
+
+#[test]
+fn every_bundled_scenario_runs_exactly_as_alone_at_the_default_k() {
+    // Every bundled scenario, K = 9 (the collision groups alone), 10 (the contact filter
+    // too) and the default EXACT_ENVS_PER_WORLD (16), at the layout each K gets: 24 envs of
+    // three episodes each (worlds of 9 + 9 + 6, 10 + 10 + 4, 16 + 8), env i starting at
+    // test point 7i, so world-mates start from different
+    // points, end their episodes at different ticks and then begin new ones: at any tick
+    // they are at different phases (acting, deciding, resetting, retired). Random actions
+    // (each env's own stream) and the base policy. Every env's records (outcome, return,
+    // actions, final object pose, touchers) and the final poses of all its bodies must be
+    // bit for bit the ones it has alone.
+    use wholearm::engine::EXACT_ENVS_PER_WORLD;
+    for path in common::bundled_files() {
+        let sc = wholearm::scenario::Scenario::load(&path).expect("bundled scenario");
+        let points = test_starts(&sc, sc.test_region.rotation);
+        let n = points.len() as u32;
+        let plan = StartPlan {
+            starts: points,
+            first: (0..24).map(|i| (7 * i) % n).collect(),
+            episodes_per_env: Some(3),
+            streams: Vec::new(),
+        };
+        for policy in [PolicyKind::Random, PolicyKind::Base] {
+            let (alone, alone_poses) = run_packed(&sc, policy, &plan, 1, 5);
+            assert_eq!(alone.len(), 72);
+            for k in [9, 10, EXACT_ENVS_PER_WORLD] {
+                let (packed, poses) = run_packed(&sc, policy, &plan, k, 5);
+                for (a, p) in alone.iter().zip(&packed) {
+                    assert_eq!(
+                        a,
+                        p,
+                        "{}: {policy:?}, K = {k}: env {} episode {} differs from K = 1",
+                        path.display(),
+                        a.env,
+                        a.episode
+                    );
+                }
+                assert_eq!(alone.len(), packed.len());
+                for (i, (a, p)) in alone_poses.iter().zip(&poses).enumerate() {
+                    assert_eq!(
+                        a,
+                        p,
+                        "{}: {policy:?}, K = {k}: env {i} ends with other body poses",
+                        path.display()
+                    );
+                }
+            }
+        }
+    }
+}

@@ -9,7 +9,7 @@ use rapier2d::prelude::{ImpulseJointHandle, Vector};
 use wholearm::components::{EnvState, Phase, Side};
 use wholearm::engine::{PolicyKind, StartPlan};
 use wholearm::scenario::Scenario;
-use wholearm::shard::{object_props, ShardPhysics};
+use wholearm::shard::{object_props, Layout, ShardPhysics};
 use wholearm::step::StepParams;
 
 /// Far ahead of the torso, out of the arms' way for small joint motions.
@@ -61,7 +61,7 @@ fn step_response(
 ) -> Result<usize, String> {
     let p = step_params(sc);
     let (band, hold_until) = (p.joint_tolerance, p.step_cap as usize);
-    let mut shard = ShardPhysics::build(sc, 1, &[FAR]);
+    let mut shard = ShardPhysics::build(sc, 1, &[FAR], Layout::Stacked);
     let n = sc.robot.links.len();
     for &i in moved {
         set_target(&mut shard, sc, side, i, step);
@@ -146,7 +146,7 @@ fn free_step_of_all_three_joints_reaches_the_band_together_within_30_steps() {
         for side in [Side::Right, Side::Left] {
             for step in [0.1f32, -0.1] {
                 let band = step_params(&sc).joint_tolerance;
-                let mut shard = ShardPhysics::build(&sc, 1, &[FAR]);
+                let mut shard = ShardPhysics::build(&sc, 1, &[FAR], Layout::Stacked);
                 let n = sc.robot.links.len();
                 for i in 0..n {
                     set_target(&mut shard, &sc, side, i, step);
@@ -224,7 +224,7 @@ fn left_arm_is_the_mirror_image_of_the_right() {
     // The same hugging-positive step on both arms at once: the left arm's angles (read
     // with its sign) track the right arm's, and the links end mirrored in x = 0.
     let sc = load(DUAL);
-    let mut shard = ShardPhysics::build(&sc, 1, &[FAR]);
+    let mut shard = ShardPhysics::build(&sc, 1, &[FAR], Layout::Stacked);
     let n = sc.robot.links.len();
     for side in [Side::Right, Side::Left] {
         for i in 0..n {

@@ -21,7 +21,7 @@ use rayon::prelude::*;
 use wholearm::components::Link;
 use wholearm::engine::{env_links, env_rng, StartPlan};
 use wholearm::scenario::Scenario;
-use wholearm::shard::{env_offset, object_props, ShardPhysics};
+use wholearm::shard::{object_props, Layout, ShardPhysics};
 use wholearm::step::{drive_motors, StepParams};
 
 /// One env of the bare loop.
@@ -78,7 +78,7 @@ impl BareLoop {
                 let count = k.min(envs - first);
                 let starts: Vec<[f32; 3]> =
                     (first..first + count).map(|e| plan.start(e, 0)).collect();
-                let phys = ShardPhysics::build(sc, count, &starts);
+                let phys = ShardPhysics::build(sc, count, &starts, Layout::for_envs_per_world(k));
                 let mut links = Vec::with_capacity(count * p.step.links_per_env());
                 let mut benvs = Vec::with_capacity(count);
                 for (slot, h) in phys.envs.iter().enumerate() {
@@ -86,7 +86,7 @@ impl BareLoop {
                     let e = first + slot;
                     benvs.push(BareEnv {
                         index: e,
-                        offset: env_offset(sc, slot),
+                        offset: h.offset,
                         object: h.object,
                         rng: env_rng(seed, e as u64),
                         need_action: true,

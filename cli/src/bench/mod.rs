@@ -35,7 +35,7 @@ mod report;
 mod run;
 
 pub use procfs::{cpu_model, cpu_seconds, git_commit, load_average, resident_bytes};
-pub use report::{BenchReport, StageShare, Throughput};
+pub use report::{k_table, BenchReport, StageShare, Throughput};
 pub use run::{run_bench, BENCH_HASH_SIZE};
 
 use anyhow::Context;
@@ -69,6 +69,10 @@ pub struct BenchConfig {
     pub chunk: u64,
     /// Interleaved measurement rounds. Default 4.
     pub rounds: usize,
+    /// Run rapier with its stock parallel-colour thresholds (64 joints / 32 contact
+    /// chunks) instead of wholearm's ([`wholearm::step::PARALLEL_COLOUR_THRESHOLD`]), in
+    /// the pipeline and the bare loop alike: what the setting gains. Default false.
+    pub stock_colours: bool,
 }
 
 impl BenchConfig {
@@ -85,6 +89,7 @@ impl BenchConfig {
             warmup_ticks: 300,
             chunk: 32,
             rounds: 4,
+            stock_colours: false,
         }
     }
 

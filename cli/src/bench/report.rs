@@ -71,6 +71,11 @@ pub struct BenchReport {
     pub threads: usize,
     /// The pipeline's policy.
     pub policy: String,
+    /// rapier's parallel-colour thresholds in both loops.
+    pub colours: String,
+    /// Whether every env of the pipeline runs bit for bit as alone (K at most
+    /// [`wholearm::engine::EXACT_ENVS_PER_WORLD`] with wholearm's colour thresholds).
+    pub exact: bool,
     /// CPU model and logical CPU count, from /proc/cpuinfo.
     pub cpu: String,
     /// `git rev-parse --short HEAD` (+ "-dirty" with uncommitted changes), or "unknown".
@@ -114,6 +119,53 @@ pub struct BenchReport {
     pub stage_coverage: f64,
 }
 
+/// The measurements of one scenario at several K side by side: the pipeline and its bare
+/// twin at each K (`threads` and 1 thread, per CPU-second), the ratio, the speed against
+/// the first K, and whether envs at that K run bit for bit as alone.
+pub fn k_table(reports: &[BenchReport]) -> String {
+    use std::fmt::Write;
+    let mut s = String::new();
+    let Some(first) = reports.first() else {
+        return s;
+    };
+    let t = first.threads;
+    let _ = writeln!(
+        s,
+        "wholearm bench: {} by envs per world (env steps/s; {} envs, {t} thr)",
+        first.scenario, first.envs
+    );
+    let _ = writeln!(
+        s,
+        "  {:>5} {:>6} {:>12} {:>12} {:>12} {:>12} {:>7} {:>9} {:>9}",
+        "K",
+        "exact",
+        format!("pipe {t} thr"),
+        format!("bare {t} thr"),
+        "pipe 1 thr",
+        "pipe /CPU-s",
+        "ratio",
+        "ratio CPU",
+        "× first K"
+    );
+    let base = first.pipeline.env_steps_per_cpu_s.max(1e-12);
+    for r in reports {
+        let _ = writeln!(
+            s,
+            "  {:>5} {:>6} {:>12.0} {:>12.0} {:>12.0} {:>12.0} {:>7.3} {:>9.3} {:>9.2}",
+            r.k,
+            if r.exact { "yes" } else { "no" },
+            r.pipeline.env_steps_per_s,
+            r.bare.env_steps_per_s,
+            r.pipeline_1thread.env_steps_per_s,
+            r.pipeline.env_steps_per_cpu_s,
+            r.ratio,
+            r.ratio_cpu,
+            r.pipeline.env_steps_per_cpu_s / base
+        );
+    }
+    s
+}
+
 impl BenchReport {
     /// A human-readable table.
     pub fn table(&self) -> String {
@@ -126,6 +178,7 @@ impl BenchReport {
             "  envs {}, K = {}, threads {}, policy {}, {:.1} s per measurement",
             self.envs, self.k, t, self.policy, self.pipeline.seconds
         );
+        let _ = writeln!(s, "  rapier colours {}", self.colours);
         let _ = writeln!(s, "  cpu {}", self.cpu);
         let _ = writeln!(s, "  commit {}", self.commit);
         let [a, b] = self.load_average;
@@ -196,6 +249,8 @@ impl BenchReport {
             "k": self.k,
             "threads": self.threads,
             "policy": self.policy,
+            "colours": self.colours,
+            "exact": self.exact,
             "cpu": self.cpu,
             "commit": self.commit,
             "pipeline": self.pipeline,

@@ -13,6 +13,8 @@ use super::{BenchConfig, BenchReport, StageShare, Throughput};
 use wholearm::engine::{Engine, EngineConfig, LearnerPlan, PolicyKind, RunStats, StartPlan};
 use wholearm::eval::test_starts;
 use wholearm::scenario::Scenario;
+use wholearm::shard::ShardPhysics;
+use wholearm::step::PARALLEL_COLOUR_THRESHOLD;
 use wholearm::systems::{Stage, STAGE_COUNT};
 
 /// The learners of the measured pipeline: with `PolicyKind::Learner`, one tile-coded
@@ -70,6 +72,11 @@ pub fn run_bench(cfg: &BenchConfig) -> anyhow::Result<BenchReport> {
             )?,
         },
     )?;
+    if cfg.stock_colours {
+        for s in &mut engine.shards {
+            stock_colours(&mut s.world.resource_mut::<ShardPhysics>().params);
+        }
+    }
     engine.run_ticks(cfg.warmup_ticks);
     let rss1 = resident_bytes();
     let k = engine.config().k;
@@ -81,6 +88,11 @@ pub fn run_bench(cfg: &BenchConfig) -> anyhow::Result<BenchReport> {
     let pool_1 = rayon::ThreadPoolBuilder::new().num_threads(1).build()?;
     let rss2 = resident_bytes_trimmed();
     let mut bare = BareLoop::new(sc, &plan, k, cfg.seed);
+    if cfg.stock_colours {
+        for s in &mut bare.shards {
+            stock_colours(&mut s.phys.params);
+        }
+    }
     bare.run(&pool_n, cfg.warmup_ticks);
     let rss3 = resident_bytes();
 
@@ -129,6 +141,12 @@ pub fn run_bench(cfg: &BenchConfig) -> anyhow::Result<BenchReport> {
         k,
         threads,
         policy: cfg.policy.to_string(),
+        exact: !cfg.stock_colours && k <= wholearm::engine::EXACT_ENVS_PER_WORLD,
+        colours: if cfg.stock_colours {
+            "stock (64 joints / 32 chunks)".into()
+        } else {
+            format!("all parallel (threshold {PARALLEL_COLOUR_THRESHOLD})")
+        },
         cpu: cpu_model(),
         commit: git_commit(),
         ratio: ratio_of(pipeline.env_steps_per_s, bare_n.env_steps_per_s),
@@ -150,6 +168,14 @@ pub fn run_bench(cfg: &BenchConfig) -> anyhow::Result<BenchReport> {
         stages,
         stage_coverage: total / (pipeline.seconds * threads as f64).max(1e-12),
     })
+}
+
+/// rapier's own parallel-colour thresholds.
+fn stock_colours(params: &mut rapier2d::prelude::IntegrationParameters) {
+    params.min_parallel_color_joints =
+        rapier2d::prelude::IntegrationParameters::default_min_parallel_color_joints();
+    params.min_parallel_color_contact_chunks =
+        rapier2d::prelude::IntegrationParameters::default_min_parallel_color_contact_chunks();
 }
 
 /// Runs `step` on `engine` until `seg` has passed; adds the counts to `acc`.

@@ -4,7 +4,7 @@ use std::path::PathBuf;
 
 use clap::Args;
 
-use wholearm::engine::PolicyKind;
+use wholearm::engine::{PolicyKind, EXACT_ENVS_PER_WORLD};
 
 use super::{check_envs, check_envs_per_world, check_out_file, check_threads, load, out, outln};
 
@@ -16,9 +16,10 @@ pub struct BenchArgs {
     /// Number of environments.
     #[arg(long, default_value_t = 4096)]
     pub envs: usize,
-    /// Environments per physics world (K).
-    #[arg(long, default_value_t = 64)]
-    pub envs_per_world: usize,
+    /// Environments per physics world (K), one measurement per value: by default 1 (one
+    /// world per env), 16 (the exact default of every command) and 64.
+    #[arg(long, value_delimiter = ',', default_values_t = [1, EXACT_ENVS_PER_WORLD, 64])]
+    pub envs_per_world: Vec<usize>,
     /// Threads of the measured runs (the scaling baseline is 1).
     #[arg(long, default_value_t = 2)]
     pub threads: usize,
@@ -28,6 +29,10 @@ pub struct BenchArgs {
     /// Leave the SARSA learner out (random actions only).
     #[arg(long)]
     pub no_learning: bool,
+    /// rapier's stock parallel-colour thresholds instead of wholearm's (all colours
+    /// parallel): measures what the setting gains; envs packed at K > 1 are then not exact.
+    #[arg(long)]
+    pub stock_colours: bool,
     /// Write the figures as JSON (an array, one entry per scenario).
     #[arg(long)]
     pub json: Option<PathBuf>,
@@ -39,7 +44,13 @@ const MAX_SECONDS: f64 = 3600.0;
 /// `wholearm bench`.
 pub fn bench(a: BenchArgs) -> anyhow::Result<()> {
     check_envs(a.envs)?;
-    check_envs_per_world(a.envs_per_world)?;
+    anyhow::ensure!(
+        !a.envs_per_world.is_empty(),
+        "--envs-per-world: at least one K"
+    );
+    for &k in &a.envs_per_world {
+        check_envs_per_world(k)?;
+    }
     check_threads(a.threads)?;
     anyhow::ensure!(
         a.seconds.is_finite() && a.seconds > 0.0 && a.seconds <= MAX_SECONDS,
@@ -64,22 +75,32 @@ pub fn bench(a: BenchArgs) -> anyhow::Result<()> {
         .collect::<anyhow::Result<Vec<_>>>()?;
     let mut json = Vec::new();
     for sc in loaded {
-        let mut cfg = wholearm_cli::bench::BenchConfig::new(sc);
-        cfg.envs = a.envs;
-        cfg.envs_per_world = a.envs_per_world;
-        cfg.threads = a.threads;
-        cfg.seconds = a.seconds;
-        if a.no_learning {
-            cfg.policy = PolicyKind::Random;
+        let mut reports = Vec::new();
+        for &k in &a.envs_per_world {
+            let mut cfg = wholearm_cli::bench::BenchConfig::new(sc.clone());
+            cfg.envs = a.envs;
+            cfg.envs_per_world = k;
+            cfg.threads = a.threads;
+            cfg.seconds = a.seconds;
+            if a.no_learning {
+                cfg.policy = PolicyKind::Random;
+            }
+            cfg.stock_colours = a.stock_colours;
+            let report = wholearm_cli::bench::run_bench(&cfg)?;
+            out!("{}", report.table())?;
+            outln!()?;
+            json.push(report.to_json());
+            if let Some(p) = &a.json {
+                // Rewritten after every measurement so a later failure keeps what was
+                // measured.
+                let text = serde_json::to_string_pretty(&serde_json::Value::Array(json.clone()))?;
+                wholearm::eval::write_atomic(p, text.as_bytes())?;
+            }
+            reports.push(report);
         }
-        let report = wholearm_cli::bench::run_bench(&cfg)?;
-        out!("{}", report.table())?;
-        outln!()?;
-        json.push(report.to_json());
-        if let Some(p) = &a.json {
-            // Rewritten after every scenario so a later failure keeps what was measured.
-            let text = serde_json::to_string_pretty(&serde_json::Value::Array(json.clone()))?;
-            wholearm::eval::write_atomic(p, text.as_bytes())?;
+        if reports.len() > 1 {
+            out!("{}", wholearm_cli::bench::k_table(&reports))?;
+            outln!()?;
         }
     }
     Ok(())

@@ -6,13 +6,14 @@ use std::time::Instant;
 
 use clap::Args;
 
+use wholearm::engine::EXACT_ENVS_PER_WORLD;
 use wholearm::eval::{evaluate_packed, Summary, BASE_POLICY};
-use wholearm::train::{evaluate_learners, load_policy};
+use wholearm::train::{evaluate_learners_packed, load_policy};
 use wholearm_cli::report::{default_eval_out, saved_policy_label, write_results};
 
 use super::{
-    check_envs_per_world, check_threads, fixed_policy, load, out, outln, parse_seed,
-    prepare_out_dir,
+    check_envs_per_world, check_threads, exactness_note, fixed_policy, load, out, outln,
+    parse_seed, prepare_out_dir,
 };
 
 /// `eval` arguments.
@@ -36,9 +37,10 @@ pub struct EvalArgs {
     /// Seed of the random streams (a non-negative integer).
     #[arg(long, default_value_t = 0, allow_negative_numbers = true, value_parser = parse_seed)]
     pub seed: u64,
-    /// Environments per physics world (default 1: no test point depends on another;
-    /// a saved policy is always evaluated with 1).
-    #[arg(long, default_value_t = 1)]
+    /// Environments per physics world (default 16, the most at which every test point runs
+    /// bit for bit as alone, so results equal K = 1's; larger K couples test points and
+    /// says so).
+    #[arg(long, default_value_t = EXACT_ENVS_PER_WORLD)]
     pub envs_per_world: usize,
     /// Worker threads (default: all cores).
     #[arg(long, default_value_t = 0)]
@@ -96,12 +98,22 @@ pub fn eval(a: EvalArgs) -> anyhow::Result<()> {
     let (records, k) = match saved {
         Err(policy) => evaluate_packed(&sc, policy, rotation, a.seed, a.envs_per_world, a.threads)?,
         Ok((learner, _)) => {
-            let mut r = evaluate_learners(&sc, &[learner], rotation, a.seed, a.threads)?;
-            (r.remove(0), 1)
+            let (mut r, k) = evaluate_learners_packed(
+                &sc,
+                &[learner],
+                rotation,
+                a.seed,
+                a.envs_per_world,
+                a.threads,
+            )?;
+            (r.remove(0), k)
         }
     };
     let wall = t0.elapsed();
     let summary = Summary::from_records(&sc.name, &label, &records, rotation, a.seed, k);
+    if let Some(note) = exactness_note(k) {
+        eprintln!("{note}");
+    }
     write_results(&out, &summary, &records)?;
     out!("{}", summary.table())?;
     if a.policy == "base" {

@@ -95,6 +95,17 @@ fn check_envs_per_world(k: usize) -> anyhow::Result<()> {
     Ok(())
 }
 
+/// What a command prints (to stderr) when its K gives up exactness: `None` for K up to
+/// [`wholearm::engine::EXACT_ENVS_PER_WORLD`].
+fn exactness_note(k: usize) -> Option<String> {
+    let exact = wholearm::engine::EXACT_ENVS_PER_WORLD;
+    (k > exact).then(|| {
+        format!(
+            "note: K = {k} envs per world: results are not exact (an env's last bits depend on              its cell and its world-mates); K <= {exact} runs every env bit for bit as alone"
+        )
+    })
+}
+
 /// Refuses seed counts outside 1..=[`MAX_SEEDS`].
 fn check_seed_count(n: u64, flag: &str) -> anyhow::Result<()> {
     anyhow::ensure!(

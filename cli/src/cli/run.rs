@@ -5,14 +5,16 @@ use std::time::Instant;
 
 use clap::Args;
 
-use wholearm::engine::{Engine, EngineConfig, LearnerPlan, RunStats, StartPlan};
+use wholearm::engine::{
+    Engine, EngineConfig, LearnerPlan, RunStats, StartPlan, EXACT_ENVS_PER_WORLD,
+};
 use wholearm::eval::test_starts;
 use wholearm::scenario::limits::MAX_RUN_EPISODES;
 use wholearm_cli::bench::resident_bytes;
 
 use super::{
-    check_envs, check_envs_per_world, check_out_file, check_threads, fixed_policy, load, outln,
-    parse_seed, progress,
+    check_envs, check_envs_per_world, check_out_file, check_threads, exactness_note, fixed_policy,
+    load, outln, parse_seed, progress,
 };
 
 /// `run` arguments.
@@ -30,8 +32,9 @@ pub struct RunArgs {
     /// pipeline).
     #[arg(long, default_value = "random")]
     pub policy: String,
-    /// Environments per physics world (default 64: packed for throughput).
-    #[arg(long, default_value_t = 64)]
+    /// Environments per physics world (default 16, the most at which every env runs bit
+    /// for bit as alone; larger K couples envs and says so).
+    #[arg(long, default_value_t = EXACT_ENVS_PER_WORLD)]
     pub envs_per_world: usize,
     /// Seed (a non-negative integer).
     #[arg(long, default_value_t = 0, allow_negative_numbers = true, value_parser = parse_seed)]
@@ -72,6 +75,9 @@ pub fn run(a: RunArgs) -> anyhow::Result<()> {
             learners: LearnerPlan::None,
         },
     )?;
+    if let Some(note) = exactness_note(engine.config().k) {
+        eprintln!("{note}");
+    }
     let bar = progress(a.episodes, "episodes")?;
     let rss_start = resident_bytes();
     let t0 = Instant::now();
@@ -94,6 +100,7 @@ pub fn run(a: RunArgs) -> anyhow::Result<()> {
     if let Some(path) = &a.json {
         let v = serde_json::json!({
             "scenario": sc.name, "envs": a.envs, "envs_per_world": engine.config().k,
+            "exact": engine.config().k <= EXACT_ENVS_PER_WORLD,
             "seconds": secs, "env_steps_per_s": s.env_steps as f64 / secs,
             "decisions_per_s": s.decisions as f64 / secs, "stats": s,
             "rss_start_bytes": rss_start, "rss_warm_bytes": rss_warm, "rss_end_bytes": rss_end,

@@ -694,8 +694,9 @@ fn eval_names_a_saved_policy_sensibly_and_reports_the_k_it_used() {
     let json: serde_json::Value =
         serde_json::from_slice(&std::fs::read(out.join("summary.json")).unwrap()).unwrap();
     assert_eq!(json["policy"], "single_arm_small_box-train-multiple");
-    // A saved policy is evaluated one env per world, whatever was asked.
-    assert_eq!(json["envs_per_world"], 1, "{json}");
+    // A saved policy is evaluated at the K asked for (8: exact).
+    assert_eq!(json["envs_per_world"], 8, "{json}");
+    assert_eq!(json["exact"], true, "{json}");
     // A fixed policy: K is capped by the 100 test points.
     let o = Command::new(env!("CARGO_BIN_EXE_wholearm"))
         .current_dir(dir.path())
@@ -714,6 +715,10 @@ fn eval_names_a_saved_policy_sensibly_and_reports_the_k_it_used() {
     )
     .unwrap();
     assert_eq!(json["envs_per_world"], 100, "{json}");
+    // K = 100 gives up exactness, and says so.
+    assert_eq!(json["exact"], false, "{json}");
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert!(stderr.contains("not exact"), "{stderr}");
     // The labels say what is measured, and what `base` is.
     let stdout = String::from_utf8_lossy(&o.stdout);
     for label in [
