@@ -25,6 +25,9 @@ fn main() -> anyhow::Result<()> {
     if !filters.is_empty() && !filters.iter().any(|f| "throughput".contains(f.as_str())) {
         return Ok(());
     }
+    // `cargo bench` passes `--bench`; under `cargo test --all-targets` the bench is a smoke
+    // run: a tiny configuration, so the test suite checks that it works, not how fast.
+    let smoke = !std::env::args().any(|a| a == "--bench");
     let root = Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/.."));
     let mut reports = Vec::new();
     for name in ["dual_arm_large_box.ron", "single_arm_small_box.ron"] {
@@ -33,6 +36,12 @@ fn main() -> anyhow::Result<()> {
         cfg.envs_per_world = env("WHOLEARM_BENCH_K").unwrap_or(cfg.envs_per_world);
         cfg.threads = env("WHOLEARM_BENCH_THREADS").unwrap_or(cfg.threads);
         cfg.seconds = env("WHOLEARM_BENCH_SECONDS").unwrap_or(cfg.seconds);
+        if smoke {
+            cfg.envs = 32;
+            cfg.envs_per_world = 16;
+            cfg.seconds = 0.2;
+            cfg.warmup_ticks = 10;
+        }
         cfg.policy = match std::env::var("WHOLEARM_BENCH_POLICY").as_deref() {
             Err(_) => cfg.policy,
             Ok("random") => PolicyKind::Random,
