@@ -47,6 +47,7 @@ use crate::engine::{
 };
 use crate::eval::test_starts;
 use crate::scenario::Scenario;
+use crate::scene::{capture, SceneFrame, SceneGeometry};
 
 /// Per-env information of a step.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -88,6 +89,10 @@ pub struct BatchEnv {
     fresh: bool,
     /// The scenario's time-out semantics.
     timeout: crate::scenario::TimeoutMode,
+    /// Physics steps of each env's current episode.
+    episode_steps: Vec<u32>,
+    /// The scenario's fixed scene.
+    geometry: SceneGeometry,
 }
 
 impl BatchEnv {
@@ -132,6 +137,8 @@ impl BatchEnv {
             infos: vec![StepInfo::default(); num_envs],
             fresh: true,
             timeout: scenario.control.timeout,
+            episode_steps: vec![0; num_envs],
+            geometry: SceneGeometry::new(scenario)?,
         };
         env.gather();
         Ok(env)
@@ -155,6 +162,27 @@ impl BatchEnv {
     /// The engine underneath (statistics, stage times).
     pub fn engine(&self) -> &Engine {
         &self.engine
+    }
+
+    /// The fixed parts of the scene (torso, object outline, table, test region): what
+    /// [`BatchEnv::scene`] frames are drawn over.
+    pub fn geometry(&self) -> &SceneGeometry {
+        &self.geometry
+    }
+
+    /// Env `env`'s current state as a scene frame ([`crate::scene::capture`]): joint
+    /// angles, link and object poses, the contacts of its last physics step with their
+    /// closure verdict, the last action, reward and return so far; `step` counts the
+    /// physics steps of its current episode. Nothing is stepped or changed (`&mut`
+    /// only for the ECS queries).
+    ///
+    /// # Panics
+    /// If `env` is not below [`BatchEnv::num_envs`].
+    pub fn scene(&mut self, env: usize) -> SceneFrame {
+        assert!(env < self.num_envs(), "env {env} of {}", self.num_envs());
+        let k = self.engine.config().k;
+        let world = &mut self.engine.shards[env / k].world;
+        capture(world, env % k, self.episode_steps[env])
     }
 
     /// Resets every env and returns the observations: right after [`BatchEnv::new`] the
@@ -248,6 +276,12 @@ impl BatchEnv {
                     outcome,
                     contacts: e.contact_count,
                     closure: e.closure,
+                };
+                // A new episode has taken no action; otherwise this step added one.
+                self.episode_steps[i] = if e.actions_taken == 0 {
+                    0
+                } else {
+                    self.episode_steps[i] + e.steps_in_action
                 };
             }
         }

@@ -101,6 +101,20 @@ impl Scenario {
         check_packing(self)?;
         check_starts(self)
     }
+
+    /// Whether the object can start at `start` (x, y, θ in the torso frame): within the
+    /// arm's reach and clear of the robot at its zero pose, the test every start of the
+    /// file passes; the reason otherwise.
+    pub fn check_start_pose(&self, start: [f32; 3]) -> Result<(), String> {
+        if !start.iter().all(|v| v.is_finite()) {
+            return Err("the pose must be finite".into());
+        }
+        let object = object_parts(&self.object.shape).map_err(|(f, r)| format!("{f}: {r}"))?;
+        let robot = robot_parts(&self.robot);
+        let mut s = self.clone();
+        s.test_region.rotation = start[2];
+        check_start(&s, &object, &robot, [start[0], start[1]])
+    }
 }
 
 // ---------------------------------------------------------------------------------------

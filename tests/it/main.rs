@@ -9,6 +9,7 @@ mod closure;
 mod episodes;
 mod packing;
 mod physics;
+mod replay;
 mod scenario_validation;
 mod scenarios_run;
 mod training;
