@@ -24,6 +24,9 @@ enum Command {
     Train(cli::TrainArgs),
     /// Train over a list of seeds: per-seed results and mean ± 95% CI beside the base policy.
     Sweep(cli::SweepArgs),
+    /// Record one episode at every physics step and write it as a self-contained HTML
+    /// player, an SVG filmstrip of its decisions or a GIF (by the --out extension).
+    Replay(cli::ReplayArgs),
     /// Run a large batch of episodes headless and report throughput.
     Run(cli::RunArgs),
     /// Reproduce the thesis's simulation experiments (Chapter 4): CSV, SVG and REPORT.md.
@@ -57,6 +60,7 @@ fn main() -> ExitCode {
         Command::Eval(a) => cli::eval(a),
         Command::Train(a) => cli::train(a),
         Command::Sweep(a) => cli::sweep(a),
+        Command::Replay(a) => cli::replay(a),
         Command::Run(a) => cli::run(a),
         Command::Experiment(a) => cli::experiment(a),
         Command::Bench(a) => cli::bench(a),

@@ -7,12 +7,12 @@ use std::time::Instant;
 use clap::Args;
 
 use wholearm::eval::{evaluate_packed, Summary, BASE_POLICY};
-use wholearm::train::{evaluate_learners, load_policy};
+use wholearm::train::evaluate_learners;
 use wholearm_cli::report::{default_eval_out, saved_policy_label, write_results};
 
 use super::{
     check_envs_per_world, check_threads, fixed_policy, load, out, outln, parse_seed,
-    prepare_out_dir,
+    prepare_out_dir, saved_policy,
 };
 
 /// `eval` arguments.
@@ -70,17 +70,10 @@ pub fn eval(a: EvalArgs) -> anyhow::Result<()> {
         Ok(policy) => Err(policy),
         Err(_) => {
             let path = Path::new(&a.policy);
-            anyhow::ensure!(
-                path.exists(),
-                "--policy {}: no such file (expected `base`, `random` or a saved policy file)",
-                a.policy
-            );
-            anyhow::ensure!(
-                path.is_file(),
-                "--policy {}: is a folder, not a policy file (train writes <folder>/policy.bin)",
-                a.policy
-            );
-            Ok((Arc::new(load_policy(path, &sc)?), saved_policy_label(path)))
+            Ok((
+                Arc::new(saved_policy(&a.policy, &sc)?),
+                saved_policy_label(path),
+            ))
         }
     };
     let label = match &saved {

@@ -7,6 +7,7 @@ mod check;
 mod eval;
 mod experiment;
 mod overrides;
+mod replay;
 mod run;
 mod sweep;
 mod train;
@@ -27,6 +28,7 @@ pub use check::{check, CheckArgs};
 pub use eval::{eval, EvalArgs};
 pub use experiment::{experiment, ExperimentArgs};
 pub use overrides::Overrides;
+pub use replay::{replay, ReplayArgs};
 pub use run::{run, RunArgs};
 pub use sweep::{sweep, SweepArgs};
 pub use train::{train, TrainArgs};
@@ -156,6 +158,21 @@ fn fixed_policy(name: &str) -> anyhow::Result<PolicyKind> {
         "random" => Ok(PolicyKind::Random),
         other => anyhow::bail!("unknown policy `{other}` (expected `base` or `random`)"),
     }
+}
+
+/// Loads the saved policy file `name` (`--policy`) for `sc`: a missing file or a
+/// folder is refused with what `--policy` expects.
+fn saved_policy(name: &str, sc: &Scenario) -> anyhow::Result<wholearm::learner::Sarsa> {
+    let path = Path::new(name);
+    anyhow::ensure!(
+        path.exists(),
+        "--policy {name}: no such file (expected `base`, `random` or a saved policy file)"
+    );
+    anyhow::ensure!(
+        path.is_file(),
+        "--policy {name}: is a folder, not a policy file (train writes <folder>/policy.bin)"
+    );
+    wholearm::train::load_policy(path, sc)
 }
 
 /// A progress bar on a terminal, hidden otherwise.

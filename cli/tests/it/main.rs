@@ -8,4 +8,5 @@ mod cli;
 mod determinism;
 mod experiment;
 mod plot;
+mod replay;
 mod sweep;
