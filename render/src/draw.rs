@@ -242,7 +242,7 @@ pub fn object_radius(g: &SceneGeometry) -> f32 {
 }
 
 /// Length of a drawn friction cone, m.
-const CONE_LENGTH: f32 = 0.06;
+const CONE_LENGTH: f32 = 0.07;
 
 /// The parts of the scene that never move: the table, the test region and its points,
 /// the reach circle, the torso frame's axes and the torso.

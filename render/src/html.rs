@@ -66,6 +66,7 @@ struct Data {
     action_cap: u32,
     mu: f32,
     links: Vec<String>,
+    links_per_arm: usize,
     frames: Vec<FrameData>,
 }
 
@@ -118,6 +119,7 @@ pub fn replay_html(r: &Replay) -> String {
         action_cap: g.action_cap,
         mu: g.mu,
         links: g.link_names.clone(),
+        links_per_arm: g.links_per_arm,
         frames: r.frames.iter().map(|f| frame_data(r, f, &view)).collect(),
     };
     // `</` never appears inside the script element (`<\/` is the same JSON string).
@@ -141,7 +143,7 @@ body {{ font-family: system-ui, sans-serif; margin: 16px; color: #2d3748; backgr
 h1 {{ font-size: 15px; font-weight: 600; margin: 0 0 10px; }}
 .wrap {{ display: flex; gap: 16px; align-items: flex-start; flex-wrap: wrap; }}
 svg {{ border: 1px solid #d6c6a6; background: {paper}; }}
-#info {{ font-size: 13px; min-width: 300px; }}
+#info {{ font-size: 13px; width: 360px; }}
 #info th {{ text-align: left; padding: 2px 10px 2px 0; vertical-align: top; font-weight: 600; white-space: nowrap; }}
 #info td {{ padding: 2px 0; font-variant-numeric: tabular-nums; }}
 .controls {{ margin: 10px 0; display: flex; gap: 8px; align-items: center; flex-wrap: wrap; font-size: 13px; }}
@@ -156,10 +158,10 @@ svg {{ border: 1px solid #d6c6a6; background: {paper}; }}
 <h1 id="title">{summary}</h1>
 <div class="controls">
 <button id="play">&#9654; play</button>
-<button id="prevd" title="previous decision">&#9198; action</button>
+<button id="prevd" title="previous decision">&#9664;&#9664; action</button>
 <button id="prev" title="previous step (&larr;)">&#9664; step</button>
 <button id="next" title="next step (&rarr;)">step &#9654;</button>
-<button id="nextd" title="next decision">action &#9197;</button>
+<button id="nextd" title="next decision">action &#9654;&#9654;</button>
 <input type="range" id="scrub" min="0" max="{last}" value="0">
 <label>speed <select id="speed"><option value="0.1">0.1&times;</option><option value="0.25">0.25&times;</option><option value="0.5">0.5&times;</option><option value="1" selected>1&times;</option><option value="2">2&times;</option><option value="4">4&times;</option></select></label>
 </div>
@@ -188,13 +190,16 @@ svg {{ border: 1px solid #d6c6a6; background: {paper}; }}
     h += row("action", f.action === null ? "\u2014 (start)" :
       "#" + f.action_number + " of " + D.action_cap + " \u00b7 index " + f.action + " \u00b7 " + f.deltas_text +
       (f.decision ? " \u00b7 <b>decision</b>" : ""));
-    h += row("joints (rad)", f.joints.map(function (a, j) {{ return D.links[j] + " " + num(a, 3); }}).join(" &nbsp; "));
+    h += row("joints (rad)", f.joints.map(function (a, j) {{
+      return (j > 0 && j % D.links_per_arm === 0 ? "<br>" : j > 0 ? " &nbsp; " : "") + D.links[j] + " " + num(a, 3);
+    }}).join(""));
     h += row("object", "x " + num(f.object[0], 3) + " m, y " + num(f.object[1], 3) + " m, \u03b8 " + num(f.object[2], 3) + " rad");
     h += row("contacts", f.contacts.length === 0 ? "none" : f.contacts.map(function (c) {{
       return c.owner + " at (" + num(c.point[0], 3) + ", " + num(c.point[1], 3) + "), n (" + num(c.normal[0], 2) + ", " + num(c.normal[1], 2) + ")";
     }}).join("<br>"));
     h += row("force closure", yes(f.closure, "yes", "no"));
-    h += row("reward", f.action_number === 0 ? "\u2014" : num(f.reward, 3) + (f.decision ? "" : " (of action #" + (f.action_number - 1) + ")"));
+    var done = f.decision ? f.action_number : f.action_number - 1;
+    h += row("reward", done < 1 ? "\u2014" : num(f.reward, 3) + (f.decision ? "" : " (of action #" + done + ")"));
     h += row("return so far", num(f.ret, 3));
     if (f.outcome !== null) {{
       h += row("outcome", "<span class=\"end\">" + f.outcome + "</span> after " + D.actions + " actions, return " + num(D.ret, 3));

@@ -1,7 +1,7 @@
 //! `wholearm replay`: one episode recorded at every physics step, written as a
 //! self-contained HTML player, an SVG filmstrip or a GIF.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
 use clap::Args;
@@ -9,6 +9,7 @@ use clap::Args;
 use wholearm::engine::PolicyKind;
 use wholearm::eval::{write_atomic, BASE_POLICY};
 use wholearm::replay::{record_episode, ReplayOptions, ReplayPolicy, ReplayStart};
+use wholearm_cli::report::saved_policy_label;
 use wholearm_render::Format;
 
 use super::{check_out_file, fixed_policy, load, outln, parse_seed, saved_policy};
@@ -108,13 +109,19 @@ pub fn replay(a: ReplayArgs) -> anyhow::Result<()> {
         }
         (None, None) => ReplayStart::Point(0),
     };
-    let policy = match fixed_policy(&a.policy) {
-        Ok(PolicyKind::Random) => ReplayPolicy::Random,
-        Ok(_) => ReplayPolicy::Base,
-        Err(_) => ReplayPolicy::Learner(Arc::new(saved_policy(&a.policy, &sc)?)),
+    let (policy, label) = match fixed_policy(&a.policy) {
+        Ok(PolicyKind::Random) => (ReplayPolicy::Random, None),
+        Ok(_) => (ReplayPolicy::Base, None),
+        Err(_) => (
+            ReplayPolicy::Learner(Arc::new(saved_policy(&a.policy, &sc)?)),
+            Some(format!(
+                "learned ({})",
+                saved_policy_label(Path::new(&a.policy))
+            )),
+        ),
     };
     check_out_file(&a.out, "--out")?;
-    let replay = record_episode(
+    let mut replay = record_episode(
         &sc,
         &ReplayOptions {
             policy,
@@ -123,6 +130,9 @@ pub fn replay(a: ReplayArgs) -> anyhow::Result<()> {
             seed: a.seed,
         },
     )?;
+    if let Some(label) = label {
+        replay.policy = label;
+    }
     let bytes = format.encode(&replay)?;
     write_atomic(&a.out, &bytes)?;
     let r = &replay.record;
