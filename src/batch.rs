@@ -33,6 +33,10 @@
 //!   observation with reward 0 and both flags clear (Gymnasium's `NEXT_STEP` mode).
 //! * **Starts**: env i starts at test point i mod 100, then cycles through the test
 //!   points.
+//! * **Rendering**: `scene(i)` is env i's current state as plain data (a
+//!   [`SceneFrame`]: joint angles, link and object poses, contacts, closure, the last
+//!   action, reward, return) over the fixed `geometry()`; the `wholearm-render` crate
+//!   draws it (`render_env(&mut env, i, 400, 400)`: an RGB array for video recorders).
 //!
 //! The batch API drives the same pipeline as the CLI's policies. With `envs_per_world`
 //! = 1 (recommended) every env's transitions are exactly its own; with K > 1, an env
