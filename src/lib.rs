@@ -7,6 +7,7 @@ pub mod components;
 pub mod engine;
 pub mod eval;
 pub mod learner;
+pub mod quality;
 pub mod scenario;
 pub mod shard;
 pub mod systems;
