@@ -12,6 +12,8 @@
 //! * `contact_collection`: reading every env's object contacts out of a K = 64 world, as
 //!   `systems/collect_contacts.rs` does (the loop is copied: `fill_contacts` is private).
 //! * `force_closure`: `closure::is_force_closure` on 4, 8 and 16 contacts, closing and not.
+//! * `grasp_quality`: `quality::ferrari_canny` (the Ferrari–Canny ε, a 3-D hull of the
+//!   edge wrenches) on 4 and 16 contacts, closing and not.
 //! * `sarsa_update`: one `Sarsa::update` (features pre-encoded) for tiles and RBFs at the
 //!   grid sizes of the thesis's Table 4.1 (single arm d = 6, n = 2..6; dual arm d = 9,
 //!   n = 2..5), 27 actions, episodes of 35 decisions.
@@ -35,6 +37,7 @@ use wholearm::components::Side;
 use wholearm::engine::{Engine, EngineConfig, PolicyKind, StartPlan};
 use wholearm::eval::test_starts;
 use wholearm::learner::{FeatureMap, Phi, Sarsa, SarsaConfig, Traces};
+use wholearm::quality::ferrari_canny;
 use wholearm::scenario::Scenario;
 use wholearm::shard::ShardPhysics;
 
@@ -291,6 +294,41 @@ fn force_closure(c: &mut Criterion) {
     g.finish();
 }
 
+fn grasp_quality(c: &mut Criterion) {
+    let centre = Vec2::new(0.0, 0.5);
+    let mut g = c.benchmark_group("grasp_quality");
+    short(&mut g);
+    let tau = std::f32::consts::TAU;
+    for m in [4usize, 16] {
+        // The force_closure cases, plus a closing grasp with the symmetry broken
+        // (contacts jittered in angle), which gives the hull no coplanar facets.
+        let mut jittered = circle_contacts(m, centre, 0.0, tau);
+        for (i, c) in jittered.iter_mut().enumerate() {
+            let u = Vec2::from_angle(0.3 * ((i * 7919 % 13) as f32 / 13.0 - 0.5));
+            c.point = centre + u.rotate(c.point - centre);
+            c.normal = u.rotate(c.normal);
+        }
+        let cases = [
+            ("closing", circle_contacts(m, centre, 0.0, tau), true),
+            ("closing_jittered", jittered, true),
+            (
+                "open",
+                circle_contacts(m, centre, 0.5 * tau + 0.4, tau - 0.4),
+                false,
+            ),
+        ];
+        for (name, pts, expect) in cases {
+            let eps = ferrari_canny(&pts, centre, 0.3, 0.1).expect("finite grasp");
+            assert_eq!(eps > 0.0, expect, "{name} {m}: ε {eps}");
+            assert_eq!(is_force_closure(&pts, centre, 0.3, 0.1), expect);
+            g.bench_with_input(BenchmarkId::new(name, m), &pts, |b, pts| {
+                b.iter(|| ferrari_canny(std::hint::black_box(pts), centre, 0.3, 0.1))
+            });
+        }
+    }
+    g.finish();
+}
+
 /// A learner, its traces, a random walk of `len` states inside the bounds, and actions.
 struct Learning {
     learner: Sarsa,
@@ -447,6 +485,7 @@ criterion_group!(
     physics_variants,
     contact_collection,
     force_closure,
+    grasp_quality,
     sarsa_update,
     sarsa_decision
 );

@@ -296,11 +296,11 @@ fn is_flat(ws: &[Wrench], tol: f64) -> bool {
 }
 
 /// `min(h(n̂), h(−n̂))` for the unit normal `n̂` of the plane through `a`, `b`, `c`,
-/// where `h(d) = max_k d · w_k`; `+∞` for a degenerate triangle.
+/// where `h(d) = max_k d · w_k`; `+∞` for a degenerate (or overflowing) triangle.
 fn plane_support(ws: &[Wrench], a: Wrench, b: Wrench, c: Wrench) -> f64 {
     let n = cross(sub(b, a), sub(c, a));
     let nn = norm(n);
-    if !(nn > 0.0) {
+    if nn == 0.0 || !nn.is_finite() {
         return f64::INFINITY;
     }
     let (mut hi, mut lo) = (f64::NEG_INFINITY, f64::INFINITY);

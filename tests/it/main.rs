@@ -8,6 +8,7 @@ mod batch;
 mod closure;
 mod episodes;
 mod physics;
+mod quality;
 mod scenario_validation;
 mod scenarios_run;
 mod training;
