@@ -153,8 +153,9 @@ fn physics_step(c: &mut Criterion) {
 /// Rapier knobs and the edits the tick makes, on the K = 64 hugging world (dual arm):
 /// * `baseline`: as the engine builds it (solver iterations from the scenario: 4,
 ///   contact recycling off);
-/// * `touch_objects`: every object fetched with `bodies[h]` (a tracked mutable access,
-///   as table friction does) before each step;
+/// * `touch_objects`: every object fetched with `bodies[h]` (a tracked mutable access)
+///   before each step: what `bench`'s bare loop did before it shared the pipeline's
+///   table friction, which only reads objects at rest;
 /// * `retarget_one_env`: one env's motor targets re-sent (unchanged) before each step,
 ///   as a decision does;
 /// * `solver_iterations_2`, `solver_iterations_1`: fewer solver iterations;
@@ -301,11 +302,11 @@ fn grasp_quality(c: &mut Criterion) {
     let tau = std::f32::consts::TAU;
     for m in [4usize, 16] {
         // The force_closure cases, plus a closing grasp with the symmetry broken
-        // (contacts jittered in angle), which gives the hull no coplanar facets.
+        // (normals tilted off radial by up to ±0.15 rad, inside the friction angle
+        // atan 0.3), so the torques differ and the hull has no coplanar facets.
         let mut jittered = circle_contacts(m, centre, 0.0, tau);
         for (i, c) in jittered.iter_mut().enumerate() {
-            let u = Vec2::from_angle(0.3 * ((i * 7919 % 13) as f32 / 13.0 - 0.5));
-            c.point = centre + u.rotate(c.point - centre);
+            let u = Vec2::from_angle(0.3 * ((i * 7919 % 13) as f32 / 12.0 - 0.5));
             c.normal = u.rotate(c.normal);
         }
         let cases = [

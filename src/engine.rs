@@ -12,7 +12,7 @@
 //! index), shards are independent worlds, and everything order-dependent (shared
 //! learner updates, episode logs) is merged in env order.
 
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 use bevy_ecs::prelude::*;
 use bevy_ecs::schedule::Schedule;
@@ -26,7 +26,8 @@ use crate::learner::{Phi, Sarsa};
 use crate::components::*;
 use crate::scenario::{ActiveArms, Scenario};
 use crate::shard::{env_offset, object_props, ObjectProps, ShardPhysics};
-use crate::systems::{build_schedule, Stage, STAGE_COUNT};
+use crate::step::StepParams;
+use crate::systems::{build_schedule, StageClock, STAGE_COUNT};
 
 /// A fixed policy, or who chooses actions.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -42,6 +43,19 @@ pub enum PolicyKind {
         /// Explore (ε-greedy) and update; `false`: greedy and frozen.
         train: bool,
     },
+}
+
+impl std::fmt::Display for PolicyKind {
+    /// `base`, `random`, `external`, `learner (training)` or `learner (greedy)`.
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            PolicyKind::Base => "base",
+            PolicyKind::Random => "random",
+            PolicyKind::External => "external",
+            PolicyKind::Learner { train: true } => "learner (training)",
+            PolicyKind::Learner { train: false } => "learner (greedy)",
+        })
+    }
 }
 
 /// Where every env's episodes start.
@@ -158,7 +172,8 @@ pub struct EngineConfig {
     pub learners: LearnerPlan,
 }
 
-/// Everything the systems need to know about the problem, derived once.
+/// Everything the systems need to know about the problem besides the step parameters
+/// ([`StepParams`], a resource of its own), derived once.
 #[derive(Resource, Debug, Clone)]
 pub struct SimConfig {
     /// The scenario.
@@ -173,8 +188,6 @@ pub struct SimConfig {
     pub links_per_env: usize,
     /// Contact slots per env.
     pub contact_slots: usize,
-    /// Number of actions.
-    pub actions: usize,
     /// Length of the state vector.
     pub state_dim: usize,
     /// Arm reach, m.
@@ -268,16 +281,10 @@ impl RunStats {
     }
 }
 
-/// Accumulated wall time of each stage.
+/// Accumulated wall time of each stage, indexed by [`crate::systems::Stage`] (`times.0[Stage::Act as
+/// usize]`), charged by the schedule's laps ([`crate::systems`]).
 #[derive(Resource, Debug, Clone, Default)]
 pub struct StageTimes(pub [Duration; STAGE_COUNT]);
-
-impl StageTimes {
-    /// Adds the time since `t0` to `stage`.
-    pub fn add(&mut self, stage: Stage, t0: Instant) {
-        self.0[stage as usize] += t0.elapsed();
-    }
-}
 
 /// Number of the shard's envs not idle.
 #[derive(Resource, Debug, Clone, Default)]
@@ -321,6 +328,7 @@ pub struct Engine {
     /// The shards, in env order.
     pub shards: Vec<ShardWorld>,
     sim: SimConfig,
+    step: StepParams,
     pool: rayon::ThreadPool,
 }
 
@@ -423,7 +431,9 @@ impl Engine {
             .num_threads(cfg.threads)
             .build()?;
         let n_links = scenario.robot.links.len();
-        let parts = crate::shard::object_parts(&scenario.object.shape).len();
+        let parts = crate::scenario::object_parts(&scenario.object.shape)
+            .map_err(|(field, reason)| anyhow::anyhow!("{field}: {reason}"))?
+            .len();
         let sim = SimConfig {
             scenario: scenario.clone(),
             k,
@@ -432,7 +442,6 @@ impl Engine {
             links_per_env: 2 * n_links,
             contact_slots: ((2 * n_links + 1) * parts * 2)
                 .min(crate::closure::MAX_CLOSURE_CONTACTS),
-            actions: scenario.action_count(),
             state_dim: scenario.state_dim(),
             reach: scenario.reach(),
             object: object_props(scenario),
@@ -440,6 +449,7 @@ impl Engine {
             policy: cfg.policy,
             batch: cfg.policy == PolicyKind::External,
         };
+        let step = StepParams::new(scenario, &sim.object);
         let first_phase = if sim.batch {
             Phase::Waiting
         } else {
@@ -485,8 +495,6 @@ impl Engine {
                 let state = EnvState {
                     index: e as u32,
                     phase: first_phase,
-                    deciding: false,
-                    reset_pending: false,
                     offset: env_offset(scenario, slot),
                     action: 0,
                     next_action: None,
@@ -500,7 +508,6 @@ impl Engine {
                     contact_count: 0,
                     touchers: 0,
                     closure: false,
-                    outcome: None,
                     episodes_done: 0,
                     start,
                     start_cursor: 1,
@@ -531,6 +538,7 @@ impl Engine {
             };
             world.insert_resource(phys);
             world.insert_resource(sim.clone());
+            world.insert_resource(step);
             world.insert_resource(Starts(cfg.plan.clone()));
             world.insert_resource(ActionBuffer(vec![0; count]));
             world.insert_resource(EpisodeLog {
@@ -539,6 +547,7 @@ impl Engine {
             });
             world.insert_resource(RunStats::default());
             world.insert_resource(StageTimes::default());
+            world.insert_resource(StageClock::default());
             world.insert_resource(Live(count));
             world.insert_resource(Learners(slots));
             world.insert_resource(ShardInfo {
@@ -552,7 +561,12 @@ impl Engine {
             }
             shards.push(ShardWorld { world, schedule });
         }
-        Ok(Engine { shards, sim, pool })
+        Ok(Engine {
+            shards,
+            sim,
+            step,
+            pool,
+        })
     }
 
     /// Runs one tick in every shard.
@@ -621,6 +635,11 @@ impl Engine {
         &self.sim
     }
 
+    /// The step parameters every shard runs with.
+    pub fn step_params(&self) -> &StepParams {
+        &self.step
+    }
+
     /// Takes the finished episodes recorded so far, in (env, episode) order.
     pub fn drain_episodes(&mut self) -> Vec<EpisodeRecord> {
         let mut out = Vec::new();
@@ -650,74 +669,64 @@ impl Engine {
     }
 }
 
-/// Spawns torso, arms, links, object and contact slots of every env, kind by kind, in
-/// env order (so that each kind's table is in env order).
+/// The [`Link`]s of one env with handles `h` at its zero pose, right arm first, each
+/// active unless it is on the left arm of a single-arm robot.
+pub fn env_links<'a>(
+    sc: &'a Scenario,
+    h: &'a crate::shard::EnvHandles,
+) -> impl Iterator<Item = Link> + 'a {
+    let n = sc.robot.links.len();
+    let left_active = sc.robot.active_arms == ActiveArms::Both;
+    h.links
+        .iter()
+        .enumerate()
+        .map(move |(k, &(body, collider, joint))| {
+            let side = if k < n { Side::Right } else { Side::Left };
+            let spec = &sc.robot.links[k % n];
+            Link {
+                side,
+                index: (k % n) as u8,
+                active: side == Side::Right || left_active,
+                body,
+                collider,
+                joint,
+                half_length: 0.5 * spec.length,
+                radius: spec.radius,
+                limits: spec.limits,
+                kp: spec.kp,
+                kd: spec.kd,
+                angle: 0.0,
+                velocity: 0.0,
+                target: 0.0,
+                target_dirty: false,
+            }
+        })
+}
+
+/// Spawns the links, object and contact slots of every env, kind by kind, in env order
+/// (so that each kind's table is in env order).
 fn spawn_members(world: &mut World, sim: &SimConfig, phys: &ShardPhysics, envs: &[Entity]) {
     let sc = &sim.scenario;
-    let h = |e: usize| &phys.envs[e];
-    for (e, &env) in envs.iter().enumerate() {
-        world.spawn((
-            Torso {
-                body: h(e).torso.0,
-                collider: h(e).torso.1,
-            },
-            InEnv(env),
-        ));
-    }
-    let left_active = sc.robot.active_arms == ActiveArms::Both;
-    let mut arms = Vec::with_capacity(2 * envs.len());
-    for &env in envs {
-        for side in [Side::Right, Side::Left] {
-            let active = side == Side::Right || left_active;
-            arms.push(world.spawn((Arm { side, active }, InEnv(env))).id());
+    for h in &phys.envs {
+        for link in env_links(sc, h) {
+            world.spawn(link);
         }
     }
-    let n = sim.links_per_arm;
-    for (e, &env) in envs.iter().enumerate() {
-        for (k2, &(body, collider, joint)) in h(e).links.iter().enumerate() {
-            let side = if k2 < n { Side::Right } else { Side::Left };
-            let spec = &sc.robot.links[k2 % n];
-            world.spawn((
-                Link {
-                    side,
-                    index: (k2 % n) as u8,
-                    active: side == Side::Right || left_active,
-                    body,
-                    collider,
-                    joint,
-                    half_length: 0.5 * spec.length,
-                    radius: spec.radius,
-                    limits: spec.limits,
-                    kp: spec.kp,
-                    kd: spec.kd,
-                    angle: 0.0,
-                    velocity: 0.0,
-                    target: 0.0,
-                    target_dirty: false,
-                },
-                InEnv(env),
-                OfArm(arms[2 * e + (k2 / n)]),
-            ));
-        }
-    }
-    for (e, &env) in envs.iter().enumerate() {
+    for (h, &env) in phys.envs.iter().zip(envs) {
         let start = world
             .get::<EnvState>(env)
             .map(|s| s.start)
             .unwrap_or_default();
-        world.spawn((
-            Object {
-                body: h(e).object,
-                pose: start,
-                com: glam::Vec2::new(start[0], start[1]),
-                speed: 0.0,
-            },
-            InEnv(env),
-        ));
+        world.spawn(Object {
+            body: h.object,
+            pose: start,
+            com: glam::Vec2::new(start[0], start[1]),
+            speed: 0.0,
+        });
     }
-    for &env in envs {
+    for _ in envs {
         for _ in 0..sim.contact_slots {
-            world.spawn((Contact::default(), InEnv(env)));
+            world.spawn(Contact::default());
         }
     }
 }

@@ -10,5 +10,6 @@ pub mod learner;
 pub mod quality;
 pub mod scenario;
 pub mod shard;
+pub mod step;
 pub mod systems;
 pub mod train;

@@ -19,30 +19,28 @@ use crate::engine::{
     Engine, EngineConfig, EpisodeRecord, LearnerPlan, PolicyKind, StageTimes, StartPlan,
 };
 use crate::eval::{test_starts, write_atomic, Summary};
-use crate::learner::{splitmix64, FeatureKind, FeatureMap, Sarsa, SarsaConfig, SarsaMeta};
+use crate::learner::{splitmix64, Divisions, FeatureMap, Sarsa, SarsaMeta};
+use crate::scenario::limits::{learner_size, shorten};
 use crate::scenario::{LearnerSpec, Scenario, TrainingCase};
 
 /// Policy file format version.
 pub const POLICY_FORMAT: u32 = 1;
 const MAGIC: &[u8] = b"WHOLEARM-POLICY 1\n";
 
-/// A fresh learner for `sc` with the learner settings `spec`.
+/// A fresh learner for `sc` with the learner settings `spec`. Its size is checked
+/// against [`crate::scenario::limits`] before anything is allocated.
 pub fn new_learner(sc: &Scenario, spec: &LearnerSpec) -> anyhow::Result<Sarsa> {
-    let bounds = sc.state_bounds();
-    let features = match spec.features {
-        FeatureKind::Tiles => FeatureMap::tiles(bounds, spec.tiles, spec.tilings, spec.hash_size)?,
-        FeatureKind::Rbf => FeatureMap::rbf(bounds, spec.tiles)?,
-    };
-    let config = SarsaConfig::new(
-        spec.gamma,
-        spec.lambda,
-        spec.alpha,
-        spec.adaptive_step,
-        spec.traces,
-        spec.epsilon.clone(),
+    learner_size(
+        spec.features,
+        spec.tiles,
+        spec.tilings,
+        spec.hash_size,
+        sc.state_dim(),
+        sc.action_count(),
     )
-    .with_default_prior(spec.default_prior);
-    Ok(Sarsa::new(config, features, sc.action_count())?)
+    .map_err(|e| anyhow::anyhow!("learner.{}: {}", e.field, e.reason))?;
+    let features = FeatureMap::from_layout(&spec.feature_layout(sc.state_bounds()))?;
+    Ok(Sarsa::new(spec.sarsa.clone(), features, sc.action_count())?)
 }
 
 /// Trains `learners` (one env each, envs in a thread pool of `threads`) for one pass
@@ -424,8 +422,29 @@ fn fnv1a(bytes: &[u8]) -> u64 {
     h
 }
 
-/// Writes a learner as a policy file for `sc`, atomically.
+/// Writes a learner as a policy file for `sc`, atomically. A learner with a
+/// non-finite weight or step size (it diverged) is refused, naming the first such
+/// weight, and nothing is written: [`load_policy`] would refuse the file.
 pub fn save_policy(path: &Path, sc: &Scenario, learner: &Sarsa) -> anyhow::Result<()> {
+    let bad = learner.weights().iter().filter(|w| !w.is_finite()).count();
+    if let Some(i) = learner.weights().iter().position(|w| !w.is_finite()) {
+        let n = learner.n_actions();
+        bail!(
+            "{}: not saved: the learner diverged: {bad} of its {} weights are not finite \
+             (the first: {} at feature {}, action {})",
+            path.display(),
+            learner.weights().len(),
+            learner.weights()[i],
+            i / n,
+            i % n
+        );
+    }
+    ensure!(
+        learner.alpha().is_finite() && learner.alpha() > 0.0,
+        "{}: not saved: the learner's step size is {}",
+        path.display(),
+        learner.alpha()
+    );
     let header = PolicyHeader {
         format: POLICY_FORMAT,
         scenario: sc.name.clone(),
@@ -453,10 +472,16 @@ pub fn save_policy(path: &Path, sc: &Scenario, learner: &Sarsa) -> anyhow::Resul
     write_atomic(path, &buf)
 }
 
-/// Reads a policy file and checks it fits `sc`.
+/// Reads a policy file and checks it fits `sc`. Every size the header declares (the
+/// feature grid, tilings, hash size, weight count) is checked against
+/// [`crate::scenario::limits`] and the weight entries against the file's length before
+/// anything is allocated.
 pub fn load_policy(path: &Path, sc: &Scenario) -> anyhow::Result<Sarsa> {
-    let bytes = std::fs::read(path).with_context(|| format!("{}: cannot read", path.display()))?;
     let p = path.display();
+    let bytes = std::fs::read(path).map_err(|e| {
+        let reason = crate::scenario::io_reason(&e);
+        anyhow::anyhow!("{p}: cannot read the policy file: {reason}")
+    })?;
     if !bytes.starts_with(MAGIC) {
         bail!("{p}: not a wholearm policy file (or format version not {POLICY_FORMAT})");
     }
@@ -494,7 +519,7 @@ pub fn load_policy(path: &Path, sc: &Scenario) -> anyhow::Result<Sarsa> {
     ensure!(
         header.state_dim == sc.state_dim() && layout.bounds == sc.state_bounds(),
         "{p}: policy trained for `{}` (state dimension {}) does not fit scenario `{}` (state dimension {}, or different feature bounds)",
-        header.scenario,
+        shorten(&header.scenario, 64),
         header.state_dim,
         sc.name,
         sc.state_dim()
@@ -506,9 +531,40 @@ pub fn load_policy(path: &Path, sc: &Scenario) -> anyhow::Result<Sarsa> {
         sc.name,
         sc.action_count()
     );
+    // Sizes first, in checked arithmetic: nothing is built from an oversized header.
+    // A per-dimension grid is bounded by its largest n (an upper bound on its size).
+    let n_max = match &layout.n {
+        Divisions::Uniform(n) => *n,
+        Divisions::PerDim(n) => n.iter().copied().max().unwrap_or(0),
+    };
+    let declared = learner_size(
+        layout.kind,
+        n_max,
+        layout.tilings,
+        layout.hash_size,
+        layout.bounds.len(),
+        header.learner.n_actions,
+    )
+    .map_err(|e| anyhow::anyhow!("{p}: declared {}: {}", e.field, e.reason))?;
+    let len = layout
+        .num_features()
+        .ok()
+        .and_then(|f| f.checked_mul(header.learner.n_actions))
+        .filter(|&l| l as u64 <= declared)
+        .with_context(|| format!("{p}: feature layout disagrees with its declared size"))?;
+    ensure!(
+        n <= len,
+        "{p}: {n} weight entries for a table of {len} weights"
+    );
     let features =
         FeatureMap::from_layout(layout).with_context(|| format!("{p}: bad feature layout"))?;
-    let len = features.num_features() * header.learner.n_actions;
+    ensure!(
+        features
+            .num_features()
+            .checked_mul(header.learner.n_actions)
+            == Some(len),
+        "{p}: feature layout disagrees with its declared size"
+    );
     let mut weights = vec![0.0f32; len];
     for c in data[8..].chunks_exact(8) {
         let i = u32::from_le_bytes(c[..4].try_into().expect("4 bytes")) as usize;
@@ -520,4 +576,48 @@ pub fn load_policy(path: &Path, sc: &Scenario) -> anyhow::Result<Sarsa> {
         weights[i] = w;
     }
     Sarsa::from_parts(header.learner, weights).with_context(|| format!("{p}: inconsistent learner"))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn small_box() -> Scenario {
+        let path = concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/scenarios/single_arm_small_box.ron"
+        );
+        Scenario::load(path).expect("bundled scenario")
+    }
+
+    #[test]
+    fn a_diverged_learner_is_not_saved_and_the_message_says_which_weight() {
+        let sc = small_box();
+        let mut learner = new_learner(&sc, &sc.learner).unwrap();
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("policy.bin");
+        save_policy(&path, &sc, &learner).unwrap();
+        load_policy(&path, &sc).unwrap();
+        std::fs::remove_file(&path).unwrap();
+        let n = learner.n_actions();
+        learner.weights_mut()[7 * n + 2] = f32::NAN;
+        learner.weights_mut()[9 * n] = f32::INFINITY;
+        let message = format!("{:#}", save_policy(&path, &sc, &learner).unwrap_err());
+        assert!(
+            message.contains("diverged")
+                && message.contains("2 of its")
+                && message.contains("feature 7, action 2"),
+            "{message}"
+        );
+        assert!(!path.exists(), "a diverged learner was written");
+    }
+
+    #[test]
+    fn a_learner_beyond_the_weight_budget_is_refused_before_it_is_built() {
+        let sc = small_box();
+        let mut spec = sc.learner.clone();
+        spec.hash_size = Some(1 << 40);
+        let message = new_learner(&sc, &spec).unwrap_err().to_string();
+        assert!(message.contains("learner.hash_size") && message.contains("4 GiB"));
+    }
 }
