@@ -37,6 +37,13 @@ pub struct Summary {
     pub policy: String,
     /// Fraction of episodes that reached force closure.
     pub success_rate: f64,
+    /// Fraction of episodes that reached force closure *and* passed the hold test
+    /// ([`crate::hold`]); `None` when a goal episode was not hold-tested.
+    pub hold_rate: Option<f64>,
+    /// Goal episodes whose grasp held (`None` when a goal was not hold-tested).
+    pub holds: Option<u32>,
+    /// Mean Ferrari–Canny ε over the goal episodes; `None` without a goal.
+    pub mean_epsilon: Option<f64>,
     /// Number of episodes.
     pub episodes: u32,
     /// Successful episodes.
@@ -77,10 +84,19 @@ impl Summary {
             }
         }
         let n = records.len().max(1) as f64;
+        let goals = || records.iter().filter(|r| r.outcome == Outcome::Goal);
+        // Known when every goal was tested (with no goal, none held: 0).
+        let holds = goals()
+            .map(|r| r.hold.map(|h| h.holds as u32))
+            .sum::<Option<u32>>();
+        let eps: Vec<f64> = goals().filter_map(|r| r.epsilon).map(f64::from).collect();
         Summary {
             scenario: scenario.to_string(),
             policy: policy.to_string(),
             success_rate: successes as f64 / n,
+            hold_rate: holds.map(|h| h as f64 / n),
+            holds,
+            mean_epsilon: (!eps.is_empty()).then(|| eps.iter().sum::<f64>() / eps.len() as f64),
             episodes: records.len() as u32,
             successes,
             failures: f,
@@ -98,6 +114,8 @@ impl Summary {
         format!(
             "scenario               {}\npolicy                 {}\nepisodes               {}\n\
              success rate           {:.1}% ({})\n\
+             hold rate              {}\n\
+             mean grasp quality ε   {}\n\
              failures               timeout {}, arms_touch {}, too_far {}{}\n\
              mean discounted return {:.3}\nmean actions           {:.2}\n",
             self.scenario,
@@ -105,6 +123,18 @@ impl Summary {
             self.episodes,
             100.0 * self.success_rate,
             self.successes,
+            match (self.hold_rate, self.holds) {
+                (Some(rate), Some(h)) => format!(
+                    "{:.1}% ({h} of {} goals held)",
+                    100.0 * rate,
+                    self.successes
+                ),
+                _ => "not tested (hold.enabled: false)".to_string(),
+            },
+            match self.mean_epsilon {
+                Some(e) => format!("{e:.4} (over {} goals)", self.successes),
+                None => "no goal".to_string(),
+            },
             self.failures.timeout,
             self.failures.arms_touch,
             self.failures.too_far,

@@ -6,6 +6,7 @@ pub mod closure;
 pub mod components;
 pub mod engine;
 pub mod eval;
+pub mod hold;
 pub mod learner;
 pub mod quality;
 pub mod scenario;

@@ -87,6 +87,7 @@ pub fn train_pass_timed(
             learners: LearnerPlan::Owned(learners),
         },
     )?;
+    engine.set_hold_test(false);
     engine.run_until_idle(256, |_| {});
     let records = engine.drain_episodes();
     let times = engine.stage_times();

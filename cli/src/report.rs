@@ -12,7 +12,9 @@ use wholearm::scenario::scenario_stem;
 use wholearm::train::TrainRun;
 
 /// Writes `summary.json` and `episodes.csv` into `dir` (created if needed); each file
-/// is written to a temporary name and renamed into place.
+/// is written to a temporary name and renamed into place. The last four columns of
+/// `episodes.csv` are a goal's grasp quality ε and hold test (`holds` true/false, the
+/// worst displacement in m and turn in rad), empty for other episodes.
 pub fn write_results(
     dir: &Path,
     summary: &Summary,
@@ -24,12 +26,15 @@ pub fn write_results(
     let mut csv = Vec::with_capacity(128 * records.len());
     writeln!(
         csv,
-        "point,start_x,start_y,start_theta,outcome,return,steps,final_x,final_y,final_theta,touchers"
+        "point,start_x,start_y,start_theta,outcome,return,steps,final_x,final_y,final_theta,touchers,epsilon,holds,hold_displacement,hold_rotation"
     )?;
+    // Goal-state columns: empty for an episode without a value (not a goal, or the
+    // hold test off).
+    let cell = |v: Option<String>| v.unwrap_or_default();
     for r in records {
         writeln!(
             csv,
-            "{},{},{},{},{},{},{},{},{},{},{}",
+            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
             r.env,
             r.start[0],
             r.start[1],
@@ -40,7 +45,11 @@ pub fn write_results(
             r.final_pose[0],
             r.final_pose[1],
             r.final_pose[2],
-            touchers_name(r.touchers)
+            touchers_name(r.touchers),
+            cell(r.epsilon.map(|e| e.to_string())),
+            cell(r.hold.map(|h| h.holds.to_string())),
+            cell(r.hold.map(|h| h.displacement.to_string())),
+            cell(r.hold.map(|h| h.rotation.to_string())),
         )?;
     }
     write_atomic(&dir.join("episodes.csv"), &csv)?;

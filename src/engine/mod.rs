@@ -59,6 +59,9 @@ impl ShardWorld {
 pub struct Engine {
     /// The shards, in env order.
     pub shards: Vec<ShardWorld>,
+    /// Whether [`Engine::drain_episodes`] runs the hold test on goal states (from the
+    /// scenario's `hold.enabled`; [`Engine::set_hold_test`]).
+    hold_test: bool,
     sim: SimConfig,
     step: StepParams,
     pool: rayon::ThreadPool,
@@ -276,6 +279,7 @@ impl Engine {
             world.insert_resource(EpisodeLog {
                 enabled: cfg.record_episodes,
                 records: Vec::with_capacity(log_capacity),
+                grasps: Vec::with_capacity(log_capacity),
             });
             world.insert_resource(RunStats::default());
             world.insert_resource(StageTimes::default());
@@ -295,6 +299,7 @@ impl Engine {
         }
         Ok(Engine {
             shards,
+            hold_test: scenario.hold.enabled,
             sim,
             step,
             pool,
@@ -372,11 +377,51 @@ impl Engine {
         &self.step
     }
 
-    /// Takes the finished episodes recorded so far, in (env, episode) order.
+    /// Whether goal states get the hold test when their records are taken (on by
+    /// default when the scenario's `hold.enabled`). Training passes turn it off: their
+    /// episodes are not reported one by one. The grasp quality ε is always computed.
+    pub fn set_hold_test(&mut self, on: bool) {
+        self.hold_test = on;
+    }
+
+    /// Whether goal states get the hold test ([`Engine::set_hold_test`]).
+    pub fn hold_test(&self) -> bool {
+        self.hold_test
+    }
+
+    /// Takes the finished episodes recorded so far, in (env, episode) order. Goal
+    /// records get their grasp quality and (with the hold test on) their hold test
+    /// ([`crate::hold`]), one grasp per task on the engine's pool; nothing else of a
+    /// record depends on them.
     pub fn drain_episodes(&mut self) -> Vec<EpisodeRecord> {
+        use rayon::prelude::*;
         let mut out = Vec::new();
+        let mut grasps = Vec::new();
         for s in &mut self.shards {
-            out.append(&mut s.world.resource_mut::<EpisodeLog>().records);
+            let mut log = s.world.resource_mut::<EpisodeLog>();
+            let first = out.len();
+            grasps.extend(log.grasps.drain(..).map(|g| (first + g.record as usize, g)));
+            out.append(&mut log.records);
+        }
+        if !grasps.is_empty() {
+            let (sc, object, step) = (&self.sim.scenario, &self.sim.object, &self.step);
+            let hold = self.hold_test;
+            let checked: Vec<(f32, Option<crate::hold::HoldResult>)> = self.pool.install(|| {
+                grasps
+                    .par_iter()
+                    .map(|(_, g)| {
+                        let eps = g.epsilon(sc, object);
+                        (
+                            eps,
+                            hold.then(|| crate::hold::hold_test(sc, step, object, g)),
+                        )
+                    })
+                    .collect()
+            });
+            for ((i, _), (eps, h)) in grasps.iter().zip(checked) {
+                out[*i].epsilon = Some(eps);
+                out[*i].hold = h;
+            }
         }
         out.sort_by_key(|r| (r.env, r.episode));
         out

@@ -8,6 +8,7 @@ use std::time::Duration;
 use bevy_ecs::prelude::*;
 
 use crate::components::*;
+use crate::hold::{GraspState, HoldResult};
 use crate::scenario::Scenario;
 use crate::shard::ObjectProps;
 use crate::systems::STAGE_COUNT;
@@ -74,6 +75,12 @@ pub struct EpisodeRecord {
     /// Which robot parts touched the object at the last decision (for a goal: the
     /// closing contact set), as a [`crate::components::Toucher::bit`] mask.
     pub touchers: u16,
+    /// A goal's grasp quality: the Ferrari–Canny ε of its contacts
+    /// ([`crate::hold`]); `None` for any other outcome.
+    pub epsilon: Option<f32>,
+    /// A goal's hold test ([`crate::hold::hold_test`]), when the engine runs it
+    /// (`hold.enabled`, and not for training episodes); `None` otherwise.
+    pub hold: Option<HoldResult>,
 }
 
 /// Finished episodes, in (tick, env) order; the capacity is reserved up front and the
@@ -84,6 +91,10 @@ pub struct EpisodeLog {
     pub enabled: bool,
     /// The records.
     pub records: Vec<EpisodeRecord>,
+    /// The grasp of every goal among `records` (its index in `records`), for the
+    /// goal-state checks that [`Engine::drain_episodes`](super::Engine::drain_episodes)
+    /// runs.
+    pub grasps: Vec<GraspState>,
 }
 
 /// Counters of a run.

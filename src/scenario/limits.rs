@@ -65,6 +65,16 @@ pub const MAX_DT: f32 = 0.1;
 /// then sees every contact.
 pub const MAX_OBJECT_PARTS: usize = 8;
 
+/// Most force directions of the hold test (`hold.directions`): each is a run of its
+/// own from the grasp state.
+pub const MAX_HOLD_DIRECTIONS: u32 = 64;
+
+/// Most physics steps of one hold test, (`hold.directions` + 2 torques) × the steps of
+/// `hold.duration`: every recorded goal state runs them in a world of its own. The
+/// default is 10 × 30 = 300 steps (a few milliseconds); 20 000 is about a second per
+/// goal state.
+pub const MAX_HOLD_STEPS: u64 = 20_000;
+
 /// Most worker threads (`--threads`): beyond any machine's core count.
 pub const MAX_THREADS: usize = 1024;
 

@@ -24,7 +24,8 @@ pub use crate::learner::{Epsilon, FeatureKind, SarsaConfig, TraceKind};
 pub use geometry::{object_parts, ObjectPart};
 pub use learner::LearnerSpec;
 pub use overrides::{parse_epsilon, LearnerOverrides};
-pub use validate::{io_reason, ScenarioError};
+pub(crate) use validate::MAX_LINKS;
+pub use validate::{hold_steps, io_reason, ScenarioError};
 
 /// A whole grasping problem, as read from a `.ron` file.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -55,6 +56,9 @@ pub struct Scenario {
     /// Learner parameters (SARSA(λ)).
     #[serde(default)]
     pub learner: LearnerSpec,
+    /// The post-grasp hold test of goal states.
+    #[serde(default)]
+    pub hold: HoldSpec,
 }
 
 /// Which arms the policy moves.
@@ -263,6 +267,9 @@ pub struct RewardSpec {
     /// `control.timeout: Failure`; the score of a time-out in evaluation either way).
     /// Default -100.
     pub timeout: f32,
+    /// Shaped goal reward: a goal state earns `goal + quality_bonus × ε`, ε its
+    /// Ferrari–Canny grasp quality ([`crate::quality`]). Default 0 (off).
+    pub quality_bonus: f32,
 }
 
 impl Default for RewardSpec {
@@ -275,6 +282,52 @@ impl Default for RewardSpec {
             one_contact: -0.5,
             no_contact: -1.0,
             timeout: -100.0,
+            quality_bonus: 0.0,
+        }
+    }
+}
+
+/// The post-grasp hold test, the simulator's analogue of lifting the object: from a
+/// goal state, with the joint motors holding their targets, a constant disturbance acts
+/// on the object for `duration` — a force of `force_scale × m·g` in each of `directions`
+/// directions in turn, then a torque of `torque_scale × m·g·r` (r the radius of
+/// gyration) each way — every run starting afresh from the grasp state. The grasp holds
+/// when under every disturbance the object's centre of mass stays within
+/// `max_displacement` of where it was and the object turns less than `max_rotation`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct HoldSpec {
+    /// Run the test on every recorded goal state (evaluations; not training episodes).
+    /// Default true.
+    pub enabled: bool,
+    /// Force directions, evenly spaced from +x counter-clockwise. Default 8.
+    pub directions: u32,
+    /// Force magnitude in units of the object's weight m·g. Default 1.
+    pub force_scale: f32,
+    /// Torque magnitude in units of m·g·r. Default 1.
+    pub torque_scale: f32,
+    /// How long each disturbance acts, s (rounded to whole physics steps). Default 0.5.
+    pub duration: f32,
+    /// Largest displacement of the centre of mass that still holds, m. Default 0.02.
+    pub max_displacement: f32,
+    /// Largest turn of the object that still holds, rad. Default 0.1.
+    pub max_rotation: f32,
+    /// Keep the table's friction on the object during the test. Default false: the
+    /// object is lifted, the contacts alone carry the load.
+    pub table_friction: bool,
+}
+
+impl Default for HoldSpec {
+    fn default() -> Self {
+        Self {
+            enabled: true,
+            directions: 8,
+            force_scale: 1.0,
+            torque_scale: 1.0,
+            duration: 0.5,
+            max_displacement: 0.02,
+            max_rotation: 0.1,
+            table_friction: false,
         }
     }
 }

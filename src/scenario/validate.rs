@@ -13,12 +13,13 @@ use parry2d::query;
 use parry2d::shape::{Capsule, Cuboid, Shape as ParryShape};
 
 use super::limits::{
-    learner_size, shorten, MAX_DT, MAX_NAME_CHARS, MAX_OBJECT_PARTS, MAX_PASSES, MAX_REGION_STARTS,
-    MAX_SOLVER_ITERATIONS, MAX_TEST_GRID, MAX_TILINGS, MAX_TRAINING_EPISODES, MIN_DT,
+    learner_size, shorten, MAX_DT, MAX_HOLD_DIRECTIONS, MAX_HOLD_STEPS, MAX_NAME_CHARS,
+    MAX_OBJECT_PARTS, MAX_PASSES, MAX_REGION_STARTS, MAX_SOLVER_ITERATIONS, MAX_TEST_GRID,
+    MAX_TILINGS, MAX_TRAINING_EPISODES, MIN_DT,
 };
 use super::{
-    ControlSpec, ConvexPart, Epsilon, FeatureSpec, LearnerSpec, LinkSpec, ObjectSpec, PhysicsSpec,
-    RewardSpec, RobotSpec, Scenario, Shape, TestRegion, TrainingCase, TrainingSpec,
+    ControlSpec, ConvexPart, Epsilon, FeatureSpec, HoldSpec, LearnerSpec, LinkSpec, ObjectSpec,
+    PhysicsSpec, RewardSpec, RobotSpec, Scenario, Shape, TestRegion, TrainingCase, TrainingSpec,
 };
 
 /// Why a scenario file was refused.
@@ -74,7 +75,7 @@ type Problem = (String, String);
 type Check = Result<(), Problem>;
 
 /// Most links an arm may have (3^4 = 81 actions per arm).
-const MAX_LINKS: usize = 4;
+pub(crate) const MAX_LINKS: usize = 4;
 /// Smallest sine of the turn at a polygon vertex: below it the vertex counts as collinear.
 const MIN_TURN_SINE: f64 = 1e-6;
 /// Penetration depth below which two shapes count as touching, not overlapping, m.
@@ -95,6 +96,7 @@ impl Scenario {
         check_test_region(&self.test_region)?;
         check_training(&self.training)?;
         check_learner(&self.learner)?;
+        check_hold(&self.hold, self.physics.dt)?;
         check_learner_size(self)?;
         check_training_length(self)?;
         check_arms_apart(self)?;
@@ -411,7 +413,38 @@ fn check_rewards(r: &RewardSpec) -> Check {
     finite("rewards.multi_contact", r.multi_contact)?;
     finite("rewards.one_contact", r.one_contact)?;
     finite("rewards.no_contact", r.no_contact)?;
-    finite("rewards.timeout", r.timeout)
+    finite("rewards.timeout", r.timeout)?;
+    finite("rewards.quality_bonus", r.quality_bonus)
+}
+
+/// Physics steps of one hold-test run: `duration / dt` rounded, at least 1.
+pub fn hold_steps(duration: f32, dt: f32) -> u64 {
+    (f64::from(duration) / f64::from(dt)).round().max(1.0) as u64
+}
+
+/// The hold test's values, and its total steps within [`MAX_HOLD_STEPS`] (needs the
+/// physics step, checked before).
+fn check_hold(h: &HoldSpec, dt: f32) -> Check {
+    let d = h.directions;
+    ensure(
+        (1..=MAX_HOLD_DIRECTIONS).contains(&d),
+        "hold.directions",
+        || format!("{d}: must lie in 1..={MAX_HOLD_DIRECTIONS} (MAX_HOLD_DIRECTIONS)"),
+    )?;
+    non_negative("hold.force_scale", h.force_scale)?;
+    non_negative("hold.torque_scale", h.torque_scale)?;
+    positive("hold.duration", h.duration)?;
+    positive("hold.max_displacement", h.max_displacement)?;
+    positive("hold.max_rotation", h.max_rotation)?;
+    let per_run = hold_steps(h.duration, dt);
+    let total = per_run.saturating_mul(u64::from(d) + 2);
+    ensure(total <= MAX_HOLD_STEPS, "hold.duration", || {
+        format!(
+            "{} s is {per_run} physics steps of {dt} s, × ({d} directions + 2 torques) = \
+             {total} steps per goal state: at most {MAX_HOLD_STEPS} (MAX_HOLD_STEPS)",
+            h.duration
+        )
+    })
 }
 
 fn check_features(f: &FeatureSpec) -> Check {

@@ -2,9 +2,10 @@
 
 use bevy_ecs::prelude::*;
 
-use super::table_mut;
-use crate::components::{EnvState, Link, Object, Phase};
+use super::{table_mut, table_ref};
+use crate::components::{Contact, EnvState, Link, Object, Outcome, Phase};
 use crate::engine::{start_state, EpisodeLog, EpisodeRecord, Live, RunStats, SimConfig, Starts};
+use crate::hold::GraspState;
 use crate::shard::ShardPhysics;
 
 /// Moves every deciding env on, in env order: an ended episode is logged and its env
@@ -23,18 +24,21 @@ pub fn reset_finished_envs(
     mut envs: Query<&mut EnvState>,
     mut links: Query<&mut Link>,
     mut objects: Query<&mut Object>,
+    contacts: Query<&Contact>,
 ) {
     table_mut!(envs, envs);
     table_mut!(links, links);
     table_mut!(objects, objects);
+    table_ref!(contacts, contacts);
     let shard = shard.bypass_change_detection();
     let sc = &cfg.scenario;
     let plan = &starts.0;
     let l = cfg.links_per_env;
-    for (slot, ((env, links), obj)) in envs
+    for (slot, (((env, links), obj), pool)) in envs
         .iter_mut()
         .zip(links.chunks_mut(l))
         .zip(objects.iter_mut())
+        .zip(contacts.chunks(cfg.contact_slots))
         .enumerate()
     {
         if let Phase::Deciding { outcome } = env.phase {
@@ -42,6 +46,13 @@ pub fn reset_finished_envs(
                 (Some(outcome), batch) => {
                     stats.count(outcome);
                     if log.enabled {
+                        if outcome == Outcome::Goal {
+                            let record = log.records.len() as u32;
+                            let grasp = GraspState::capture(
+                                &*shard, slot, env.offset, links, obj, pool, record,
+                            );
+                            log.grasps.push(grasp);
+                        }
                         log.records.push(EpisodeRecord {
                             env: env.index,
                             episode: env.episodes_done,
@@ -51,6 +62,8 @@ pub fn reset_finished_envs(
                             steps: env.actions_taken,
                             final_pose: obj.pose,
                             touchers: env.touchers,
+                            epsilon: None,
+                            hold: None,
                         });
                     }
                     env.episodes_done += 1;

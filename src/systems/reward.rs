@@ -3,7 +3,8 @@
 use bevy_ecs::prelude::*;
 
 use super::{table_mut, table_ref};
-use crate::components::{EnvState, Link, Object, Outcome, Phase, StateVec, MAX_STATE};
+use crate::closure::{ContactPoint, MAX_CLOSURE_CONTACTS};
+use crate::components::{Contact, EnvState, Link, Object, Outcome, Phase, StateVec, MAX_STATE};
 use crate::engine::SimConfig;
 use crate::scenario::{RewardSpec, Scenario, TimeoutMode};
 use crate::step::StepParams;
@@ -73,25 +74,30 @@ pub fn classify(
 }
 
 /// Scores every deciding env's transition: its reward, return and outcome (the reset
-/// stage moves it on).
+/// stage moves it on). With `rewards.quality_bonus` k ≠ 0 a goal earns `goal + k·ε`,
+/// ε the Ferrari–Canny quality of its contacts ([`goal_quality`]).
 pub fn score_transitions(
     cfg: Res<SimConfig>,
     step: Res<StepParams>,
     mut envs: Query<&mut EnvState>,
     links: Query<&Link>,
     objects: Query<&Object>,
+    contacts: Query<&Contact>,
 ) {
     table_mut!(envs, envs);
     table_ref!(links, links);
     table_ref!(objects, objects);
+    table_ref!(contacts, contacts);
     let sc = &cfg.scenario;
     let (reach, gamma) = (cfg.reach, cfg.gamma);
     let cap = step.action_cap;
     let truncate = sc.control.timeout == TimeoutMode::Truncate;
-    for ((env, links), obj) in envs
+    let bonus = sc.rewards.quality_bonus;
+    for (((env, links), obj), pool) in envs
         .iter_mut()
         .zip(links.chunks(cfg.links_per_env))
         .zip(objects.iter())
+        .zip(contacts.chunks(cfg.contact_slots))
     {
         if !matches!(env.phase, Phase::Deciding { .. }) {
             continue;
@@ -109,6 +115,11 @@ pub fn score_transitions(
             truncate,
             env.contact_count,
         );
+        let r = if outcome == Some(Outcome::Goal) && bonus != 0.0 {
+            r + bonus * goal_quality(&cfg, pool, obj)
+        } else {
+            r
+        };
         env.reward = r;
         // The reported return scores a time-out as the failure it is, whatever the
         // learner was told: returns of policies trained either way compare.
@@ -121,4 +132,25 @@ pub fn score_transitions(
         env.discount *= gamma;
         env.phase = Phase::Deciding { outcome };
     }
+}
+
+/// The Ferrari–Canny ε of an env's contacts `pool` (its active slots) holding `obj`
+/// (μ = `physics.mu_robot`, torques over the radius of gyration): what the shaped goal
+/// reward and the goal's record ([`crate::hold::GraspState::epsilon`]) both use, on the
+/// same contacts. The hull it builds allocates, so only goal decisions of a scenario
+/// with `rewards.quality_bonus` ≠ 0 call it in the tick (once per episode).
+pub fn goal_quality(cfg: &SimConfig, pool: &[Contact], obj: &Object) -> f32 {
+    let mut pts = [ContactPoint::default(); MAX_CLOSURE_CONTACTS];
+    let mut n = 0;
+    for c in pool.iter().filter(|c| c.active).take(MAX_CLOSURE_CONTACTS) {
+        pts[n] = c.point;
+        n += 1;
+    }
+    crate::quality::ferrari_canny(
+        &pts[..n],
+        obj.com,
+        cfg.scenario.physics.mu_robot,
+        cfg.object.gyration_radius,
+    )
+    .unwrap_or(0.0)
 }

@@ -42,6 +42,7 @@ fn distinct_rewards() -> RewardSpec {
         one_contact: -0.0625,
         no_contact: -2.0,
         timeout: -11.0,
+        quality_bonus: 0.0,
     }
 }
 

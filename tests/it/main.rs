@@ -7,6 +7,7 @@ mod common;
 mod batch;
 mod closure;
 mod episodes;
+mod hold;
 mod packing;
 mod physics;
 mod quality;

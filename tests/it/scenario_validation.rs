@@ -677,3 +677,63 @@ fn overrides_are_checked_like_the_file_and_leave_the_scenario_unchanged_on_error
     assert!(s.features.time_left && !s.learner.adaptive_step);
     assert!(parse_epsilon("linear:0.5").is_err());
 }
+
+/// A bundled file with a `hold` section of `fields` added before `learner`.
+fn with_hold(fields: &str) -> Result<Scenario, ScenarioError> {
+    parse_edited(
+        "single_arm_small_box.ron",
+        "    learner: (",
+        &format!("    hold: ({fields}),\n    learner: ("),
+    )
+}
+
+#[test]
+fn hold_section_defaults_and_reads() {
+    let sc = with_hold("").expect("an empty hold section takes every default");
+    assert_eq!(sc.hold, wholearm::scenario::HoldSpec::default());
+    assert!(sc.hold.enabled && sc.hold.directions == 8 && !sc.hold.table_friction);
+    assert_eq!(
+        (sc.hold.force_scale, sc.hold.torque_scale, sc.hold.duration),
+        (1.0, 1.0, 0.5)
+    );
+    assert_eq!(
+        (sc.hold.max_displacement, sc.hold.max_rotation),
+        (0.02, 0.1)
+    );
+    let sc = with_hold("enabled: false, directions: 4, duration: 0.25, table_friction: true")
+        .expect("valid hold section");
+    assert!(!sc.hold.enabled && sc.hold.table_friction);
+    assert_eq!((sc.hold.directions, sc.hold.duration), (4, 0.25));
+    assert_eq!(wholearm::scenario::hold_steps(0.5, 1.0 / 60.0), 30);
+    assert_eq!(wholearm::scenario::hold_steps(1e-6, 1.0 / 60.0), 1);
+    let r = parse_edited(
+        "single_arm_small_box.ron",
+        "timeout: -100.0,            // 35",
+        "timeout: -100.0, quality_bonus: 2.5, // 35",
+    )
+    .expect("quality bonus");
+    assert_eq!(r.rewards.quality_bonus, 2.5);
+}
+
+#[test]
+fn bad_hold_values_are_refused_with_their_field() {
+    expect_invalid(with_hold("directions: 0"), "hold.directions");
+    let m = expect_invalid(with_hold("directions: 65"), "hold.directions");
+    assert!(m.contains("MAX_HOLD_DIRECTIONS"), "{m}");
+    expect_invalid(with_hold("force_scale: -1.0"), "hold.force_scale");
+    expect_invalid(with_hold("torque_scale: NaN"), "hold.torque_scale");
+    expect_invalid(with_hold("duration: 0.0"), "hold.duration");
+    expect_invalid(with_hold("max_displacement: 0.0"), "hold.max_displacement");
+    expect_invalid(with_hold("max_rotation: inf"), "hold.max_rotation");
+    // 60 s at 1/60 s is 3600 steps per run, × 10 runs: over MAX_HOLD_STEPS.
+    let m = expect_invalid(with_hold("duration: 60.0"), "hold.duration");
+    assert!(m.contains("36000") && m.contains("MAX_HOLD_STEPS"), "{m}");
+    let at_limit = limits::MAX_HOLD_STEPS / 10;
+    with_hold(&format!("duration: {}", at_limit as f32 / 60.0)).expect("at the limit");
+    let r = parse_edited(
+        "single_arm_small_box.ron",
+        "timeout: -100.0,            // 35",
+        "timeout: -100.0, quality_bonus: NaN, // 35",
+    );
+    expect_invalid(r, "rewards.quality_bonus");
+}

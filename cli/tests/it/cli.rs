@@ -58,7 +58,7 @@ fn eval_writes_summary_json_and_episodes_csv() {
     let mut lines = csv.lines();
     assert_eq!(
         lines.next(),
-        Some("point,start_x,start_y,start_theta,outcome,return,steps,final_x,final_y,final_theta,touchers")
+        Some("point,start_x,start_y,start_theta,outcome,return,steps,final_x,final_y,final_theta,touchers,epsilon,holds,hold_displacement,hold_rotation")
     );
     let rows: Vec<&str> = lines.collect();
     assert_eq!(rows.len(), 100);
@@ -66,7 +66,7 @@ fn eval_writes_summary_json_and_episodes_csv() {
     let mut steps_sum = 0.0;
     for (i, row) in rows.iter().enumerate() {
         let cols: Vec<&str> = row.split(',').collect();
-        assert_eq!(cols.len(), 11, "row {i}: {row}");
+        assert_eq!(cols.len(), 15, "row {i}: {row}");
         // Touchers: `torso`, `r0`…, `l0`… joined by `+`; a goal has contacts.
         assert!(
             cols[10].is_empty()
@@ -78,6 +78,20 @@ fn eval_writes_summary_json_and_episodes_csv() {
         );
         if cols[4] == "goal" {
             assert!(!cols[10].is_empty(), "a goal without contacts: {row}");
+            // A goal's ε (> 0: in closure) and hold test (on by default).
+            let eps: f64 = cols[11]
+                .parse()
+                .unwrap_or_else(|_| panic!("row {i}: {row}"));
+            assert!(eps > 0.0 && eps.is_finite(), "row {i}: {row}");
+            assert!(cols[12] == "true" || cols[12] == "false", "row {i}: {row}");
+            for c in [13, 14] {
+                let v: f64 = cols[c].parse().unwrap_or_else(|_| panic!("row {i}: {row}"));
+                assert!(v >= 0.0, "row {i}: {row}");
+            }
+            *counted.entry(format!("holds {}", cols[12])).or_insert(0u64) += 1;
+        } else {
+            // Empty cells, never NaN, for an episode without a goal state.
+            assert!(cols[11..].iter().all(|c| c.is_empty()), "row {i}: {row}");
         }
         assert_eq!(cols[0], i.to_string(), "rows in test-point order");
         for c in [1, 2, 3, 5, 7, 8, 9] {
@@ -88,9 +102,23 @@ fn eval_writes_summary_json_and_episodes_csv() {
         steps_sum += steps as f64;
         *counted.entry(cols[4].to_string()).or_insert(0u64) += 1;
     }
+    let held = counted.get("holds true").copied().unwrap_or(0);
+    assert_eq!(
+        json["holds"].as_u64(),
+        Some(held),
+        "summary.json holds: {json}"
+    );
+    let hold_rate = json["hold_rate"].as_f64().expect("hold_rate");
+    assert!((hold_rate * 100.0 - held as f64).abs() < 1e-9, "{json}");
+    assert!(hold_rate <= rate, "{json}");
+    assert!(
+        json["mean_epsilon"].as_f64().is_some_and(|e| e > 0.0),
+        "{json}"
+    );
     for (k, v) in &counted {
         match k.as_str() {
             "goal" => assert_eq!((rate * 100.0).round() as u64, *v),
+            "holds true" | "holds false" => {}
             "timeout" | "arms_touch" | "too_far" => assert_eq!(f[k.as_str()], *v, "{k}"),
             other => panic!("unexpected outcome {other}"),
         }
