@@ -14,6 +14,8 @@
 //! * `force_closure`: `closure::is_force_closure` on 4, 8 and 16 contacts, closing and not.
 //! * `grasp_quality`: `quality::ferrari_canny` (the Ferrari–Canny ε, a 3-D hull of the
 //!   edge wrenches) on 4 and 16 contacts, closing and not.
+//! * `hold_test`: `hold::hold_test` of one base-policy goal state per reference scenario
+//!   (8 force directions and 2 torques, 30 steps each, each run in a fresh scratch world).
 //! * `sarsa_update`: one `Sarsa::update` (features pre-encoded) for tiles and RBFs at the
 //!   grid sizes of the thesis's Table 4.1 (single arm d = 6, n = 2..6; dual arm d = 9,
 //!   n = 2..5), 27 actions, episodes of 35 decisions.
@@ -33,7 +35,7 @@ use wholearm::systems::fill_contacts;
 use rapier2d::prelude::JointAxesMask;
 use wholearm::closure::{is_force_closure, ContactPoint};
 use wholearm::components::Side;
-use wholearm::engine::{Engine, EngineConfig, PolicyKind, StartPlan};
+use wholearm::engine::{Engine, EngineConfig, EpisodeLog, PolicyKind, StartPlan};
 use wholearm::eval::test_starts;
 use wholearm::learner::{FeatureMap, Phi, Sarsa, SarsaConfig, Traces};
 use wholearm::quality::ferrari_canny;
@@ -324,6 +326,42 @@ fn grasp_quality(c: &mut Criterion) {
     g.finish();
 }
 
+/// The hold test of one goal state of each reference scenario (the base policy's first
+/// goal over the test points): ten runs of 30 steps in scratch worlds of one env.
+fn hold_test(c: &mut Criterion) {
+    let mut g = c.benchmark_group("hold_test");
+    g.sample_size(10)
+        .warm_up_time(Duration::from_millis(500))
+        .measurement_time(Duration::from_secs(3));
+    for name in [SINGLE, DUAL] {
+        let sc = scenario(name);
+        let mut engine = Engine::new(
+            &sc,
+            EngineConfig {
+                envs_per_world: 1,
+                seed: 0,
+                threads: 1,
+                policy: PolicyKind::Base,
+                plan: StartPlan::each_once(test_starts(&sc, sc.test_region.rotation)),
+                record_episodes: true,
+                learners: wholearm::engine::LearnerPlan::None,
+            },
+        )
+        .unwrap();
+        engine.run_until_idle(64, |_| {});
+        let grasp = engine
+            .shards
+            .iter()
+            .find_map(|s| s.world.resource::<EpisodeLog>().grasps.first().cloned())
+            .expect("a base-policy goal");
+        let (step, object) = (*engine.step_params(), engine.config().object);
+        g.bench_function(BenchmarkId::from_parameter(&sc.name), |b| {
+            b.iter(|| wholearm::hold::hold_test(&sc, &step, &object, std::hint::black_box(&grasp)))
+        });
+    }
+    g.finish();
+}
+
 /// A learner, its traces, a random walk of `len` states inside the bounds, and actions.
 struct Learning {
     learner: Sarsa,
@@ -481,6 +519,7 @@ criterion_group!(
     contact_collection,
     force_closure,
     grasp_quality,
+    hold_test,
     sarsa_update,
     sarsa_decision
 );
