@@ -12,6 +12,10 @@
 //! * `contact_collection`: reading every env's object contacts out of a K = 64 world, as
 //!   `systems/collect_contacts.rs` does (the loop is copied: `fill_contacts` is private).
 //! * `force_closure`: `closure::is_force_closure` on 4, 8 and 16 contacts, closing and not.
+//! * `grasp_quality`: `quality::ferrari_canny` (the Ferrari–Canny ε, a 3-D hull of the
+//!   edge wrenches) on 4 and 16 contacts, closing and not.
+//! * `hold_test`: `hold::hold_test` of one base-policy goal state per reference scenario
+//!   (8 force directions and 2 torques, 30 steps each, each run in a fresh scratch world).
 //! * `sarsa_update`: one `Sarsa::update` (features pre-encoded) for tiles and RBFs at the
 //!   grid sizes of the thesis's Table 4.1 (single arm d = 6, n = 2..6; dual arm d = 9,
 //!   n = 2..5), 27 actions, episodes of 35 decisions.
@@ -31,9 +35,10 @@ use wholearm::systems::fill_contacts;
 use rapier2d::prelude::JointAxesMask;
 use wholearm::closure::{is_force_closure, ContactPoint};
 use wholearm::components::Side;
-use wholearm::engine::{Engine, EngineConfig, PolicyKind, StartPlan};
+use wholearm::engine::{Engine, EngineConfig, EpisodeLog, PolicyKind, StartPlan};
 use wholearm::eval::test_starts;
 use wholearm::learner::{FeatureMap, Phi, Sarsa, SarsaConfig, Traces};
+use wholearm::quality::ferrari_canny;
 use wholearm::scenario::Scenario;
 use wholearm::shard::{Layout, ShardPhysics};
 
@@ -286,6 +291,77 @@ fn force_closure(c: &mut Criterion) {
     g.finish();
 }
 
+fn grasp_quality(c: &mut Criterion) {
+    let centre = Vec2::new(0.0, 0.5);
+    let mut g = c.benchmark_group("grasp_quality");
+    short(&mut g);
+    let tau = std::f32::consts::TAU;
+    for m in [4usize, 16] {
+        // The force_closure cases, plus a closing grasp with the symmetry broken
+        // (normals tilted off radial by up to ±0.15 rad, inside the friction angle
+        // atan 0.3), so the torques differ and the hull has no coplanar facets.
+        let mut jittered = circle_contacts(m, centre, 0.0, tau);
+        for (i, c) in jittered.iter_mut().enumerate() {
+            let u = Vec2::from_angle(0.3 * ((i * 7919 % 13) as f32 / 12.0 - 0.5));
+            c.normal = u.rotate(c.normal);
+        }
+        let cases = [
+            ("closing", circle_contacts(m, centre, 0.0, tau), true),
+            ("closing_jittered", jittered, true),
+            (
+                "open",
+                circle_contacts(m, centre, 0.5 * tau + 0.4, tau - 0.4),
+                false,
+            ),
+        ];
+        for (name, pts, expect) in cases {
+            let eps = ferrari_canny(&pts, centre, 0.3, 0.1).expect("finite grasp");
+            assert_eq!(eps > 0.0, expect, "{name} {m}: ε {eps}");
+            assert_eq!(is_force_closure(&pts, centre, 0.3, 0.1), expect);
+            g.bench_with_input(BenchmarkId::new(name, m), &pts, |b, pts| {
+                b.iter(|| ferrari_canny(std::hint::black_box(pts), centre, 0.3, 0.1))
+            });
+        }
+    }
+    g.finish();
+}
+
+/// The hold test of one goal state of each reference scenario (the base policy's first
+/// goal over the test points): ten runs of 30 steps in scratch worlds of one env.
+fn hold_test(c: &mut Criterion) {
+    let mut g = c.benchmark_group("hold_test");
+    g.sample_size(10)
+        .warm_up_time(Duration::from_millis(500))
+        .measurement_time(Duration::from_secs(3));
+    for name in [SINGLE, DUAL] {
+        let sc = scenario(name);
+        let mut engine = Engine::new(
+            &sc,
+            EngineConfig {
+                envs_per_world: 1,
+                seed: 0,
+                threads: 1,
+                policy: PolicyKind::Base,
+                plan: StartPlan::each_once(test_starts(&sc, sc.test_region.rotation)),
+                record_episodes: true,
+                learners: wholearm::engine::LearnerPlan::None,
+            },
+        )
+        .unwrap();
+        engine.run_until_idle(64, |_| {});
+        let grasp = engine
+            .shards
+            .iter()
+            .find_map(|s| s.world.resource::<EpisodeLog>().grasps.first().cloned())
+            .expect("a base-policy goal");
+        let (step, object) = (*engine.step_params(), engine.config().object);
+        g.bench_function(BenchmarkId::from_parameter(&sc.name), |b| {
+            b.iter(|| wholearm::hold::hold_test(&sc, &step, &object, std::hint::black_box(&grasp)))
+        });
+    }
+    g.finish();
+}
+
 /// A learner, its traces, a random walk of `len` states inside the bounds, and actions.
 struct Learning {
     learner: Sarsa,
@@ -442,6 +518,8 @@ criterion_group!(
     physics_variants,
     contact_collection,
     force_closure,
+    grasp_quality,
+    hold_test,
     sarsa_update,
     sarsa_decision
 );

@@ -104,6 +104,7 @@ fn training_batch(
             learners: LearnerPlan::Owned(learners),
         },
     )?;
+    engine.set_hold_test(false);
     engine.run_until_idle(256, |_| {});
     let records = engine.drain_episodes();
     let times = engine.stage_times();
