@@ -24,7 +24,7 @@ const FRAME_INTERVAL: f32 = 1.0 / 30.0;
 const HOLD_LAST: u16 = 200;
 
 /// The replay frames a GIF of `r` shows, in order: every `stride`-th physics step
-/// (the largest stride with at most [`FRAME_INTERVAL`] between frames), every decision
+/// (the largest stride with at most 1/30 s between frames), every decision
 /// point and the last frame.
 pub fn gif_frames(r: &Replay) -> Vec<usize> {
     let dt = r.geometry.dt.max(1e-6);
