@@ -89,6 +89,11 @@ fn site_of(bt: &str) -> String {
         if name.starts_with("no_alloc::record") || name.starts_with("no_alloc::Counting") {
             continue;
         }
+        // The test harness's own thread (its "has been running for over 60 seconds"
+        // notice on a slow machine), never the tick path.
+        if name.starts_with("test::") || name.contains("<test::") {
+            return "libtest".to_string();
+        }
         if OWNERS.iter().any(|o| name.starts_with(o)) {
             // Trim generic arguments and the hash for a stable, short key.
             let short: String = name.chars().take(160).collect();
@@ -333,8 +338,11 @@ fn engine_ticks_allocate_only_inside_rapier_and_rayon() {
                 .zip(&windows)
                 .zip(calls)
             {
-                let ours: BTreeMap<_, _> =
-                    w.other.iter().filter(|(s, _)| !is_injector(s)).collect();
+                let ours: BTreeMap<_, _> = w
+                    .other
+                    .iter()
+                    .filter(|(s, _)| !is_injector(s) && s.as_str() != "libtest")
+                    .collect();
                 let injector: usize = w
                     .other
                     .iter()
