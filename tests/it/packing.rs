@@ -76,18 +76,7 @@ fn contacts_never_pair_colliders_of_two_envs() {
 
 /// Bodies (links, then the object) of env `slot` of shard 0: position and angle.
 fn env_body_poses(e: &Engine, slot: usize) -> Vec<(f32, f32, f32)> {
-    let phys = e.shards[0].world.resource::<ShardPhysics>();
-    let h = &phys.envs[slot];
-    h.links
-        .iter()
-        .map(|l| l.0)
-        .chain([h.object])
-        .map(|b| {
-            let rb = &phys.bodies[b];
-            let t = rb.translation();
-            (t.x, t.y, rb.rotation().angle())
-        })
-        .collect()
+    shard_body_poses(e, 0, slot)
 }
 
 #[test]
@@ -242,7 +231,8 @@ fn run_packed(
     (r, poses)
 }
 
-/// Bodies (links, then the object) of env `slot` of shard `shard`: position and angle.
+/// Bodies (links, then the object) of env `slot` of shard `shard`: position and angle in
+/// the env's cell.
 fn shard_body_poses(e: &Engine, shard: usize, slot: usize) -> Vec<(f32, f32, f32)> {
     let phys = e.shards[shard].world.resource::<ShardPhysics>();
     let h = &phys.envs[slot];
