@@ -119,12 +119,25 @@ impl PerEnvPlan {
 
 /// Greedy evaluation of several frozen learners, each from every test point at
 /// `rotation`, all in one batch; returns per learner its records in test-point order.
+/// Goals get the hold test when the scenario's `hold.enabled`.
 pub fn evaluate_learners(
     sc: &Scenario,
     learners: &[Arc<Sarsa>],
     rotation: f32,
     seed: u64,
     threads: usize,
+) -> anyhow::Result<Vec<Vec<EpisodeRecord>>> {
+    evaluate_learners_held(sc, learners, rotation, seed, threads, sc.hold.enabled)
+}
+
+/// [`evaluate_learners`], with the hold test of goal states on or off.
+fn evaluate_learners_held(
+    sc: &Scenario,
+    learners: &[Arc<Sarsa>],
+    rotation: f32,
+    seed: u64,
+    threads: usize,
+    hold: bool,
 ) -> anyhow::Result<Vec<Vec<EpisodeRecord>>> {
     let points = test_starts(sc, rotation);
     let p = points.len();
@@ -150,6 +163,7 @@ pub fn evaluate_learners(
             },
         },
     )?;
+    engine.set_hold_test(hold);
     engine.run_until_idle(256, |_| {});
     let mut records = engine.drain_episodes();
     records.sort_by_key(|r| r.env);
@@ -313,7 +327,8 @@ pub fn train_seeds(
 }
 
 /// One training run: `sc.learner.episodes` passes over the case's starts, greedy
-/// evaluations as `opts.eval_every` says, engines on `threads` threads.
+/// evaluations as `opts.eval_every` says (the hold test in the last one and its rotated
+/// ones only: the curve's summaries have no hold rate), engines on `threads` threads.
 fn train_run(
     sc: &Scenario,
     seed: u64,
@@ -359,8 +374,11 @@ fn train_run(
         let evaluate = is_last || (opts.eval_every > 0 && (pass + 1) % opts.eval_every == 0);
         let greedy = if evaluate {
             let frozen = Arc::new(learner);
+            // The hold test only where the records are reported: the last evaluation.
+            let hold = is_last && sc.hold.enabled;
             let recs =
-                evaluate_learners(sc, &[Arc::clone(&frozen)], rotation, seed, threads)?.remove(0);
+                evaluate_learners_held(sc, &[Arc::clone(&frozen)], rotation, seed, threads, hold)?
+                    .remove(0);
             if is_last {
                 for &rot in &opts.rotations {
                     let r = evaluate_learners(sc, &[Arc::clone(&frozen)], rot, seed, threads)?

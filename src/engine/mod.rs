@@ -378,8 +378,9 @@ impl Engine {
     }
 
     /// Whether goal states get the hold test when their records are taken (on by
-    /// default when the scenario's `hold.enabled`). Training passes turn it off: their
-    /// episodes are not reported one by one. The grasp quality ε is always computed.
+    /// default when the scenario's `hold.enabled`). Training passes and the learning
+    /// curve's evaluations turn it off: their episodes are not reported one by one. The
+    /// grasp quality ε is always computed.
     pub fn set_hold_test(&mut self, on: bool) {
         self.hold_test = on;
     }

@@ -79,7 +79,8 @@ pub struct EpisodeRecord {
     /// ([`crate::hold`]); `None` for any other outcome.
     pub epsilon: Option<f32>,
     /// A goal's hold test ([`crate::hold::hold_test`]), when the engine runs it
-    /// (`hold.enabled`, and not for training episodes); `None` otherwise.
+    /// (`hold.enabled`; not for training episodes nor the learning curve's
+    /// evaluations); `None` otherwise.
     pub hold: Option<HoldResult>,
 }
 

@@ -297,8 +297,8 @@ impl Default for RewardSpec {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct HoldSpec {
-    /// Run the test on every recorded goal state (evaluations; not training episodes).
-    /// Default true.
+    /// Run the test on every goal of an evaluation (`eval`, a training run's last
+    /// evaluation; not training episodes or the learning curve). Default true.
     pub enabled: bool,
     /// Force directions, evenly spaced from +x counter-clockwise. Default 8.
     pub directions: u32,

@@ -298,3 +298,37 @@ fn the_quality_bonus_adds_k_epsilon_to_the_goal_reward() {
     }
     assert!(goals > 0);
 }
+
+#[test]
+fn a_training_run_hold_tests_its_last_evaluation_only() {
+    // A small run: a 3 × 3 test grid where the base policy succeeds, 4 region starts
+    // per pass, 3 passes, evaluated after each: the curve's evaluations skip the hold
+    // test, the last one runs it. A vanishing step size keeps the greedy policy the
+    // base action (the default prior), so every evaluation has goals.
+    let mut sc = load(SINGLE);
+    sc.learner.alpha = 1e-9;
+    sc.test_region.grid = 3;
+    sc.test_region.center = [0.25, 0.5];
+    sc.test_region.size = 0.1;
+    sc.training.region = 4;
+    sc.learner.episodes = 3;
+    let opts = wholearm::train::TrainOptions::new(1, 1);
+    let run = wholearm::train::train_seeds(&sc, &[0], &opts, &|| {})
+        .unwrap()
+        .remove(0);
+    let greedy: Vec<&Summary> = run
+        .passes
+        .iter()
+        .filter_map(|p| p.greedy.as_ref())
+        .collect();
+    assert_eq!(greedy.len(), 3);
+    for g in &greedy[..2] {
+        assert!(g.successes > 0 && g.hold_rate.is_none(), "{g:?}");
+    }
+    assert!(run.summary.hold_rate.is_some(), "{:?}", run.summary);
+    assert_eq!(&run.summary, *greedy.last().unwrap());
+    let goals = run.records.iter().filter(|r| r.outcome == Outcome::Goal);
+    assert!(goals
+        .clone()
+        .all(|r| r.hold.is_some() && r.epsilon.is_some()));
+}
