@@ -216,7 +216,7 @@ pub fn scratch_world(sc: &Scenario, grasp: &GraspState) -> ShardPhysics {
         grasp.object.position.y,
         grasp.object.angle,
     ];
-    let mut w = ShardPhysics::build(sc, 1, &[start]);
+    let mut w = ShardPhysics::build(sc, 1, &[start], crate::shard::Layout::Stacked);
     let h = w.envs[0].clone();
     let n = sc.robot.links.len();
     for (k, (state, &(body, _, joint))) in grasp.links.iter().zip(&h.links).enumerate() {

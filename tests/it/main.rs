@@ -11,6 +11,7 @@ mod hold;
 mod packing;
 mod physics;
 mod quality;
+mod replay;
 mod scenario_validation;
 mod scenarios_run;
 mod training;
