@@ -138,7 +138,7 @@ impl PerEnvPlan {
 /// Greedy evaluation of several frozen learners, each from every test point at
 /// `rotation`, all in one batch; returns per learner its records in test-point order.
 /// [`crate::engine::EXACT_ENVS_PER_WORLD`] envs per world: the records are the ones each
-/// test point has alone.
+/// test point has alone. Goals get the hold test when the scenario's `hold.enabled`.
 pub fn evaluate_learners(
     sc: &Scenario,
     learners: &[Arc<Sarsa>],
@@ -161,12 +161,21 @@ pub fn evaluate_learners_packed(
     threads: usize,
 ) -> anyhow::Result<(Vec<Vec<EpisodeRecord>>, usize)> {
     let seeds = vec![seed; learners.len()];
-    evaluate_learners_seeded(sc, learners, &seeds, rotation, envs_per_world, threads)
+    let hold = sc.hold.enabled;
+    evaluate_learners_seeded(
+        sc,
+        learners,
+        &seeds,
+        rotation,
+        envs_per_world,
+        threads,
+        hold,
+    )
 }
 
 /// [`evaluate_learners_packed`] with a seed per learner: learner i's episode from test
 /// point j has the random stream (`seeds[i]`, j), as in an evaluation of learner i
-/// alone.
+/// alone; goal states get the hold test if `hold`.
 fn evaluate_learners_seeded(
     sc: &Scenario,
     learners: &[Arc<Sarsa>],
@@ -174,6 +183,7 @@ fn evaluate_learners_seeded(
     rotation: f32,
     envs_per_world: usize,
     threads: usize,
+    hold: bool,
 ) -> anyhow::Result<(Vec<Vec<EpisodeRecord>>, usize)> {
     ensure!(seeds.len() == learners.len(), "one seed per learner");
     let points = test_starts(sc, rotation);
@@ -204,6 +214,7 @@ fn evaluate_learners_seeded(
             },
         },
     )?;
+    engine.set_hold_test(hold);
     engine.run_until_idle(256, |_| {});
     let k = engine.config().k;
     let mut records = engine.drain_episodes();
@@ -343,6 +354,7 @@ impl TrainOptions {
 /// alone), then one engine evaluates every seed's greedy policy. A run's
 /// [`PassReport::train_secs`] is then the batch's training time divided by the number of
 /// seeds.
+/// The hold test runs in the last evaluation (and its rotations) only.
 pub fn train_seeds(
     sc: &Scenario,
     seeds: &[u64],
@@ -396,10 +408,15 @@ pub fn train_seeds(
         if evaluate {
             let frozen: Vec<Arc<Sarsa>> = learners.into_iter().map(Arc::new).collect();
             let k = crate::engine::EXACT_ENVS_PER_WORLD;
-            let (recs, _) = evaluate_learners_seeded(sc, &frozen, seeds, rotation, k, threads)?;
+            // The hold test only where the records are reported: the last evaluation
+            // (and its rotations), not the learning curve's.
+            let hold = is_last && sc.hold.enabled;
+            let (recs, _) =
+                evaluate_learners_seeded(sc, &frozen, seeds, rotation, k, threads, hold)?;
             if is_last {
                 for &rot in &opts.rotations {
-                    let (r, _) = evaluate_learners_seeded(sc, &frozen, seeds, rot, k, threads)?;
+                    let (r, _) =
+                        evaluate_learners_seeded(sc, &frozen, seeds, rot, k, threads, hold)?;
                     for (i, r) in r.into_iter().enumerate() {
                         let s = Summary::from_records(
                             &sc.name,
