@@ -45,13 +45,18 @@
 
 use bevy_ecs::prelude::*;
 
-use crate::components::{EnvState, Outcome, Phase};
+use glam::Vec2;
+use rapier2d::prelude::Pose;
+
+use crate::components::{EnvState, Link, Object, Outcome, Phase};
 use crate::engine::{
-    ActionBuffer, Engine, EngineConfig, LearnerPlan, PolicyKind, ShardInfo, StartPlan,
+    ActionBuffer, Engine, EngineConfig, LearnerPlan, PolicyKind, ShardInfo, SimConfig, StartPlan,
 };
 use crate::eval::test_starts;
 use crate::scenario::Scenario;
 use crate::scene::{capture, SceneFrame, SceneGeometry};
+use crate::shard::ShardPhysics;
+use crate::systems::{begin_episode, state_vector};
 
 /// Per-env information of a step.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -112,6 +117,24 @@ impl BatchEnv {
             test_starts(scenario, scenario.test_region.rotation),
             num_envs,
         );
+        BatchEnv::with_plan(scenario, plan, seed, envs_per_world)
+    }
+
+    /// Builds one env per entry of `plan.first` with the starts (and, when given, the
+    /// random streams) of `plan`; episodes are unbounded whatever the plan says (the
+    /// batch API auto-resets). `BatchEnv::new` is `with_plan` over the test points.
+    pub fn with_plan(
+        scenario: &Scenario,
+        mut plan: StartPlan,
+        seed: u64,
+        envs_per_world: usize,
+    ) -> anyhow::Result<BatchEnv> {
+        anyhow::ensure!(
+            !plan.first.is_empty() && !plan.starts.is_empty(),
+            "a batch needs at least one env and one start"
+        );
+        plan.episodes_per_env = None;
+        let num_envs = plan.first.len();
         let mut engine = Engine::new(
             scenario,
             EngineConfig {
@@ -161,6 +184,14 @@ impl BatchEnv {
     /// Number of actions.
     pub fn num_actions(&self) -> usize {
         self.engine.step_params().actions
+    }
+
+    /// Env `env`'s current observation (its row of the last `reset`/`step`).
+    ///
+    /// # Panics
+    /// If `env` is not below [`BatchEnv::num_envs`].
+    pub fn obs_of(&self, env: usize) -> &[f32] {
+        &self.obs[env * self.obs_dim..(env + 1) * self.obs_dim]
     }
 
     /// The engine underneath (statistics, stage times).
@@ -260,6 +291,81 @@ impl BatchEnv {
             truncated: &self.truncated,
             infos: &self.infos,
         }
+    }
+
+    /// Sets env `env` to a given state and begins an episode there: the robot at
+    /// `joints` (rad, hugging positive, right arm from the shoulder then the left), at
+    /// rest, each motor holding its angle, the object at `object` (x, y, θ, torso frame)
+    /// at rest, `actions_taken` actions already spent of the episode's budget, return 0.
+    /// The next [`BatchEnv::step`] acts from there. Refuses (and leaves the env as it
+    /// was) what [`crate::probe::check_joints`] and [`crate::probe::check_object`]
+    /// refuse; an object overlapping the robot is the caller's to check
+    /// ([`crate::probe::Probe::judge`]).
+    ///
+    /// # Panics
+    /// If `env` is not below [`BatchEnv::num_envs`].
+    pub fn place(
+        &mut self,
+        env: usize,
+        joints: &[f32],
+        object: [f32; 3],
+        actions_taken: u32,
+    ) -> Result<(), crate::probe::StateError> {
+        assert!(env < self.num_envs(), "env {env} of {}", self.num_envs());
+        let k = self.engine.config().k;
+        let (shard, slot) = (env / k, env % k);
+        let world = &mut self.engine.shards[shard].world;
+        let sc = world.resource::<SimConfig>().scenario.clone();
+        crate::probe::check_joints(&sc, joints)?;
+        let object = crate::probe::check_object(&sc, &object)?;
+        let per_env = world.resource::<SimConfig>().links_per_env;
+        let offset = world.resource::<ShardPhysics>().envs[slot].offset;
+        let (object_body, local_com) = {
+            let mut physics = world.resource_mut::<ShardPhysics>();
+            physics.place_env(&sc, slot, offset, joints, object);
+            let body = physics.envs[slot].object;
+            (body, physics.bodies[body].local_center_of_mass())
+        };
+        let mut links = world.query::<&mut Link>();
+        for (link, &a) in links
+            .iter_mut(world)
+            .skip(slot * per_env)
+            .take(per_env)
+            .zip(joints)
+        {
+            let mut link = link;
+            link.angle = a;
+            link.velocity = 0.0;
+            link.target = a;
+            link.target_dirty = false;
+        }
+        let pose = Pose::new(Vec2::new(object[0], object[1]), object[2]);
+        let mut objects = world.query::<&mut Object>();
+        if let Some(mut obj) = objects.iter_mut(world).nth(slot) {
+            debug_assert_eq!(obj.body, object_body);
+            obj.pose = object;
+            obj.com = pose * local_com;
+            obj.speed = 0.0;
+        }
+        let active: Vec<f32> = {
+            let mut links = world.query::<&Link>();
+            links
+                .iter(world)
+                .skip(slot * per_env)
+                .take(per_env)
+                .filter(|l| l.active)
+                .map(|l| l.angle)
+                .collect()
+        };
+        let obs = state_vector(&sc, active.into_iter(), object, actions_taken);
+        let q = &mut self.queries[shard];
+        if let Some(mut e) = q.iter_mut(world).nth(slot) {
+            begin_episode(&mut e, obs, object, true);
+            e.actions_taken = actions_taken;
+        }
+        self.episode_steps[env] = 0;
+        self.gather();
+        Ok(())
     }
 
     fn gather(&mut self) {

@@ -231,6 +231,11 @@ pub struct Object {
     pub com: Vec2,
     /// Linear speed, m/s.
     pub speed: f32,
+    /// The physical parameters of the episode (the scenario's, or the noise section's
+    /// draw).
+    pub physics: crate::noise::EpisodePhysics,
+    /// The table friction of the episode.
+    pub table: crate::step::TableFriction,
 }
 
 /// Which robot part touches the object at a contact.

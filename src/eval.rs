@@ -185,7 +185,47 @@ pub fn evaluate_packed(
     envs_per_world: usize,
     threads: usize,
 ) -> anyhow::Result<(Vec<EpisodeRecord>, usize)> {
-    let plan = StartPlan::each_once(test_starts(sc, rotation));
+    evaluate_repeated(sc, policy, rotation, seed, envs_per_world, threads, 1)
+}
+
+/// [`evaluate_packed`] with every test point run `repeats` times: env `r·N + i` (N test
+/// points) runs repeat r of test point i with the random stream (seed, r·N + i), so
+/// repeat 0 is [`evaluate`]'s episode and the others differ by their draws (the
+/// scenario's noise, a random policy). Records in env order.
+pub fn evaluate_repeated(
+    sc: &Scenario,
+    policy: PolicyKind,
+    rotation: f32,
+    seed: u64,
+    envs_per_world: usize,
+    threads: usize,
+    repeats: usize,
+) -> anyhow::Result<(Vec<EpisodeRecord>, usize)> {
+    anyhow::ensure!(repeats >= 1, "repeats: at least 1");
+    let points = test_starts(sc, rotation);
+    let n = points.len() * repeats;
+    evaluate_from(
+        sc,
+        policy,
+        points.into_iter().cycle().take(n).collect(),
+        seed,
+        envs_per_world,
+        threads,
+    )
+}
+
+/// One episode of `policy` from each of `starts` (env j starts at `starts[j]` with the
+/// random stream (seed, j)): the records in start order and the K used.
+pub fn evaluate_from(
+    sc: &Scenario,
+    policy: PolicyKind,
+    starts: Vec<[f32; 3]>,
+    seed: u64,
+    envs_per_world: usize,
+    threads: usize,
+) -> anyhow::Result<(Vec<EpisodeRecord>, usize)> {
+    anyhow::ensure!(!starts.is_empty(), "no starts to evaluate from");
+    let plan = StartPlan::each_once(starts);
     let mut engine = Engine::new(
         sc,
         EngineConfig {

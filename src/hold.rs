@@ -35,7 +35,7 @@ use crate::closure::{ContactPoint, MAX_CLOSURE_CONTACTS};
 use crate::components::{Contact, Link, Object};
 use crate::scenario::{hold_steps, HoldSpec, Scenario};
 use crate::shard::{ObjectProps, ShardPhysics};
-use crate::step::StepParams;
+use crate::step::{StepParams, TableFriction};
 
 /// Most links of one env (two arms of at most four).
 pub const MAX_ENV_LINKS: usize = 2 * crate::scenario::MAX_LINKS;
@@ -101,6 +101,8 @@ pub struct GraspState {
     pub contacts: [ContactPoint; MAX_CLOSURE_CONTACTS],
     /// Number of contacts.
     pub contact_count: u16,
+    /// The episode's physics (friction, mass): the hold test runs with them.
+    pub physics: crate::noise::EpisodePhysics,
 }
 
 impl GraspState {
@@ -123,6 +125,7 @@ impl GraspState {
             com: object.com,
             contacts: [ContactPoint::default(); MAX_CLOSURE_CONTACTS],
             contact_count: 0,
+            physics: object.physics,
         };
         for (state, link) in g.links.iter_mut().zip(links) {
             *state = LinkState {
@@ -231,17 +234,19 @@ pub fn scratch_world(sc: &Scenario, grasp: &GraspState) -> ShardPhysics {
         }
     }
     grasp.object.write(&mut w, h.object);
+    if sc.noise.draws_physics() {
+        w.apply_episode_physics(sc, 0, &grasp.physics);
+    }
     w
 }
 
 /// The worst displacement and turn of one disturbance run from `grasp`.
 fn run_disturbance(
     sc: &Scenario,
-    step: &StepParams,
+    table: Option<TableFriction>,
     grasp: &GraspState,
     d: Disturbance,
     steps: u64,
-    table_friction: bool,
 ) -> (f32, f32) {
     let mut w = scratch_world(sc, grasp);
     let object = w.envs[0].object;
@@ -252,8 +257,8 @@ fn run_disturbance(
     }
     let (mut worst_d, mut worst_r) = (0.0f32, 0.0f32);
     for _ in 0..steps {
-        if table_friction {
-            step.table.apply(&mut w.bodies, object);
+        if let Some(t) = &table {
+            t.apply(&mut w.bodies, object);
         }
         w.step();
         let rb = &w.bodies[object];
@@ -316,11 +321,19 @@ pub fn hold_runs(
 ) -> Vec<HoldRun> {
     let spec = &sc.hold;
     let steps = hold_steps(spec.duration, step.dt);
-    disturbances(spec, object, sc.physics.gravity)
+    // The load of the episode's object (its mass may be the noise section's draw).
+    let episode = ObjectProps {
+        mass: grasp.physics.mass,
+        ..*object
+    };
+    // The episode's table friction, when the test keeps it.
+    let table = spec
+        .table_friction
+        .then(|| TableFriction::new(grasp.physics.mu_table, &sc.physics, object));
+    disturbances(spec, &episode, sc.physics.gravity)
         .into_iter()
         .map(|d| {
-            let (displacement, rotation) =
-                run_disturbance(sc, step, grasp, d, steps, spec.table_friction);
+            let (displacement, rotation) = run_disturbance(sc, table, grasp, d, steps);
             HoldRun {
                 disturbance: d,
                 displacement,

@@ -32,6 +32,7 @@ use glam::Vec2;
 use rapier2d::prelude::*;
 
 use crate::components::Side;
+use crate::noise::EpisodePhysics;
 use crate::scenario::{object_parts, ObjectPart, Scenario};
 
 /// Number of distinct collision-group colours: 32 group bits, three per colour.
@@ -169,6 +170,8 @@ pub struct EnvHandles {
     pub object: RigidBodyHandle,
     /// Object colliders, one per part (consecutive handles are not guaranteed: kept all).
     pub object_colliders: Vec<ColliderHandle>,
+    /// The object's nominal density (its mass over its area), kg/m².
+    pub object_density: f32,
     /// Origin of the env's cell in world coordinates ([`Layout`]).
     pub offset: Vec2,
 }
@@ -433,12 +436,14 @@ impl ShardPhysics {
                 x += l.length;
             }
         }
-        let (object, object_colliders) = self.add_object(sc, slot, offset, start, hooks);
+        let (object, object_colliders, object_density) =
+            self.add_object(sc, slot, offset, start, hooks);
         EnvHandles {
             torso: (torso, torso_col),
             links,
             object,
             object_colliders,
+            object_density,
             offset,
         }
     }
@@ -450,7 +455,7 @@ impl ShardPhysics {
         offset: Vec2,
         start: [f32; 3],
         hooks: ActiveHooks,
-    ) -> (RigidBodyHandle, Vec<ColliderHandle>) {
+    ) -> (RigidBodyHandle, Vec<ColliderHandle>, f32) {
         let parts = object_parts_or_dot(sc);
         let area: f32 = parts
             .iter()
@@ -478,7 +483,27 @@ impl ShardPhysics {
             );
             cols.push(c);
         }
-        (body, cols)
+        (body, cols, density)
+    }
+
+    /// Gives env `slot` the physics of an episode: the robot's and the object's colliders
+    /// the friction `p.mu_robot` (equal on both sides, so that rapier's average is it), the
+    /// object's colliders the density of mass `p.mass`. Called only when the scenario's
+    /// noise draws these (a scenario without noise keeps the colliders as built).
+    pub fn apply_episode_physics(&mut self, sc: &Scenario, slot: usize, p: &EpisodePhysics) {
+        let h = &self.envs[slot];
+        let density = h.object_density * p.mass / sc.object.mass;
+        let robot = std::iter::once(h.torso.1).chain(h.links.iter().map(|l| l.1));
+        for c in robot.chain(h.object_colliders.iter().copied()) {
+            if let Some(col) = self.colliders.get_mut(c) {
+                col.set_friction(p.mu_robot);
+            }
+        }
+        for &c in &h.object_colliders {
+            if let Some(col) = self.colliders.get_mut(c) {
+                col.set_density(density);
+            }
+        }
     }
 
     /// Puts env `slot` back at its zero pose with the object at `start` (torso frame),
@@ -486,31 +511,80 @@ impl ShardPhysics {
     pub fn reset_env(&mut self, sc: &Scenario, slot: usize, offset: Vec2, start: [f32; 3]) {
         let robot = &sc.robot;
         let n = robot.links.len();
-        let h = &self.envs[slot];
-        for (k, (body, _, jh)) in h.links.iter().enumerate() {
+        for k in 0..2 * n {
             let side = if k < n { Side::Right } else { Side::Left };
             let i = k % n;
             let x: f32 = robot.shoulder[0]
                 + robot.links[..i].iter().map(|l| l.length).sum::<f32>()
                 + 0.5 * robot.links[i].length;
-            let rb = &mut self.bodies[*body];
-            rb.set_position(
-                Pose::new(offset + Vec2::new(side.sign() * x, robot.shoulder[1]), 0.0),
-                true,
-            );
-            rb.set_linvel(Vector::ZERO, true);
-            rb.set_angvel(0.0, true);
-            if let Some(j) = self.joints.get_mut(*jh, true) {
-                j.impulses = Default::default();
-                if let Some(rev) = j.data.as_revolute_mut() {
-                    let l = &robot.links[i];
-                    rev.set_motor_position(0.0, l.kp, l.kd);
-                }
+            let pose = Pose::new(offset + Vec2::new(side.sign() * x, robot.shoulder[1]), 0.0);
+            self.put_link(sc, slot, k, pose, 0.0);
+        }
+        self.put_object(slot, offset, start);
+    }
+
+    /// Puts env `slot` at the joint angles `joints` (rad, each arm's hugging direction
+    /// positive, right arm first: the convention of the state and the episode records)
+    /// with the object at `object` (x, y, θ, torso frame): every link where its joints
+    /// place it, at rest, each motor holding its joint's angle, joint impulses cleared.
+    /// The caller checks the angles ([`crate::probe::check_joints`]).
+    ///
+    /// # Panics
+    /// If `joints` is not one angle per link of the env.
+    pub fn place_env(
+        &mut self,
+        sc: &Scenario,
+        slot: usize,
+        offset: Vec2,
+        joints: &[f32],
+        object: [f32; 3],
+    ) {
+        let robot = &sc.robot;
+        let n = robot.links.len();
+        assert_eq!(joints.len(), 2 * n, "one joint angle per link");
+        for side in [Side::Right, Side::Left] {
+            let s = side.sign();
+            let first = if side == Side::Right { 0 } else { n };
+            let mut joint = offset + Vec2::new(s * robot.shoulder[0], robot.shoulder[1]);
+            let mut turn = 0.0f32;
+            for (i, l) in robot.links.iter().enumerate() {
+                let k = first + i;
+                turn += s * joints[k];
+                // The link's axis from its joint outward: (s, 0) turned by `turn`.
+                let axis = s * Vec2::from_angle(turn);
+                let pose = Pose::new(joint + 0.5 * l.length * axis, turn);
+                self.put_link(sc, slot, k, pose, joints[k]);
+                joint += l.length * axis;
             }
         }
-        let rb = &mut self.bodies[h.object];
+        self.put_object(slot, offset, object);
+    }
+
+    /// Link `k` of env `slot` (right arm first) at `pose`, at rest, its motor holding
+    /// `target` (hugging positive), its joint's impulses cleared.
+    fn put_link(&mut self, sc: &Scenario, slot: usize, k: usize, pose: Pose, target: f32) {
+        let n = sc.robot.links.len();
+        let sign = if k < n { 1.0 } else { -1.0 };
+        let spec = &sc.robot.links[k % n];
+        let (body, _, jh) = self.envs[slot].links[k];
+        let rb = &mut self.bodies[body];
+        rb.set_position(pose, true);
+        rb.set_linvel(Vector::ZERO, true);
+        rb.set_angvel(0.0, true);
+        if let Some(j) = self.joints.get_mut(jh, true) {
+            j.impulses = Default::default();
+            if let Some(rev) = j.data.as_revolute_mut() {
+                // `+ 0.0` turns the left arm's −0 into +0: a zero target is exactly 0.
+                rev.set_motor_position(sign * target + 0.0, spec.kp, spec.kd);
+            }
+        }
+    }
+
+    /// The object of env `slot` at `pose` (x, y, θ, torso frame), at rest.
+    fn put_object(&mut self, slot: usize, offset: Vec2, pose: [f32; 3]) {
+        let rb = &mut self.bodies[self.envs[slot].object];
         rb.set_position(
-            Pose::new(offset + Vec2::new(start[0], start[1]), start[2]),
+            Pose::new(offset + Vec2::new(pose[0], pose[1]), pose[2]),
             true,
         );
         rb.set_linvel(Vector::ZERO, true);

@@ -62,6 +62,19 @@ pub struct TableFriction {
     pub dw: f32,
 }
 
+impl TableFriction {
+    /// The table friction of coefficient `mu` on an object of properties `object`
+    /// (nominal mass: a heavier episode's object has proportionally more inertia, so the
+    /// ratio, and the spin lost, stay).
+    pub fn new(mu: f32, p: &PhysicsSpec, object: &ObjectProps) -> TableFriction {
+        TableFriction {
+            dv: mu * p.gravity * p.dt,
+            dw: mu * object.mass * p.gravity * object.friction_radius * p.dt
+                / object.inertia.max(1e-12),
+        }
+    }
+}
+
 /// Rapier's integration parameters of a shard's world of `envs` envs: `physics.dt` and
 /// `physics.solver_iterations`, contact recycling off (the closure test needs fresh
 /// contact normals at every step), rapier's constraint colours all on its parallel path
@@ -109,11 +122,7 @@ impl StepParams {
             step_cap: c.step_cap,
             action_cap: c.action_cap,
             contact_tolerance: p.contact_tolerance,
-            table: TableFriction {
-                dv: p.mu_table * p.gravity * ip.dt,
-                dw: p.mu_table * object.mass * p.gravity * object.friction_radius * ip.dt
-                    / object.inertia.max(1e-12),
-            },
+            table: TableFriction::new(p.mu_table, p, object),
             actions: sc.action_count(),
             driven_joints: sc.driven_joints(),
             links_per_arm: sc.robot.links.len(),

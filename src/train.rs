@@ -160,38 +160,63 @@ pub fn evaluate_learners_packed(
     envs_per_world: usize,
     threads: usize,
 ) -> anyhow::Result<(Vec<Vec<EpisodeRecord>>, usize)> {
-    let seeds = vec![seed; learners.len()];
-    let hold = sc.hold.enabled;
-    evaluate_learners_seeded(
-        sc,
-        learners,
-        &seeds,
-        rotation,
-        envs_per_world,
-        threads,
-        hold,
-    )
+    evaluate_learners_repeated(sc, learners, rotation, seed, envs_per_world, threads, 1)
 }
 
-/// [`evaluate_learners_packed`] with a seed per learner: learner i's episode from test
-/// point j has the random stream (`seeds[i]`, j), as in an evaluation of learner i
+/// [`evaluate_learners_packed`] with every test point run `repeats` times, as
+/// [`crate::eval::evaluate_repeated`] runs them: learner i's records in env order, env
+/// `r·N + i` being repeat r of test point i (random stream (seed, r·N + i)).
+pub fn evaluate_learners_repeated(
+    sc: &Scenario,
+    learners: &[Arc<Sarsa>],
+    rotation: f32,
+    seed: u64,
+    envs_per_world: usize,
+    threads: usize,
+    repeats: usize,
+) -> anyhow::Result<(Vec<Vec<EpisodeRecord>>, usize)> {
+    ensure!(repeats >= 1, "repeats: at least 1");
+    let points = test_starts(sc, rotation);
+    let n = points.len() * repeats;
+    let starts: Vec<[f32; 3]> = points.into_iter().cycle().take(n).collect();
+    evaluate_learners_from(sc, learners, &starts, seed, envs_per_world, threads)
+}
+
+/// One greedy episode of each frozen learner from each of `starts` (env j of a learner
+/// starts at `starts[j]` with the random stream (seed, j)), goals hold-tested if the
+/// scenario says so: per learner its records in start order, and the K used.
+pub fn evaluate_learners_from(
+    sc: &Scenario,
+    learners: &[Arc<Sarsa>],
+    starts: &[[f32; 3]],
+    seed: u64,
+    envs_per_world: usize,
+    threads: usize,
+) -> anyhow::Result<(Vec<Vec<EpisodeRecord>>, usize)> {
+    let seeds = vec![seed; learners.len()];
+    let hold = sc.hold.enabled;
+    evaluate_learners_seeded(sc, learners, &seeds, starts, envs_per_world, threads, hold)
+}
+
+/// [`evaluate_learners_from`] with a seed per learner: learner i's episode from
+/// `points[j]` has the random stream (`seeds[i]`, j), as in an evaluation of learner i
 /// alone; goal states get the hold test if `hold`.
 fn evaluate_learners_seeded(
     sc: &Scenario,
     learners: &[Arc<Sarsa>],
     seeds: &[u64],
-    rotation: f32,
+    points: &[[f32; 3]],
     envs_per_world: usize,
     threads: usize,
     hold: bool,
 ) -> anyhow::Result<(Vec<Vec<EpisodeRecord>>, usize)> {
     ensure!(seeds.len() == learners.len(), "one seed per learner");
-    let points = test_starts(sc, rotation);
+    ensure!(!points.is_empty(), "no starts to evaluate from");
     let p = points.len();
     let mut starts = Vec::with_capacity(p * learners.len());
     let mut of_env = Vec::with_capacity(p * learners.len());
     for (i, _) in learners.iter().enumerate() {
-        starts.extend_from_slice(&points);
+        starts.extend_from_slice(points);
         of_env.extend(std::iter::repeat_n(i as u32, p));
     }
     let mut plan = StartPlan::each_once(starts);
@@ -246,6 +271,18 @@ pub fn case_starts(sc: &Scenario, case: TrainingCase) -> Vec<[f32; 3]> {
 /// uniformly over the test region's square, fresh for every pass (a ChaCha8 stream of
 /// its own, never the test grid).
 pub fn pass_starts(sc: &Scenario, case: TrainingCase, seed: u64, pass: u64) -> Vec<[f32; 3]> {
+    let mut starts = unturned_pass_starts(sc, case, seed, pass);
+    let r = &sc.training.rotations;
+    if !r.is_empty() {
+        for (k, s) in starts.iter_mut().enumerate() {
+            s[2] = r[(k as u64).wrapping_add(pass) as usize % r.len()];
+        }
+    }
+    starts
+}
+
+/// [`pass_starts`] before `training.rotations` turns them.
+fn unturned_pass_starts(sc: &Scenario, case: TrainingCase, seed: u64, pass: u64) -> Vec<[f32; 3]> {
     if case != TrainingCase::Region {
         return case_starts(sc, case);
     }
@@ -328,6 +365,10 @@ pub struct TrainOptions {
     pub rotations: Vec<f32>,
     /// Worker threads (0: all cores).
     pub threads: usize,
+    /// Most envs per physics world, in training batches and evaluations
+    /// ([`crate::engine::EXACT_ENVS_PER_WORLD`] by default: every env exactly as alone;
+    /// 1 for one world per env).
+    pub envs_per_world: usize,
 }
 
 impl TrainOptions {
@@ -340,6 +381,7 @@ impl TrainOptions {
             keep_learner: true,
             rotations: Vec::new(),
             threads,
+            envs_per_world: crate::engine::EXACT_ENVS_PER_WORLD,
         }
     }
 }
@@ -366,9 +408,8 @@ pub fn train_seeds(
     let threads = opts.threads;
     // Training worlds small enough that every thread gets one.
     let workers = crate::engine::resolve_threads(threads);
-    let k_train = crate::engine::EXACT_ENVS_PER_WORLD
-        .min(n.div_ceil(workers))
-        .max(1);
+    ensure!(opts.envs_per_world > 0, "envs per world must be at least 1");
+    let k_train = opts.envs_per_world.min(n.div_ceil(workers)).max(1);
     let case = sc.learner.case;
     let fresh = match &opts.init {
         Some(l) => l.clone(),
@@ -407,16 +448,30 @@ pub fn train_seeds(
         let mut greedy: Vec<Option<Summary>> = vec![None; n];
         if evaluate {
             let frozen: Vec<Arc<Sarsa>> = learners.into_iter().map(Arc::new).collect();
-            let k = crate::engine::EXACT_ENVS_PER_WORLD;
+            let k = opts.envs_per_world;
             // The hold test only where the records are reported: the last evaluation
             // (and its rotations), not the learning curve's.
             let hold = is_last && sc.hold.enabled;
-            let (recs, _) =
-                evaluate_learners_seeded(sc, &frozen, seeds, rotation, k, threads, hold)?;
+            let (recs, _) = evaluate_learners_seeded(
+                sc,
+                &frozen,
+                seeds,
+                &test_starts(sc, rotation),
+                k,
+                threads,
+                hold,
+            )?;
             if is_last {
                 for &rot in &opts.rotations {
-                    let (r, _) =
-                        evaluate_learners_seeded(sc, &frozen, seeds, rot, k, threads, hold)?;
+                    let (r, _) = evaluate_learners_seeded(
+                        sc,
+                        &frozen,
+                        seeds,
+                        &test_starts(sc, rot),
+                        k,
+                        threads,
+                        hold,
+                    )?;
                     for (i, r) in r.into_iter().enumerate() {
                         let s = Summary::from_records(
                             &sc.name,

@@ -65,6 +65,8 @@ pub struct ThesisConfig {
     pub out: PathBuf,
     /// Worker threads (0: all cores).
     pub threads: usize,
+    /// Most envs per physics world ([`wholearm::train::TrainOptions::envs_per_world`]).
+    pub envs_per_world: usize,
 }
 
 impl ThesisConfig {
@@ -81,6 +83,7 @@ impl ThesisConfig {
             test_grid: None,
             out: default_out(),
             threads: 0,
+            envs_per_world: wholearm::engine::EXACT_ENVS_PER_WORLD,
         }
     }
 
@@ -104,6 +107,9 @@ impl ThesisConfig {
         }
         if let Some(g) = self.test_grid {
             write!(c, " --test-grid {g}").ok();
+        }
+        if self.envs_per_world != wholearm::engine::EXACT_ENVS_PER_WORLD {
+            write!(c, " --envs-per-world {}", self.envs_per_world).ok();
         }
         c
     }
@@ -214,12 +220,17 @@ fn table_grids(sc: &Scenario) -> Vec<usize> {
     }
 }
 
-/// Loads a scenario with the experiment's test-grid override.
+/// Loads a scenario with the experiment's test-grid override, the hold test off: the
+/// experiment reports what the thesis did (success, failure modes, return), and the
+/// hold test of every goal of its final evaluations (13–15 ms each, tens of thousands
+/// of goals at 20 seeds) would add minutes for figures no table shows (`eval` and
+/// `trials` report holding).
 fn load(path: &Path, cfg: &ThesisConfig) -> anyhow::Result<Scenario> {
     let mut sc = Scenario::load(path)?;
     if let Some(g) = cfg.test_grid {
         sc.test_region.grid = g;
     }
+    sc.hold.enabled = false;
     Ok(sc)
 }
 
@@ -263,6 +274,7 @@ fn train_groups(
             s.learner.case = case;
             s.learner.episodes = cfg.passes as usize;
             let mut opts = TrainOptions::new(1, cfg.threads);
+            opts.envs_per_world = cfg.envs_per_world;
             opts.keep_learner = false;
             if case == TrainingCase::Multiple && n == map_n {
                 opts.rotations = ROTATIONS[1..].to_vec();
@@ -293,6 +305,7 @@ fn train_wholearm(
         s.learner.episodes = p;
     }
     let mut opts = TrainOptions::new((s.learner.episodes / 10).max(1), cfg.threads);
+    opts.envs_per_world = cfg.envs_per_world;
     opts.keep_learner = false;
     opts.rotations = ROTATIONS[1..].to_vec();
     let runs = train_seeds(&s, &seeds, &opts, on_pass)?;
@@ -356,6 +369,7 @@ pub fn run_thesis(cfg: &ThesisConfig, on_pass: &(dyn Fn() + Sync)) -> anyhow::Re
     s.learner.case = TrainingCase::Multiple;
     s.learner.episodes = cfg.passes as usize;
     let mut opts = TrainOptions::new(0, cfg.threads);
+    opts.envs_per_world = cfg.envs_per_world;
     opts.keep_learner = false;
     opts.rotations = ROTATIONS[1..].to_vec();
     let seeds: Vec<u64> = (0..cfg.seeds).collect();

@@ -27,6 +27,12 @@ enum Command {
     /// Record one episode at every physics step and write it as a self-contained HTML
     /// player, an SVG filmstrip of its decisions or a GIF (by the --out extension).
     Replay(cli::ReplayArgs),
+    /// The thesis's robot trials (Tables 4.2, 4.3) in simulation: each start pose without
+    /// noise and repeated with noise, beside the thesis's simulator and PR2 columns.
+    Trials(cli::TrialsArgs),
+    /// Serve a policy to a robot loop: JSON lines in (joint angles, object pose), the
+    /// greedy action and the simulator's verdict out, on stdin/stdout or localhost TCP.
+    Serve(cli::ServeArgs),
     /// Run a large batch of episodes headless and report throughput.
     Run(cli::RunArgs),
     /// Reproduce the thesis's simulation experiments (Chapter 4): CSV, SVG and REPORT.md.
@@ -61,6 +67,8 @@ fn main() -> ExitCode {
         Command::Train(a) => cli::train(a),
         Command::Sweep(a) => cli::sweep(a),
         Command::Replay(a) => cli::replay(a),
+        Command::Trials(a) => cli::trials(a),
+        Command::Serve(a) => cli::serve(a),
         Command::Run(a) => cli::run(a),
         Command::Experiment(a) => cli::experiment(a),
         Command::Bench(a) => cli::bench(a),

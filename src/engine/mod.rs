@@ -25,9 +25,10 @@ use std::sync::Arc;
 use crate::learner::Sarsa;
 
 use crate::components::*;
+use crate::noise::{draw_episode, perturb_state, EpisodePhysics};
 use crate::scenario::{ActiveArms, Scenario};
 use crate::shard::{object_props, Layout, ShardPhysics};
-use crate::step::StepParams;
+use crate::step::{StepParams, TableFriction};
 use crate::systems::{build_schedule, StageClock};
 
 mod plan;
@@ -211,10 +212,33 @@ impl Engine {
         for sh in 0..n_shards {
             let first = sh * k;
             let count = k.min(envs - first);
-            let starts: Vec<[f32; 3]> = (first..first + count)
-                .map(|e| cfg.plan.start(e, 0))
+            // Each env's stream, and the first episode's draws from it (none without
+            // noise): the start pose and physics, then the first state's noise.
+            let mut rngs: Vec<Option<EnvRng>> = (first..first + count)
+                .map(|e| {
+                    Some(EnvRng(match cfg.plan.streams.get(e) {
+                        Some(&(seed, stream)) => env_rng(seed, stream),
+                        None => env_rng(cfg.seed, e as u64),
+                    }))
+                })
                 .collect();
-            let phys = ShardPhysics::build(scenario, count, &starts, sim.layout);
+            let mut draws = Vec::with_capacity(count);
+            let mut first_obs = Vec::with_capacity(count);
+            for (e, rng) in (first..first + count).zip(rngs.iter_mut()) {
+                let rng = &mut rng.as_mut().expect("fresh").0;
+                let (start, physics) = draw_episode(scenario, rng, cfg.plan.start(e, 0));
+                let mut obs = start_state(scenario, start);
+                perturb_state(scenario, rng, &mut obs);
+                draws.push((start, physics));
+                first_obs.push(obs);
+            }
+            let starts: Vec<[f32; 3]> = draws.iter().map(|d| d.0).collect();
+            let mut phys = ShardPhysics::build(scenario, count, &starts, sim.layout);
+            if scenario.noise.draws_physics() {
+                for (slot, (_, physics)) in draws.iter().enumerate() {
+                    phys.apply_episode_physics(scenario, slot, physics);
+                }
+            }
             let mut world = World::new();
             let mut env_entities = Vec::with_capacity(count);
             let mut slots = Vec::new();
@@ -266,23 +290,16 @@ impl Engine {
                         .plan
                         .episodes_per_env
                         .map_or(u32::MAX, |n| n.saturating_sub(1)),
-                    obs: start_state(scenario, start),
-                    prev_obs: start_state(scenario, start),
+                    obs: first_obs[slot],
+                    prev_obs: first_obs[slot],
                     learner,
                 };
-                let id = world
-                    .spawn((
-                        state,
-                        EnvRng(match cfg.plan.streams.get(e) {
-                            Some(&(seed, stream)) => env_rng(seed, stream),
-                            None => env_rng(cfg.seed, e as u64),
-                        }),
-                        Eligibility(traces),
-                    ))
-                    .id();
+                let rng = rngs[slot].take().expect("one stream per env");
+                let id = world.spawn((state, rng, Eligibility(traces))).id();
                 env_entities.push(id);
             }
-            spawn_members(&mut world, &sim, &phys, &env_entities);
+            let physics: Vec<EpisodePhysics> = draws.iter().map(|d| d.1).collect();
+            spawn_members(&mut world, &sim, &phys, &env_entities, &physics);
             // Reserve every record a bounded plan will produce, so the reset stage never
             // grows the log; unbounded runs are drained by their driver.
             let log_capacity = match (cfg.record_episodes, cfg.plan.episodes_per_env) {
@@ -502,14 +519,20 @@ pub fn env_links<'a>(
 
 /// Spawns the links, object and contact slots of every env, kind by kind, in env order
 /// (so that each kind's table is in env order).
-fn spawn_members(world: &mut World, sim: &SimConfig, phys: &ShardPhysics, envs: &[Entity]) {
+fn spawn_members(
+    world: &mut World,
+    sim: &SimConfig,
+    phys: &ShardPhysics,
+    envs: &[Entity],
+    physics: &[EpisodePhysics],
+) {
     let sc = &sim.scenario;
     for h in &phys.envs {
         for link in env_links(sc, h) {
             world.spawn(link);
         }
     }
-    for (h, &env) in phys.envs.iter().zip(envs) {
+    for ((h, &env), physics) in phys.envs.iter().zip(envs).zip(physics) {
         let start = world
             .get::<EnvState>(env)
             .map(|s| s.start)
@@ -519,6 +542,8 @@ fn spawn_members(world: &mut World, sim: &SimConfig, phys: &ShardPhysics, envs: 
             pose: start,
             com: glam::Vec2::new(start[0], start[1]),
             speed: 0.0,
+            physics: *physics,
+            table: TableFriction::new(physics.mu_table, &sc.physics, &sim.object),
         });
     }
     for _ in envs {

@@ -59,6 +59,9 @@ pub struct Scenario {
     /// The post-grasp hold test of goal states.
     #[serde(default)]
     pub hold: HoldSpec,
+    /// Uncertainty of the simulated world (all off by default).
+    #[serde(default)]
+    pub noise: NoiseSpec,
 }
 
 /// Which arms the policy moves.
@@ -332,6 +335,67 @@ impl Default for HoldSpec {
     }
 }
 
+/// Uncertainty of the simulated world, every part off by default. Every draw comes from
+/// the env's own seeded random stream (the stream the random policy and ε-greedy
+/// exploration draw from), so a run with noise still repeats exactly at any thread
+/// count; with everything off nothing is drawn and results are those of a scenario
+/// without the section.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
+#[serde(deny_unknown_fields, default)]
+pub struct NoiseSpec {
+    /// σ of the object's start pose `[x (m), y (m), θ (rad)]`: a Gaussian offset drawn at
+    /// every episode start, truncated at 2σ (validation checks that every start, moved
+    /// by up to 2σ, is still clear of the robot). Default `[0, 0, 0]`.
+    pub start: [f32; 3],
+    /// Table–object friction of each episode: `physics.mu_table` times a factor uniform
+    /// in `[lo, hi]`. Default `None` (the nominal value).
+    pub mu_table_scale: Option<[f32; 2]>,
+    /// Robot–object friction of each episode (every contact of the robot, in the
+    /// physics): `physics.mu_robot` times a factor uniform in `[lo, hi]`. The closure
+    /// test and ε keep the nominal `physics.mu_robot`: they are the robot's model of its
+    /// grasp. Default `None`.
+    pub mu_robot_scale: Option<[f32; 2]>,
+    /// Object mass of each episode: `object.mass` times a factor uniform in `[lo, hi]`
+    /// (the density scales, the shape stays; the hold test's load follows). Default
+    /// `None`.
+    pub mass_scale: Option<[f32; 2]>,
+    /// σ of a Gaussian perturbation of each driven joint's target at every action, rad
+    /// (the target is then clamped to the joint's limits). Default 0.
+    pub actuator: f32,
+    /// σ of Gaussian noise on the state the policy sees, per state dimension in the
+    /// state's order (joint angles, x, y, θ, time left); one value applies to every
+    /// dimension; empty: none. The physics, rewards and records keep the true state.
+    /// Default `[]`.
+    pub observation: Vec<f32>,
+}
+
+impl NoiseSpec {
+    /// True when no part of the section draws anything.
+    pub fn is_off(&self) -> bool {
+        self.start == [0.0; 3]
+            && self.mu_table_scale.is_none()
+            && self.mu_robot_scale.is_none()
+            && self.mass_scale.is_none()
+            && self.actuator == 0.0
+            && self.observation.iter().all(|&s| s == 0.0)
+    }
+
+    /// True when episodes draw their friction or mass (the colliders then change per
+    /// episode).
+    pub fn draws_physics(&self) -> bool {
+        self.mu_robot_scale.is_some() || self.mass_scale.is_some()
+    }
+
+    /// σ of the observation noise on state dimension `k`.
+    pub fn observation_sigma(&self, k: usize) -> f32 {
+        match self.observation.as_slice() {
+            [] => 0.0,
+            [one] => *one,
+            many => many.get(k).copied().unwrap_or(0.0),
+        }
+    }
+}
+
 /// Bounds of the state features (tile coding and RBF centres).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -416,6 +480,12 @@ pub struct TrainingSpec {
     /// test region's square (from the run's seed; a fresh draw every pass). Default 36.
     #[serde(default = "default_region_starts")]
     pub region: usize,
+    /// Object orientations of the training starts, rad: start k of pass p (of every
+    /// case) turned to `rotations[(k + p) mod len]`, so each start meets every
+    /// orientation in turn and a pass keeps its episode count. Default `[]`: the test
+    /// region's `rotation`.
+    #[serde(default)]
+    pub rotations: Vec<f32>,
 }
 
 fn default_region_starts() -> usize {
@@ -491,6 +561,36 @@ impl Scenario {
                 reason,
             })?;
         Ok(scenario)
+    }
+
+    /// The scenario with its `noise` section replaced: `None` turns the noise off, a
+    /// path reads a noise file (a RON `NoiseSpec`, as the section is written in a
+    /// scenario; `scenarios/noise/` has examples). The result is validated; errors name
+    /// the noise file or the scenario `file` with the field.
+    pub fn with_noise(&self, noise: Option<&Path>, file: &Path) -> Result<Scenario, ScenarioError> {
+        let mut sc = self.clone();
+        sc.noise = match noise {
+            None => NoiseSpec::default(),
+            Some(path) => {
+                let text = std::fs::read_to_string(path).map_err(|error| ScenarioError::Io {
+                    file: path.to_path_buf(),
+                    error,
+                })?;
+                ron::from_str(&text).map_err(|e| ScenarioError::Syntax {
+                    file: path.to_path_buf(),
+                    line: e.span.start.line,
+                    column: e.span.start.col,
+                    reason: e.code.to_string(),
+                })?
+            }
+        };
+        sc.validate()
+            .map_err(|(field, reason)| ScenarioError::Invalid {
+                file: noise.unwrap_or(file).to_path_buf(),
+                field,
+                reason,
+            })?;
+        Ok(sc)
     }
 
     /// The scenario as RON text (what `train` writes as the resolved configuration).

@@ -18,8 +18,9 @@ use super::limits::{
     MAX_TILINGS, MAX_TRAINING_EPISODES, MIN_DT,
 };
 use super::{
-    ControlSpec, ConvexPart, Epsilon, FeatureSpec, HoldSpec, LearnerSpec, LinkSpec, ObjectSpec,
-    PhysicsSpec, RewardSpec, RobotSpec, Scenario, Shape, TestRegion, TrainingCase, TrainingSpec,
+    ControlSpec, ConvexPart, Epsilon, FeatureSpec, HoldSpec, LearnerSpec, LinkSpec, NoiseSpec,
+    ObjectSpec, PhysicsSpec, RewardSpec, RobotSpec, Scenario, Shape, TestRegion, TrainingCase,
+    TrainingSpec,
 };
 
 /// Why a scenario file was refused.
@@ -97,11 +98,14 @@ impl Scenario {
         check_training(&self.training)?;
         check_learner(&self.learner)?;
         check_hold(&self.hold, self.physics.dt)?;
+        check_noise(&self.noise, self.state_dim())?;
         check_learner_size(self)?;
         check_training_length(self)?;
         check_arms_apart(self)?;
         check_packing(self)?;
-        check_starts(self)
+        check_starts(self)?;
+        check_training_rotations(self)?;
+        check_noisy_starts(self)
     }
 
     /// Whether the object can start at `start` (x, y, θ in the torso frame): within the
@@ -658,6 +662,130 @@ fn check_starts(s: &Scenario) -> Check {
     Ok(())
 }
 
+/// The noise section's values: σs finite and non-negative, ranges ordered and
+/// physical, one observation σ, or one per state dimension.
+fn check_noise(n: &NoiseSpec, state_dim: usize) -> Check {
+    for (k, axis) in ["x", "y", "theta"].iter().enumerate() {
+        non_negative(&format!("noise.start.{axis}"), n.start[k])?;
+    }
+    for (field, range, positive_lo) in [
+        ("noise.mu_table_scale", n.mu_table_scale, false),
+        ("noise.mu_robot_scale", n.mu_robot_scale, false),
+        ("noise.mass_scale", n.mass_scale, true),
+    ] {
+        let Some([lo, hi]) = range else { continue };
+        non_negative(field, lo)?;
+        finite(field, hi)?;
+        ensure(lo <= hi, field, || {
+            format!("[{lo}, {hi}]: lo must not exceed hi")
+        })?;
+        ensure(!positive_lo || lo > 0.0, field, || {
+            format!("[{lo}, {hi}]: the mass factor must be > 0")
+        })?;
+    }
+    non_negative("noise.actuator", n.actuator)?;
+    let len = n.observation.len();
+    ensure(len <= 1 || len == state_dim, "noise.observation", || {
+        format!("{len} values: give one σ, or one per state dimension ({state_dim})")
+    })?;
+    for (k, &sigma) in n.observation.iter().enumerate() {
+        non_negative(&format!("noise.observation[{k}]"), sigma)?;
+    }
+    Ok(())
+}
+
+/// Training rotations: finite, and every listed training start (for the region case,
+/// every test point) clear of the robot at each of them.
+fn check_training_rotations(s: &Scenario) -> Check {
+    let rotations = &s.training.rotations;
+    if rotations.is_empty() {
+        return Ok(());
+    }
+    ensure(rotations.len() <= 64, "training.rotations", || {
+        format!("{} rotations: at most 64", rotations.len())
+    })?;
+    for (i, &r) in rotations.iter().enumerate() {
+        finite(&format!("training.rotations[{i}]"), r)?;
+    }
+    let object = object_parts(&s.object.shape)?;
+    let robot = robot_parts(&s.robot);
+    let mut starts: Vec<(String, [f32; 2])> = Vec::new();
+    for (name, list) in [
+        ("training.single", &s.training.single),
+        ("training.multiple", &s.training.multiple),
+    ] {
+        starts.extend(
+            list.iter()
+                .enumerate()
+                .map(|(i, p)| (format!("{name}[{i}]"), *p)),
+        );
+    }
+    starts.extend(
+        s.test_region
+            .points()
+            .into_iter()
+            .enumerate()
+            .map(|(k, p)| (format!("test point {k} (region case)"), p)),
+    );
+    for (i, &r) in rotations.iter().enumerate() {
+        for (what, at) in &starts {
+            check_start_turned(s, &object, &robot, *at, r).map_err(|reason| {
+                (
+                    format!("training.rotations[{i}]"),
+                    format!("{what} turned to {r} rad: {reason}"),
+                )
+            })?;
+        }
+    }
+    Ok(())
+}
+
+/// With start noise, every test point and listed training start moved by up to 2σ (the
+/// truncation) in x, y and θ — the 8 corners of that box — is still a valid start.
+fn check_noisy_starts(s: &Scenario) -> Check {
+    let [sx, sy, st] = s.noise.start;
+    if [sx, sy, st] == [0.0; 3] {
+        return Ok(());
+    }
+    let object = object_parts(&s.object.shape)?;
+    let robot = robot_parts(&s.robot);
+    let mut starts: Vec<(String, [f32; 2])> = s
+        .test_region
+        .points()
+        .into_iter()
+        .enumerate()
+        .map(|(k, p)| (format!("test point {k}"), p))
+        .collect();
+    for (name, list) in [
+        ("training.single", &s.training.single),
+        ("training.multiple", &s.training.multiple),
+    ] {
+        starts.extend(
+            list.iter()
+                .enumerate()
+                .map(|(i, p)| (format!("{name}[{i}]"), *p)),
+        );
+    }
+    let theta = s.test_region.rotation;
+    for (what, [x, y]) in starts {
+        for corner in 0..8 {
+            let sign = |bit: usize| if corner >> bit & 1 == 1 { 2.0 } else { -2.0 };
+            let at = [x + sign(0) * sx, y + sign(1) * sy];
+            let turned = theta + sign(2) * st;
+            check_start_turned(s, &object, &robot, at, turned).map_err(|reason| {
+                (
+                    "noise.start".to_string(),
+                    format!(
+                        "{what} moved by 2σ to ({:.4}, {:.4}, {turned:.4}): {reason}",
+                        at[0], at[1]
+                    ),
+                )
+            })?;
+        }
+    }
+    Ok(())
+}
+
 /// A convex shape placed in the torso frame (robot) or the object frame (object parts).
 struct Placed {
     name: String,
@@ -679,13 +807,24 @@ fn check_start(
     robot: &[Placed],
     at: [f32; 2],
 ) -> Result<(), String> {
+    check_start_turned(s, object, robot, at, s.test_region.rotation)
+}
+
+/// [`check_start`] with the object turned by `theta`.
+fn check_start_turned(
+    s: &Scenario,
+    object: &[Placed],
+    robot: &[Placed],
+    at: [f32; 2],
+    theta: f32,
+) -> Result<(), String> {
     let (dist, reach) = (at[0].hypot(at[1]), s.reach());
     if dist > reach {
         return Err(format!(
             "the object centre is {dist:.4} m from the origin, beyond the arm's reach {reach:.4} m"
         ));
     }
-    let pose = Pose::new(Vector::new(at[0], at[1]), s.test_region.rotation);
+    let pose = Pose::new(Vector::new(at[0], at[1]), theta);
     for part in object {
         let placed = pose * part.pose;
         for body in robot {

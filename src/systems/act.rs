@@ -6,6 +6,7 @@ use super::learn::choose_first_actions;
 use super::table_mut;
 use crate::components::{Eligibility, EnvRng, EnvState, Link, Phase};
 use crate::engine::{ActionBuffer, Learners, PolicyKind, SimConfig};
+use crate::noise::perturb_targets;
 use crate::step::StepParams;
 
 /// Gives every env in [`Phase::Decide`] its action: the learner's pending choice, the
@@ -60,5 +61,6 @@ pub fn apply_actions(
         env.steps_in_action = 0;
         env.arms_touched = false;
         step.set_targets(links, a);
+        perturb_targets(&cfg.scenario, &mut rng.0, links);
     }
 }

@@ -33,9 +33,9 @@ pub use collect_contacts::{collect_object_contacts, fill_contacts};
 pub use learn::update_learners;
 pub use pd_control::drive_joint_motors;
 pub use physics_step::step_physics_worlds;
-pub use reset::reset_finished_envs;
-pub use reward::{classify, observe, score_transitions};
-pub use sync::sync_body_state;
+pub use reset::{begin_episode, reset_finished_envs};
+pub use reward::{classify, observe, score_transitions, state_vector};
+pub use sync::{right_touches_left, sync_body_state};
 pub use table_friction::apply_table_friction;
 
 use std::time::Instant;

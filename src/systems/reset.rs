@@ -3,10 +3,12 @@
 use bevy_ecs::prelude::*;
 
 use super::{table_mut, table_ref};
-use crate::components::{Contact, EnvState, Link, Object, Outcome, Phase};
+use crate::components::{Contact, EnvRng, EnvState, Link, Object, Outcome, Phase};
 use crate::engine::{start_state, EpisodeLog, EpisodeRecord, Live, RunStats, SimConfig, Starts};
 use crate::hold::GraspState;
+use crate::noise::{draw_episode, perturb_state};
 use crate::shard::ShardPhysics;
+use crate::step::TableFriction;
 
 /// Moves every deciding env on, in env order: an ended episode is logged and its env
 /// reset at its next start (batch API: parked in `Ended` until the next `step`), a
@@ -25,20 +27,23 @@ pub fn reset_finished_envs(
     mut links: Query<&mut Link>,
     mut objects: Query<&mut Object>,
     contacts: Query<&Contact>,
+    mut rngs: Query<&mut EnvRng>,
 ) {
     table_mut!(envs, envs);
     table_mut!(links, links);
     table_mut!(objects, objects);
     table_ref!(contacts, contacts);
+    table_mut!(rngs, rngs);
     let shard = shard.bypass_change_detection();
     let sc = &cfg.scenario;
     let plan = &starts.0;
     let l = cfg.links_per_env;
-    for (slot, (((env, links), obj), pool)) in envs
+    for (slot, ((((env, links), obj), pool), rng)) in envs
         .iter_mut()
         .zip(links.chunks_mut(l))
         .zip(objects.iter_mut())
         .zip(contacts.chunks(cfg.contact_slots))
+        .zip(rngs.iter_mut())
         .enumerate()
     {
         if let Phase::Deciding { outcome } = env.phase {
@@ -89,9 +94,18 @@ pub fn reset_finished_envs(
         if env.episodes_left != u32::MAX {
             env.episodes_left -= 1;
         }
-        let start = plan.start(env.index as usize, env.start_cursor);
+        let (start, physics) = draw_episode(
+            sc,
+            &mut rng.0,
+            plan.start(env.index as usize, env.start_cursor),
+        );
         env.start_cursor = env.start_cursor.wrapping_add(1);
         shard.reset_env(sc, slot, env.offset, start);
+        if sc.noise.draws_physics() {
+            shard.apply_episode_physics(sc, slot, &physics);
+        }
+        obj.physics = physics;
+        obj.table = TableFriction::new(physics.mu_table, &sc.physics, &cfg.object);
         for link in links.iter_mut() {
             link.angle = 0.0;
             link.velocity = 0.0;
@@ -101,7 +115,9 @@ pub fn reset_finished_envs(
         obj.pose = start;
         obj.com = glam::Vec2::new(start[0], start[1]);
         obj.speed = 0.0;
-        begin_episode(env, start_state(sc, start), start, cfg.batch);
+        let mut obs = start_state(sc, start);
+        perturb_state(sc, &mut rng.0, &mut obs);
+        begin_episode(env, obs, start, cfg.batch);
     }
 }
 

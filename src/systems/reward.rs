@@ -4,8 +4,11 @@ use bevy_ecs::prelude::*;
 
 use super::{table_mut, table_ref};
 use crate::closure::{ContactPoint, MAX_CLOSURE_CONTACTS};
-use crate::components::{Contact, EnvState, Link, Object, Outcome, Phase, StateVec, MAX_STATE};
+use crate::components::{
+    Contact, EnvRng, EnvState, Link, Object, Outcome, Phase, StateVec, MAX_STATE,
+};
 use crate::engine::SimConfig;
+use crate::noise::perturb_state;
 use crate::scenario::{RewardSpec, Scenario, TimeoutMode};
 use crate::step::StepParams;
 
@@ -13,17 +16,29 @@ use crate::step::StepParams;
 /// into the orientation period (omitted when the period is `None`), then, with
 /// `features.time_left`, 1 − actions/action_cap.
 pub fn observe(sc: &Scenario, links: &[Link], obj: &Object, actions_taken: u32) -> StateVec {
+    let active = links.iter().filter(|l| l.active).map(|l| l.angle);
+    state_vector(sc, active, obj.pose, actions_taken)
+}
+
+/// [`observe`] from plain values: the `active` joint angles in order (rad, hugging
+/// positive), the object `pose` (x, y, θ) and the actions taken so far.
+pub fn state_vector(
+    sc: &Scenario,
+    active: impl Iterator<Item = f32>,
+    pose: [f32; 3],
+    actions_taken: u32,
+) -> StateVec {
     let mut s = [0.0; MAX_STATE];
     let mut i = 0;
-    for l in links.iter().filter(|l| l.active) {
-        s[i] = l.angle;
+    for angle in active {
+        s[i] = angle;
         i += 1;
     }
-    s[i] = obj.pose[0];
-    s[i + 1] = obj.pose[1];
+    s[i] = pose[0];
+    s[i + 1] = pose[1];
     i += 2;
     if let Some(p) = sc.features.theta_period {
-        s[i] = obj.pose[2].rem_euclid(p);
+        s[i] = pose[2].rem_euclid(p);
         i += 1;
     }
     if sc.features.time_left {
@@ -83,21 +98,24 @@ pub fn score_transitions(
     links: Query<&Link>,
     objects: Query<&Object>,
     contacts: Query<&Contact>,
+    mut rngs: Query<&mut EnvRng>,
 ) {
     table_mut!(envs, envs);
     table_ref!(links, links);
     table_ref!(objects, objects);
     table_ref!(contacts, contacts);
+    table_mut!(rngs, rngs);
     let sc = &cfg.scenario;
     let (reach, gamma) = (cfg.reach, cfg.gamma);
     let cap = step.action_cap;
     let truncate = sc.control.timeout == TimeoutMode::Truncate;
     let bonus = sc.rewards.quality_bonus;
-    for (((env, links), obj), pool) in envs
+    for ((((env, links), obj), pool), rng) in envs
         .iter_mut()
         .zip(links.chunks(cfg.links_per_env))
         .zip(objects.iter())
         .zip(contacts.chunks(cfg.contact_slots))
+        .zip(rngs.iter_mut())
     {
         if !matches!(env.phase, Phase::Deciding { .. }) {
             continue;
@@ -105,6 +123,7 @@ pub fn score_transitions(
         env.prev_obs = env.obs;
         env.actions_taken += 1;
         env.obs = observe(sc, links, obj, env.actions_taken);
+        perturb_state(sc, &mut rng.0, &mut env.obs);
         let (r, outcome) = classify(
             &sc.rewards,
             env.non_finite,

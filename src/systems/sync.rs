@@ -8,6 +8,7 @@ use crate::components::{EnvState, Link, Object, Phase, Side};
 use crate::engine::{RunStats, SimConfig};
 use crate::shard::{ColliderTag, ShardPhysics};
 use crate::step::StepParams;
+use rapier2d::prelude::ColliderHandle;
 
 /// Copies the measured state of every acting env into its components.
 #[allow(clippy::too_many_arguments)] // one query per component table the stage reads
@@ -64,9 +65,24 @@ pub fn sync_body_state(
 
 /// True when a right-arm link of env `slot` is within `tol` of a left-arm link.
 pub fn arms_touch(shard: &ShardPhysics, slot: u32, links: &[Link], tol: f32) -> bool {
-    links.iter().filter(|l| l.side == Side::Right).any(|link| {
-        shard.narrow.contact_pairs_with(link.collider).any(|pair| {
-            let other = if pair.collider1 == link.collider {
+    let right = links
+        .iter()
+        .filter(|l| l.side == Side::Right)
+        .map(|l| l.collider);
+    right_touches_left(shard, slot, right, tol)
+}
+
+/// True when one of the `right` arm's colliders of env `slot` is within `tol` of a
+/// left-arm link of that env (read from the narrow phase's manifolds).
+pub fn right_touches_left(
+    shard: &ShardPhysics,
+    slot: u32,
+    mut right: impl Iterator<Item = ColliderHandle>,
+    tol: f32,
+) -> bool {
+    right.any(|collider| {
+        shard.narrow.contact_pairs_with(collider).any(|pair| {
+            let other = if pair.collider1 == collider {
                 pair.collider2
             } else {
                 pair.collider1

@@ -7,13 +7,13 @@ use std::time::Instant;
 use clap::Args;
 
 use wholearm::engine::EXACT_ENVS_PER_WORLD;
-use wholearm::eval::{evaluate_packed, Summary, BASE_POLICY};
-use wholearm::train::evaluate_learners_packed;
+use wholearm::eval::{evaluate_repeated, write_atomic, Summary, BASE_POLICY};
+use wholearm::train::evaluate_learners_repeated;
 use wholearm_cli::report::{default_eval_out, saved_policy_label, write_results};
 
 use super::{
-    check_envs_per_world, check_threads, exactness_note, fixed_policy, load, out, outln,
-    parse_seed, prepare_out_dir, saved_policy,
+    apply_noise, check_envs_per_world, check_threads, exactness_note, fixed_policy, load, out,
+    outln, parse_seed, prepare_out_dir, saved_policy,
 };
 
 /// `eval` arguments.
@@ -45,6 +45,14 @@ pub struct EvalArgs {
     /// Worker threads (default: all cores).
     #[arg(long, default_value_t = 0)]
     pub threads: usize,
+    /// Uncertainty: a noise file (the scenario's `noise` section as RON, e.g.
+    /// `scenarios/noise/moderate.ron`) or `off` (default: the scenario's own section).
+    #[arg(long, value_name = "FILE|off")]
+    pub noise: Option<String>,
+    /// Run every test point R times (each repeat its own random stream: with noise, its
+    /// own draws) and write each point's success and hold probability to `points.csv`.
+    #[arg(long, default_value_t = 1)]
+    pub repeats: usize,
 }
 
 /// `wholearm eval`.
@@ -66,6 +74,14 @@ pub fn eval(a: EvalArgs) -> anyhow::Result<()> {
             )
         })?;
     }
+    if let Some(n) = &a.noise {
+        sc = apply_noise(&sc, n, &a.scenario)?;
+    }
+    anyhow::ensure!(
+        (1..=MAX_REPEATS).contains(&a.repeats),
+        "--repeats {}: 1 to {MAX_REPEATS}",
+        a.repeats
+    );
     let rotation = sc.test_region.rotation;
     // The policy, and where the results go, are settled before anything runs.
     let saved = match fixed_policy(&a.policy) {
@@ -89,15 +105,24 @@ pub fn eval(a: EvalArgs) -> anyhow::Result<()> {
     prepare_out_dir(&out)?;
     let t0 = Instant::now();
     let (records, k) = match saved {
-        Err(policy) => evaluate_packed(&sc, policy, rotation, a.seed, a.envs_per_world, a.threads)?,
+        Err(policy) => evaluate_repeated(
+            &sc,
+            policy,
+            rotation,
+            a.seed,
+            a.envs_per_world,
+            a.threads,
+            a.repeats,
+        )?,
         Ok((learner, _)) => {
-            let (mut r, k) = evaluate_learners_packed(
+            let (mut r, k) = evaluate_learners_repeated(
                 &sc,
                 &[learner],
                 rotation,
                 a.seed,
                 a.envs_per_world,
                 a.threads,
+                a.repeats,
             )?;
             (r.remove(0), k)
         }
@@ -108,6 +133,29 @@ pub fn eval(a: EvalArgs) -> anyhow::Result<()> {
         eprintln!("{note}");
     }
     write_results(&out, &summary, &records)?;
+    let points = sc.test_region.grid * sc.test_region.grid;
+    if a.repeats > 1 {
+        let per_point = point_rates(&records, points);
+        write_atomic(
+            &out.join("points.csv"),
+            points_csv(&sc, &per_point).as_bytes(),
+        )?;
+        let p: Vec<f64> = per_point.iter().map(|r| r.success()).collect();
+        let sure = p.iter().filter(|&&x| x == 1.0).count();
+        let never = p.iter().filter(|&&x| x == 0.0).count();
+        outln!(
+            "per test point ({} repeats): success probability mean {:.3}, min {:.3}; {sure} points always, {never} never, {} sometimes",
+            a.repeats,
+            p.iter().sum::<f64>() / p.len().max(1) as f64,
+            p.iter().copied().fold(1.0, f64::min),
+            p.len() - sure - never
+        )?;
+    }
+    if !sc.noise.is_off() {
+        outln!(
+            "noise                  on (the scenario's noise section; --noise off turns it off)"
+        )?;
+    }
     out!("{}", summary.table())?;
     if a.policy == "base" {
         outln!("base policy            {BASE_POLICY}")?;
@@ -115,4 +163,64 @@ pub fn eval(a: EvalArgs) -> anyhow::Result<()> {
     outln!("wall time              {:.3} s", wall.as_secs_f64())?;
     outln!("wrote                  {}", out.display())?;
     Ok(())
+}
+
+/// Most repeats of an evaluation.
+pub const MAX_REPEATS: usize = 1000;
+
+/// One test point's results over its repeats.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct PointRate {
+    /// Episodes run from the point.
+    pub episodes: u32,
+    /// Of them, goals.
+    pub goals: u32,
+    /// Of them, goals whose grasp held.
+    pub holds: u32,
+}
+
+impl PointRate {
+    /// Share of the point's episodes that reached the goal.
+    pub fn success(&self) -> f64 {
+        f64::from(self.goals) / f64::from(self.episodes.max(1))
+    }
+
+    /// Share of the point's episodes whose goal held.
+    pub fn hold(&self) -> f64 {
+        f64::from(self.holds) / f64::from(self.episodes.max(1))
+    }
+}
+
+/// The results of each of `points` test points over repeated `records` (env r·N + i is
+/// point i).
+pub fn point_rates(records: &[wholearm::engine::EpisodeRecord], points: usize) -> Vec<PointRate> {
+    let mut out = vec![PointRate::default(); points];
+    for r in records {
+        let p = &mut out[r.env as usize % points];
+        p.episodes += 1;
+        if r.outcome == wholearm::components::Outcome::Goal {
+            p.goals += 1;
+            p.holds += r.hold.is_some_and(|h| h.holds) as u32;
+        }
+    }
+    out
+}
+
+/// `points.csv`: per test point its position, episodes, success and hold probability.
+fn points_csv(sc: &wholearm::scenario::Scenario, rates: &[PointRate]) -> String {
+    let mut s =
+        String::from("point,x,y,episodes,goals,success_probability,holds,hold_probability\n");
+    for (i, (r, p)) in rates.iter().zip(sc.test_region.points()).enumerate() {
+        s.push_str(&format!(
+            "{i},{},{},{},{},{:.4},{},{:.4}\n",
+            p[0],
+            p[1],
+            r.episodes,
+            r.goals,
+            r.success(),
+            r.holds,
+            r.hold()
+        ));
+    }
+    s
 }

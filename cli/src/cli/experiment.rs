@@ -8,7 +8,9 @@ use clap::Args;
 use wholearm::learner::FeatureKind;
 use wholearm::scenario::limits::{learner_size, MAX_PASSES, MAX_TEST_GRID};
 
-use super::{check_seed_count, check_threads, load, outln, prepare_out_dir, progress};
+use super::{
+    check_envs_per_world, check_seed_count, check_threads, load, outln, prepare_out_dir, progress,
+};
 
 /// `experiment` arguments.
 #[derive(Args, Debug)]
@@ -43,6 +45,11 @@ pub struct ExperimentArgs {
     /// Output folder (default runs/thesis/).
     #[arg(long)]
     pub out: Option<PathBuf>,
+    /// Most environments per physics world in training batches and evaluations
+    /// (default 16, the most at which every env runs bit for bit as alone; 1 = one world
+    /// per env; larger K couples envs).
+    #[arg(long, default_value_t = wholearm::engine::EXACT_ENVS_PER_WORLD)]
+    pub envs_per_world: usize,
     /// Worker threads (default: all cores).
     #[arg(long, default_value_t = 0)]
     pub threads: usize,
@@ -56,6 +63,7 @@ pub fn experiment(a: ExperimentArgs) -> anyhow::Result<()> {
     );
     check_seed_count(a.seeds, "--seeds")?;
     check_threads(a.threads)?;
+    check_envs_per_world(a.envs_per_world)?;
     anyhow::ensure!(
         a.passes as usize <= MAX_PASSES,
         "--passes {}: at most {MAX_PASSES} (MAX_PASSES)",
@@ -105,6 +113,7 @@ pub fn experiment(a: ExperimentArgs) -> anyhow::Result<()> {
         test_grid: a.test_grid,
         out: a.out.unwrap_or_else(wholearm_cli::experiment::default_out),
         threads: a.threads,
+        envs_per_world: a.envs_per_world,
     };
     let planned = wholearm_cli::experiment::planned_passes(&cfg)?;
     prepare_out_dir(&cfg.out)?;

@@ -9,8 +9,10 @@ mod experiment;
 mod overrides;
 mod replay;
 mod run;
+mod serve;
 mod sweep;
 mod train;
+mod trials;
 
 use std::fmt;
 use std::io::{IsTerminal, Write};
@@ -30,8 +32,10 @@ pub use experiment::{experiment, ExperimentArgs};
 pub use overrides::Overrides;
 pub use replay::{replay, ReplayArgs};
 pub use run::{run, RunArgs};
+pub use serve::{serve, ServeArgs};
 pub use sweep::{sweep, SweepArgs};
 pub use train::{train, TrainArgs};
+pub use trials::{trials, TrialsArgs};
 
 /// Writes to stdout. A closed stdout (`wholearm … | head`) is not an error: the command
 /// carries on (its result files still get written) and prints nothing more.
@@ -70,6 +74,13 @@ fn load(path: &Path) -> anyhow::Result<Scenario> {
     Ok(Scenario::load(path)?)
 }
 
+/// `--noise FILE|off`: the scenario (read from `file`) with that noise section.
+fn apply_noise(sc: &Scenario, noise: &str, file: &Path) -> anyhow::Result<Scenario> {
+    let path = (noise != "off").then(|| Path::new(noise));
+    sc.with_noise(path, file)
+        .map_err(|e| anyhow::anyhow!("--noise {noise}: {e}"))
+}
+
 /// Refuses thread counts beyond [`MAX_THREADS`].
 fn check_threads(threads: usize) -> anyhow::Result<()> {
     anyhow::ensure!(
@@ -103,7 +114,7 @@ fn exactness_note(k: usize) -> Option<String> {
     let exact = wholearm::engine::EXACT_ENVS_PER_WORLD;
     (k > exact).then(|| {
         format!(
-            "note: K = {k} envs per world: results are not exact (an env's last bits depend on              its cell and its world-mates); K <= {exact} runs every env bit for bit as alone"
+            "note: K = {k} envs per world: results are not exact (an env's last bits depend on its cell and its world-mates); K <= {exact} runs every env bit for bit as alone"
         )
     })
 }

@@ -49,6 +49,19 @@ pub struct Overrides {
     /// Turn the Dabney–Barto adaptive step-size bound off.
     #[arg(long)]
     pub no_adaptive_step: bool,
+    /// Object orientations of the training starts, rad, e.g. `0,0.3927,0.7854`
+    /// (`training.rotations`: start k of pass p takes rotation (k + p) mod count).
+    #[arg(long, value_delimiter = ',', allow_negative_numbers = true)]
+    pub rotations: Option<Vec<f32>>,
+    /// Object orientation of the test points, rad (`test_region.rotation`: the greedy
+    /// evaluations); the training starts keep the file's orientation unless
+    /// `--rotations` gives theirs.
+    #[arg(long, allow_negative_numbers = true)]
+    pub test_rotation: Option<f32>,
+    /// Uncertainty: a noise file (the scenario's `noise` section as RON, e.g.
+    /// `scenarios/noise/moderate.ron`) or `off` (default: the scenario's own section).
+    #[arg(long, value_name = "FILE|off")]
+    pub noise: Option<String>,
     /// Prior for the base action (`learner.default_prior`): other actions start this
     /// far below it.
     #[arg(long)]
@@ -122,6 +135,27 @@ impl Overrides {
                 "{}: field `{field}` (from the command line): {reason}",
                 file.display()
             )
-        })
+        })?;
+        if let Some(t) = self.test_rotation {
+            if sc.training.rotations.is_empty() {
+                sc.training.rotations = vec![sc.test_region.rotation];
+            }
+            sc.test_region.rotation = t;
+        }
+        if let Some(r) = &self.rotations {
+            sc.training.rotations = r.clone();
+        }
+        if self.test_rotation.is_some() || self.rotations.is_some() {
+            sc.validate().map_err(|(field, reason)| {
+                anyhow::anyhow!(
+                    "{}: field `{field}` (from --rotations or --test-rotation): {reason}",
+                    file.display()
+                )
+            })?;
+        }
+        if let Some(n) = &self.noise {
+            *sc = super::apply_noise(sc, n, file)?;
+        }
+        Ok(())
     }
 }

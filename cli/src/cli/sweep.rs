@@ -9,7 +9,9 @@ use wholearm::scenario::limits::MAX_SEEDS;
 use wholearm::scenario::{scenario_stem, TimeoutMode};
 use wholearm::train::TrainOptions;
 
-use super::{check_threads, load, out, outln, prepare_out_dir, progress, Overrides};
+use super::{
+    check_envs_per_world, check_threads, load, out, outln, prepare_out_dir, progress, Overrides,
+};
 
 /// `sweep` arguments.
 #[derive(Args, Debug)]
@@ -28,6 +30,11 @@ pub struct SweepArgs {
     /// Output folder (default: runs/SCENARIO-sweep-CASE/).
     #[arg(long)]
     pub out: Option<PathBuf>,
+    /// Most environments per physics world in training batches and evaluations
+    /// (default 16, the most at which every env runs bit for bit as alone; 1 = one world
+    /// per env; larger K couples envs).
+    #[arg(long, default_value_t = wholearm::engine::EXACT_ENVS_PER_WORLD)]
+    pub envs_per_world: usize,
     /// Worker threads (default: all cores); seeds run in parallel.
     #[arg(long, default_value_t = 0)]
     pub threads: usize,
@@ -93,6 +100,7 @@ pub fn sweep(a: SweepArgs) -> anyhow::Result<()> {
     let mut sc = load(&a.scenario)?;
     overrides.apply(&mut sc, &a.scenario)?;
     check_threads(a.threads)?;
+    check_envs_per_world(a.envs_per_world)?;
     let seeds = parse_seeds(&a.seeds)?;
     let out = a.out.clone().unwrap_or_else(|| {
         PathBuf::from("runs").join(format!(
@@ -113,7 +121,10 @@ pub fn sweep(a: SweepArgs) -> anyhow::Result<()> {
     let total = (modes.len() * seeds.len() * sc.learner.episodes) as u64;
     let bar = progress(total, "passes")?;
     let t0 = Instant::now();
-    let opts = TrainOptions::new(a.eval_every, a.threads);
+    let opts = TrainOptions {
+        envs_per_world: a.envs_per_world,
+        ..TrainOptions::new(a.eval_every, a.threads)
+    };
     let mut summaries = Vec::new();
     for (sub, mode) in &modes {
         sc.control.timeout = *mode;

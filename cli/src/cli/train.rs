@@ -12,7 +12,10 @@ use wholearm::train::{load_policy, save_policy, train_seeds, TrainOptions, Train
 use wholearm_cli::plot::{line_chart, Series};
 use wholearm_cli::report::{write_curve, write_results};
 
-use super::{check_threads, load, out, outln, parse_seed, prepare_out_dir, progress, Overrides};
+use super::{
+    check_envs_per_world, check_threads, load, out, outln, parse_seed, prepare_out_dir, progress,
+    Overrides,
+};
 
 /// `train` arguments.
 #[derive(Args, Debug)]
@@ -40,6 +43,11 @@ pub struct TrainArgs {
     /// Output folder (default: runs/<scenario>-train-<case>/).
     #[arg(long)]
     pub out: Option<PathBuf>,
+    /// Most environments per physics world in training batches and evaluations
+    /// (default 16, the most at which every env runs bit for bit as alone; 1 = one world
+    /// per env; larger K couples envs).
+    #[arg(long, default_value_t = wholearm::engine::EXACT_ENVS_PER_WORLD)]
+    pub envs_per_world: usize,
     /// Worker threads (default: all cores).
     #[arg(long, default_value_t = 0)]
     pub threads: usize,
@@ -50,6 +58,7 @@ pub fn train(a: TrainArgs) -> anyhow::Result<()> {
     let mut sc = load(&a.scenario)?;
     a.overrides.apply(&mut sc, &a.scenario)?;
     check_threads(a.threads)?;
+    check_envs_per_world(a.envs_per_world)?;
     let case = sc.learner.case;
     let out = a.out.clone().unwrap_or_else(|| {
         PathBuf::from("runs").join(format!(
@@ -71,6 +80,7 @@ pub fn train(a: TrainArgs) -> anyhow::Result<()> {
     let opts = TrainOptions {
         init,
         first_pass: a.first_pass,
+        envs_per_world: a.envs_per_world,
         ..TrainOptions::new(a.eval_every, a.threads)
     };
     let t0 = Instant::now();

@@ -765,3 +765,85 @@ fn eval_names_a_saved_policy_sensibly_and_reports_the_k_it_used() {
         );
     }
 }
+
+#[test]
+fn eval_with_noise_and_repeats_writes_each_points_probability() {
+    let out = tempfile::tempdir().unwrap();
+    let o = wholearm(
+        &[
+            "eval",
+            "scenarios/single_arm_small_box.ron",
+            "--noise",
+            "scenarios/noise/moderate.ron",
+            "--repeats",
+            "3",
+            "--out",
+        ],
+        &[out.path()],
+    );
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(stdout.contains("per test point (3 repeats)"), "{stdout}");
+    assert!(stdout.contains("noise"), "{stdout}");
+    let csv = std::fs::read_to_string(out.path().join("points.csv")).unwrap();
+    let rows: Vec<&str> = csv.lines().collect();
+    assert_eq!(rows.len(), 101, "a header and 100 points");
+    assert!(rows[0].starts_with("point,x,y,episodes,goals,success_probability"));
+    for row in &rows[1..] {
+        let cols: Vec<&str> = row.split(',').collect();
+        assert_eq!(cols[3], "3", "{row}");
+        let p: f64 = cols[5].parse().unwrap();
+        assert!((0.0..=1.0).contains(&p), "{row}");
+    }
+    let episodes = std::fs::read_to_string(out.path().join("episodes.csv")).unwrap();
+    assert_eq!(episodes.lines().count(), 301);
+    // `--noise off` and a missing noise file.
+    let o = wholearm(
+        &[
+            "eval",
+            "scenarios/single_arm_small_box.ron",
+            "--noise",
+            "off",
+            "--out",
+        ],
+        &[out.path()],
+    );
+    assert!(o.status.success());
+    let o = wholearm(
+        &[
+            "eval",
+            "scenarios/single_arm_small_box.ron",
+            "--noise",
+            "nope.ron",
+            "--out",
+        ],
+        &[out.path()],
+    );
+    assert!(!o.status.success());
+    assert!(String::from_utf8_lossy(&o.stderr).contains("nope.ron"));
+}
+
+#[test]
+fn trials_print_the_thesis_table_and_write_csv() {
+    let out = tempfile::tempdir().unwrap();
+    let o = wholearm(
+        &[
+            "trials",
+            "scenarios/single_arm_small_box.ron",
+            "--repeats",
+            "2",
+            "--out",
+        ],
+        &[out.path()],
+    );
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(stdout.contains("Table 4.3"), "{stdout}");
+    assert!(
+        stdout.contains("PR2 lifted") && stdout.contains("goal but dropped"),
+        "{stdout}"
+    );
+    let csv = std::fs::read_to_string(out.path().join("trials.csv")).unwrap();
+    assert_eq!(csv.lines().count(), 11);
+    assert!(out.path().join("trials.json").is_file());
+}

@@ -31,6 +31,7 @@ fn tiny_thesis_experiment_writes_a_consistent_report() {
         test_grid: Some(3),
         out: dir.path().to_path_buf(),
         threads: 2,
+        envs_per_world: wholearm::engine::EXACT_ENVS_PER_WORLD,
     };
     let passes = std::sync::atomic::AtomicU64::new(0);
     let report = run_thesis(&cfg, &|| {

@@ -9,4 +9,5 @@ mod determinism;
 mod experiment;
 mod plot;
 mod replay;
+mod serve;
 mod sweep;

@@ -1,0 +1,219 @@
+//! `wholearm trials`: the thesis's robot trials (Tables 4.2, 4.3) in simulation.
+
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
+use clap::Args;
+
+use wholearm::engine::EXACT_ENVS_PER_WORLD;
+use wholearm::eval::write_atomic;
+use wholearm::scenario::NoiseSpec;
+use wholearm::trials::{run_trials, TrialFile, TrialPolicy, TrialResult};
+
+use super::{
+    apply_noise, check_envs_per_world, check_threads, load, outln, parse_seed, prepare_out_dir,
+    saved_policy,
+};
+
+/// `trials` arguments.
+#[derive(Args, Debug)]
+#[command(
+    after_help = "Each trial's start pose runs once with the noise off (the \
+    simulator's verdict) and --repeats times with noise (success probability, hold rate, \
+    mean ε), printed beside the thesis's columns: what its simulator said and whether the \
+    PR2 lifted the object. The bundled trial files (scenarios/trials/) explain how the \
+    thesis's units were read."
+)]
+pub struct TrialsArgs {
+    /// Scenario file (.ron).
+    pub scenario: PathBuf,
+    /// Policy: `base` or a saved policy file (`policy.bin` of `train`).
+    #[arg(long, default_value = "base")]
+    pub policy: String,
+    /// Trial file (default: scenarios/trials/<scenario file name>).
+    #[arg(long)]
+    pub trials: Option<PathBuf>,
+    /// Noise of the repeats: a noise file or `off` (default
+    /// scenarios/noise/moderate.ron, or the scenario's own section if it has one).
+    #[arg(long, value_name = "FILE|off")]
+    pub noise: Option<String>,
+    /// Noisy repeats per trial.
+    #[arg(long, default_value_t = 20)]
+    pub repeats: usize,
+    /// Move every pose by the offset from the file's `thesis_center` to the scenario's
+    /// test-region centre.
+    #[arg(long)]
+    pub relative: bool,
+    /// Seed of the random streams (a non-negative integer).
+    #[arg(long, default_value_t = 0, allow_negative_numbers = true, value_parser = parse_seed)]
+    pub seed: u64,
+    /// Output folder for trials.csv and trials.json (default runs/<scenario>-trials/).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Environments per physics world.
+    #[arg(long, default_value_t = EXACT_ENVS_PER_WORLD)]
+    pub envs_per_world: usize,
+    /// Worker threads (default: all cores).
+    #[arg(long, default_value_t = 0)]
+    pub threads: usize,
+}
+
+/// `wholearm trials`.
+pub fn trials(a: TrialsArgs) -> anyhow::Result<()> {
+    let sc = load(&a.scenario)?;
+    check_threads(a.threads)?;
+    check_envs_per_world(a.envs_per_world)?;
+    anyhow::ensure!(
+        (1..=1000).contains(&a.repeats),
+        "--repeats {}: 1 to 1000",
+        a.repeats
+    );
+    let stem = a
+        .scenario
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let trial_path = a
+        .trials
+        .clone()
+        .unwrap_or_else(|| Path::new("scenarios/trials").join(&stem));
+    let file = TrialFile::load(&trial_path)?;
+    let noise: NoiseSpec = match a.noise.as_deref() {
+        Some(n) => apply_noise(&sc, n, &a.scenario)?.noise,
+        None if !sc.noise.is_off() => sc.noise.clone(),
+        None => apply_noise(&sc, "scenarios/noise/moderate.ron", &a.scenario)?.noise,
+    };
+    let policy = if a.policy == "base" {
+        TrialPolicy::Base
+    } else {
+        TrialPolicy::Learner(Arc::new(saved_policy(&a.policy, &sc)?))
+    };
+    let out = a.out.clone().unwrap_or_else(|| {
+        PathBuf::from("runs").join(format!(
+            "{}-trials",
+            a.scenario
+                .file_stem()
+                .map(|s| s.to_string_lossy())
+                .unwrap_or_default()
+        ))
+    });
+    prepare_out_dir(&out)?;
+    let results = run_trials(
+        &sc,
+        &noise,
+        &policy,
+        &file,
+        a.repeats,
+        a.relative,
+        a.seed,
+        a.envs_per_world,
+        a.threads,
+    )?;
+    write_atomic(&out.join("trials.csv"), trials_csv(&results).as_bytes())?;
+    write_atomic(
+        &out.join("trials.json"),
+        serde_json::to_string_pretty(&results)?.as_bytes(),
+    )?;
+    outln!(
+        "{}: {} trials, policy {}, {} noisy repeats each",
+        file.task,
+        results.len(),
+        a.policy,
+        a.repeats
+    )?;
+    outln!("{}", table(&results))?;
+    outln!("wrote                  {}", out.display())?;
+    Ok(())
+}
+
+fn yes(b: bool) -> &'static str {
+    if b {
+        "yes"
+    } else {
+        "no"
+    }
+}
+
+/// The thesis's table with the simulation's columns beside it.
+pub fn table(results: &[TrialResult]) -> String {
+    let mut s = String::from(
+        "trial  start (m, m, rad)           sim, no noise   P(goal) noise   hold rate   mean ε  | thesis sim   PR2 lifted\n",
+    );
+    let (mut sim, mut thesis_sim, mut real, mut p_sum, mut h_sum, mut n) = (0, 0, 0, 0.0, 0.0, 0);
+    let mut agree = [0usize; 4]; // (goal & lifted, goal & dropped, no goal & lifted, neither)
+    for r in results {
+        let t = &r.trial;
+        let verdict = match (&r.refused, &r.nominal) {
+            (Some(_), _) => "refused".to_string(),
+            (None, Some(rec)) => rec.outcome.as_str().to_string(),
+            (None, None) => "-".to_string(),
+        };
+        s.push_str(&format!(
+            "{:>5}  ({:>6.3}, {:>6.3}, {:>5.3})   {:<14}  {:>13.2}   {:>9.2}   {:>6}  | {:<10}   {}\n",
+            t.trial,
+            r.start[0],
+            r.start[1],
+            r.start[2],
+            verdict,
+            r.success_probability,
+            r.hold_rate,
+            r.mean_epsilon.map_or("-".into(), |e| format!("{e:.3}")),
+            yes(t.simulated),
+            yes(t.real),
+        ));
+        if let Some(g) = r.simulated() {
+            sim += g as usize;
+            n += 1;
+            p_sum += r.success_probability;
+            h_sum += r.hold_rate;
+            agree[match (g, t.real) {
+                (true, true) => 0,
+                (true, false) => 1,
+                (false, true) => 2,
+                (false, false) => 3,
+            }] += 1;
+        }
+        thesis_sim += t.simulated as usize;
+        real += t.real as usize;
+    }
+    let nf = n.max(1) as f64;
+    s.push_str(&format!(
+        "total  {:<26}  {:<14}  {:>13.2}   {:>9.2}           | {:<10}   {}\n",
+        format!("{n} run of {}", results.len()),
+        format!("{sim} goals"),
+        p_sum / nf,
+        h_sum / nf,
+        thesis_sim,
+        real
+    ));
+    s.push_str(&format!(
+        "this simulator against the PR2: goal and lifted {}, goal but dropped {}, no goal but lifted {}, neither {}",
+        agree[0], agree[1], agree[2], agree[3]
+    ));
+    s
+}
+
+/// `trials.csv`: one row per trial.
+fn trials_csv(results: &[TrialResult]) -> String {
+    let mut s = String::from(
+        "trial,x,y,theta,refused,outcome,success_probability,hold_rate,mean_epsilon,repeats,thesis_simulated,thesis_real\n",
+    );
+    for r in results {
+        s.push_str(&format!(
+            "{},{},{},{},{},{},{:.4},{:.4},{},{},{},{}\n",
+            r.trial.trial,
+            r.start[0],
+            r.start[1],
+            r.start[2],
+            r.refused.as_deref().unwrap_or("").replace(',', ";"),
+            r.nominal.as_ref().map_or("", |n| n.outcome.as_str()),
+            r.success_probability,
+            r.hold_rate,
+            r.mean_epsilon.map_or(String::new(), |e| format!("{e:.5}")),
+            r.repeats,
+            r.trial.simulated,
+            r.trial.real
+        ));
+    }
+    s
+}

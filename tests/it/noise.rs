@@ -1,0 +1,158 @@
+//! The scenario's `noise` section: off draws nothing; on, every part acts where it
+//! should, from the env's own stream, so runs still repeat exactly.
+
+use std::path::Path;
+
+use wholearm::batch::BatchEnv;
+use wholearm::engine::PolicyKind;
+use wholearm::eval::{evaluate, evaluate_repeated, test_starts};
+use wholearm::scenario::{NoiseSpec, Scenario};
+
+use crate::common::{load, repo_root, DUAL, SINGLE};
+
+fn moderate(sc: &Scenario) -> Scenario {
+    let file = repo_root().join("scenarios/noise/moderate.ron");
+    sc.with_noise(Some(&file), Path::new("test"))
+        .expect("the bundled noise file fits")
+}
+
+#[test]
+fn a_section_that_draws_nothing_changes_nothing() {
+    let sc = load(SINGLE);
+    let mut zero = sc.clone();
+    zero.noise = NoiseSpec {
+        observation: vec![0.0],
+        ..NoiseSpec::default()
+    };
+    assert!(zero.noise.is_off());
+    let a = evaluate(&sc, PolicyKind::Random, 0.0, 3, 16, 0).unwrap();
+    let b = evaluate(&zero, PolicyKind::Random, 0.0, 3, 16, 0).unwrap();
+    assert_eq!(a, b);
+}
+
+#[test]
+fn noisy_runs_repeat_exactly_at_any_packing_and_thread_count() {
+    let sc = moderate(&load(DUAL));
+    let one = evaluate(&sc, PolicyKind::Base, 0.0, 5, 1, 1).unwrap();
+    let packed = evaluate(&sc, PolicyKind::Base, 0.0, 5, 16, 2).unwrap();
+    assert_eq!(one, packed);
+    // And the noise acts: the base policy's episodes are not those without noise.
+    let plain = evaluate(&load(DUAL), PolicyKind::Base, 0.0, 5, 16, 0).unwrap();
+    let changed = one.iter().zip(&plain).filter(|(a, b)| a != b).count();
+    assert_eq!(changed, one.len(), "every episode differs with noise");
+}
+
+#[test]
+fn starts_move_within_two_sigma_and_repeats_draw_afresh() {
+    let mut sc = load(DUAL);
+    sc.noise.start = [0.01, 0.02, 0.05];
+    let points = test_starts(&sc, 0.0);
+    let (records, _) = evaluate_repeated(&sc, PolicyKind::Base, 0.0, 0, 16, 0, 3).unwrap();
+    assert_eq!(records.len(), 3 * points.len());
+    for r in &records {
+        let p = points[r.env as usize % points.len()];
+        for (k, ((s, q), sigma)) in r.start.iter().zip(&p).zip(&sc.noise.start).enumerate() {
+            let d = (s - q).abs();
+            assert!(d <= 2.0 * sigma + 1e-6, "env {} axis {k}: {d}", r.env);
+        }
+        assert_ne!(r.start, p, "env {}: the start moved", r.env);
+    }
+    let n = points.len();
+    assert_ne!(
+        records[0].start, records[n].start,
+        "repeat 1 draws its own start"
+    );
+    // Repeat 0 is the plain evaluation's episode.
+    let plain = evaluate(&sc, PolicyKind::Base, 0.0, 0, 16, 0).unwrap();
+    assert_eq!(&records[..n], &plain[..]);
+}
+
+#[test]
+fn the_policy_sees_a_noisy_state_and_the_world_stays_true() {
+    let mut sc = load(SINGLE);
+    sc.noise.observation = vec![0.01];
+    sc.validate().unwrap();
+    let mut env = BatchEnv::new(&sc, 4, 0, 1).unwrap();
+    let d = env.obs_dim();
+    let obs = env.reset().to_vec();
+    for i in 0..4 {
+        let frame = env.scene(i);
+        let seen = &obs[i * d..(i + 1) * d];
+        // State: 3 joint angles (0 at the start), then x, y, θ.
+        assert_ne!(seen[3], frame.object[0], "env {i}: x is seen with noise");
+        assert!((seen[3] - frame.object[0]).abs() < 0.05);
+        assert!(seen[..3].iter().all(|a| *a != 0.0 && a.abs() < 0.05));
+    }
+}
+
+#[test]
+fn actuator_noise_moves_the_targets_and_physics_draws_change_the_bodies() {
+    let mut sc = load(DUAL);
+    sc.noise.actuator = 0.02;
+    sc.validate().unwrap();
+    let mut env = BatchEnv::new(&sc, 2, 0, 1).unwrap();
+    env.step(&[0, 0]);
+    let delta = sc.control.delta;
+    for i in 0..2 {
+        let f = env.scene(i);
+        // Action 0 sets every target to Δ from 0, plus the noise.
+        assert!(f
+            .targets
+            .iter()
+            .all(|t| (t - delta).abs() > 0.0 && (t - delta).abs() < 0.1));
+    }
+    // Mass and friction drawn as fixed factors: the bodies carry them.
+    let mut sc = load(DUAL);
+    sc.noise.mass_scale = Some([2.0, 2.0]);
+    sc.noise.mu_robot_scale = Some([0.5, 0.5]);
+    sc.validate().unwrap();
+    let mut env = BatchEnv::new(&sc, 1, 0, 1).unwrap();
+    env.step(&[0]);
+    let shard = env.engine().shards[0]
+        .world
+        .resource::<wholearm::shard::ShardPhysics>();
+    let h = &shard.envs[0];
+    let mass = shard.bodies[h.object].mass();
+    assert!(
+        (mass - 2.0 * sc.object.mass).abs() < 1e-4 * mass,
+        "mass {mass}"
+    );
+    for c in std::iter::once(h.torso.1)
+        .chain(h.links.iter().map(|l| l.1))
+        .chain(h.object_colliders.iter().copied())
+    {
+        assert_eq!(shard.colliders[c].friction(), 0.5 * sc.physics.mu_robot);
+    }
+}
+
+#[test]
+fn bad_noise_is_refused_naming_the_field() {
+    let sc = load(DUAL);
+    let refuse = |edit: &dyn Fn(&mut NoiseSpec), field: &str| {
+        let mut s = sc.clone();
+        edit(&mut s.noise);
+        let (f, reason) = s.validate().unwrap_err();
+        assert_eq!(f, field, "{reason}");
+    };
+    refuse(&|n| n.start = [-0.1, 0.0, 0.0], "noise.start.x");
+    refuse(&|n| n.start = [0.0, f32::NAN, 0.0], "noise.start.y");
+    refuse(
+        &|n| n.mu_table_scale = Some([1.2, 0.8]),
+        "noise.mu_table_scale",
+    );
+    refuse(&|n| n.mass_scale = Some([0.0, 1.0]), "noise.mass_scale");
+    refuse(&|n| n.actuator = -1.0, "noise.actuator");
+    refuse(&|n| n.observation = vec![0.1, 0.1], "noise.observation");
+    refuse(&|n| n.observation = vec![-0.1], "noise.observation[0]");
+    // Starts that 2σ would push into the robot or beyond reach.
+    refuse(&|n| n.start = [0.0, 0.4, 0.0], "noise.start");
+    // A noise file with a syntax error names the file and the line.
+    let dir = tempfile::tempdir().unwrap();
+    let bad = dir.path().join("bad.ron");
+    std::fs::write(&bad, "(start: (0.01, 0.01)\n actuator: x)").unwrap();
+    let e = sc
+        .with_noise(Some(&bad), Path::new("s.ron"))
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("bad.ron"), "{e}");
+}
