@@ -18,7 +18,6 @@
 //! * `sarsa_decision`: one decision's learner work with tiles: encode s′, choose a′
 //!   (ε-greedy), update.
 
-use std::path::Path;
 use std::time::Duration;
 
 use criterion::{
@@ -39,12 +38,7 @@ use wholearm::scenario::Scenario;
 use wholearm::shard::ShardPhysics;
 
 fn scenario(name: &str) -> Scenario {
-    Scenario::load(
-        Path::new(env!("CARGO_MANIFEST_DIR"))
-            .join("scenarios")
-            .join(name),
-    )
-    .expect("reference scenario")
+    Scenario::bundled(name).expect("bundled scenario")
 }
 
 const DUAL: &str = "dual_arm_large_box.ron";
@@ -150,8 +144,9 @@ fn physics_step(c: &mut Criterion) {
 /// Rapier knobs and the edits the tick makes, on the K = 64 hugging world (dual arm):
 /// * `baseline`: as the engine builds it (solver iterations from the scenario: 4,
 ///   contact recycling off);
-/// * `touch_objects`: every object fetched with `bodies[h]` (a tracked mutable access,
-///   as table friction does) before each step;
+/// * `touch_objects`: every object fetched with `bodies[h]` (a tracked mutable access)
+///   before each step: what `bench`'s bare loop did before it shared the pipeline's
+///   table friction, which only reads objects at rest;
 /// * `retarget_one_env`: one env's motor targets re-sent (unchanged) before each step,
 ///   as a decision does;
 /// * `solver_iterations_2`, `solver_iterations_1`: fewer solver iterations;

@@ -9,5 +9,6 @@ pub mod eval;
 pub mod learner;
 pub mod scenario;
 pub mod shard;
+pub mod step;
 pub mod systems;
 pub mod train;

@@ -1,12 +1,14 @@
 //! Result files of evaluations and training runs: `summary.json`, `episodes.csv`,
-//! `curve.csv` and `train_episodes.csv`, each written atomically.
+//! `curve.csv` and `train_episodes.csv`, each written atomically, and the default names
+//! of the folders they go into.
 
 use std::io::Write;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 use anyhow::Context;
 use wholearm::engine::EpisodeRecord;
 use wholearm::eval::{touchers_name, write_atomic, Summary};
+use wholearm::scenario::scenario_stem;
 use wholearm::train::TrainRun;
 
 /// Writes `summary.json` and `episodes.csv` into `dir` (created if needed); each file
@@ -83,4 +85,40 @@ pub fn write_curve(dir: &Path, run: &TrainRun) -> anyhow::Result<()> {
         ));
     }
     write_atomic(&dir.join("train_episodes.csv"), eps.as_bytes())
+}
+
+/// The name of a saved policy in reports and folder names: its folder's name (with the
+/// sweep folder before a `seed-N` folder), or the file's stem when it has no folder.
+pub fn saved_policy_label(policy: &Path) -> String {
+    let name = |p: Option<&Path>| {
+        p.and_then(|p| p.file_name())
+            .map(|s| s.to_string_lossy().into_owned())
+    };
+    let parent = policy.parent().filter(|p| !p.as_os_str().is_empty());
+    match name(parent) {
+        Some(dir) if dir.starts_with("seed-") => match name(parent.and_then(Path::parent)) {
+            Some(sweep) => format!("{sweep}-{dir}"),
+            None => dir,
+        },
+        Some(dir) => dir,
+        None => name(Some(policy))
+            .map(|f| f.trim_end_matches(".bin").to_string())
+            .unwrap_or_else(|| "learned".into()),
+    }
+}
+
+/// Default output folder of `eval`: `runs/<scenario>-<policy>` for the fixed policies
+/// (`runs/dual_arm_large_box-base`); for a saved policy `runs/<policy>-eval`, or
+/// `runs/<policy>-eval-<scenario>` when the policy's name does not start with the
+/// scenario's (`runs/dual_arm_large_box-train-multiple-eval`).
+pub fn default_eval_out(scenario: &Path, policy: &str, saved: bool) -> PathBuf {
+    let stem = scenario_stem(scenario);
+    let name = if !saved {
+        format!("{stem}-{policy}")
+    } else if policy == stem || policy.starts_with(&format!("{stem}-")) {
+        format!("{policy}-eval")
+    } else {
+        format!("{policy}-eval-{stem}")
+    };
+    PathBuf::from("runs").join(name)
 }

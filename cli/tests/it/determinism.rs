@@ -154,13 +154,18 @@ fn cli_eval_files_are_identical_at_1_and_2_rayon_threads() {
     );
 }
 
-/// Run only as the child process of [`zero_threads_means_rayon_num_threads`] (with
-/// `RAYON_NUM_THREADS` set before the process starts, which the global pool reads once):
-/// prints the size of the pool an engine built with `threads = 0` (what the CLI passes by
-/// default) actually has.
+/// The size of the pool an engine built with `threads = 0` (what the CLI passes by
+/// default) actually has: rayon's default, `RAYON_NUM_THREADS` if set to a positive
+/// number, else every core. A test of its own, and the probe that
+/// [`zero_threads_means_rayon_num_threads`] runs in child processes under different
+/// `RAYON_NUM_THREADS` (which the global pool reads once, at its start).
 #[test]
-#[ignore = "a probe run in a child process by zero_threads_means_rayon_num_threads"]
 fn pool_probe() {
+    let expected = std::env::var("RAYON_NUM_THREADS")
+        .ok()
+        .and_then(|v| v.parse::<usize>().ok())
+        .filter(|&n| n > 0)
+        .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
     let sc = load(SINGLE);
     let e = Engine::new(
         &sc,
@@ -175,7 +180,9 @@ fn pool_probe() {
         },
     )
     .unwrap();
-    println!("POOL_THREADS={}", e.install(rayon::current_num_threads));
+    let threads = e.install(rayon::current_num_threads);
+    println!("POOL_THREADS={threads}");
+    assert_eq!(threads, expected, "threads = 0 must mean rayon's default");
 }
 
 #[test]
@@ -185,7 +192,6 @@ fn zero_threads_means_rayon_num_threads() {
             .args([
                 "determinism::pool_probe",
                 "--exact",
-                "--ignored",
                 "--nocapture",
                 "--test-threads=1",
             ])
@@ -195,7 +201,7 @@ fn zero_threads_means_rayon_num_threads() {
         let out = String::from_utf8_lossy(&o.stdout);
         assert!(o.status.success(), "probe failed: {out}");
         assert!(
-            out.contains(&format!("POOL_THREADS={n}\n")),
+            out.contains(&format!("POOL_THREADS={n}\n")) && out.contains("1 passed"),
             "RAYON_NUM_THREADS={n} not honoured by an engine with threads = 0: {out}"
         );
     }

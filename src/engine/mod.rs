@@ -12,8 +12,6 @@
 //! index), shards are independent worlds, and everything order-dependent (shared
 //! learner updates, episode logs) is merged in env order.
 
-use std::time::{Duration, Instant};
-
 use bevy_ecs::prelude::*;
 use bevy_ecs::schedule::Schedule;
 
@@ -21,278 +19,19 @@ use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use std::sync::Arc;
 
-use crate::learner::{Phi, Sarsa};
+use crate::learner::Sarsa;
 
 use crate::components::*;
 use crate::scenario::{ActiveArms, Scenario};
-use crate::shard::{env_offset, object_props, ObjectProps, ShardPhysics};
-use crate::systems::{build_schedule, Stage, STAGE_COUNT};
+use crate::shard::{env_offset, object_props, ShardPhysics};
+use crate::step::StepParams;
+use crate::systems::{build_schedule, StageClock};
 
-/// A fixed policy, or who chooses actions.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum PolicyKind {
-    /// Action 0 always: every joint +Δ (the thesis's base policy).
-    Base,
-    /// Uniformly random actions from each env's own stream.
-    Random,
-    /// Actions come from the caller through [`ActionBuffer`] (the batch API).
-    External,
-    /// A learner chooses: ε-greedy while training, greedy otherwise.
-    Learner {
-        /// Explore (ε-greedy) and update; `false`: greedy and frozen.
-        train: bool,
-    },
-}
+mod plan;
+mod resources;
 
-/// Where every env's episodes start.
-#[derive(Debug, Clone)]
-pub struct StartPlan {
-    /// Start poses (x, y, θ) in the torso frame.
-    pub starts: Vec<[f32; 3]>,
-    /// Env i's first episode starts at `starts[first[i] % len]`, then cycles.
-    pub first: Vec<u32>,
-    /// Episodes each env runs before going idle (`None`: unbounded).
-    pub episodes_per_env: Option<u32>,
-}
-
-impl StartPlan {
-    /// One episode from each start: env i runs start i once (evaluation).
-    pub fn each_once(starts: Vec<[f32; 3]>) -> StartPlan {
-        let first = (0..starts.len() as u32).collect();
-        StartPlan {
-            starts,
-            first,
-            episodes_per_env: Some(1),
-        }
-    }
-
-    /// `envs` envs cycling forever through `starts`, env i beginning at start i.
-    pub fn cycle(starts: Vec<[f32; 3]>, envs: usize) -> StartPlan {
-        let n = starts.len().max(1) as u32;
-        StartPlan {
-            starts,
-            first: (0..envs as u32).map(|i| i % n).collect(),
-            episodes_per_env: None,
-        }
-    }
-
-    /// Start pose of env `env`'s episode number `k`.
-    pub fn start(&self, env: usize, k: u32) -> [f32; 3] {
-        let n = self.starts.len() as u64;
-        self.starts[((self.first[env] as u64 + k as u64) % n) as usize]
-    }
-}
-
-/// Which learners drive the envs.
-#[derive(Debug, Clone, Default)]
-pub enum LearnerPlan {
-    /// No learner (fixed policies, batch API).
-    #[default]
-    None,
-    /// Env i owns learner i (independent runs of a sweep, or one training run); each
-    /// is updated online inside its shard. `len()` must equal the number of envs.
-    Owned(Vec<Sarsa>),
-    /// Shard s's envs share learner s, updated online in env order (parallel data
-    /// collection inside a shard). `len()` must equal the number of shards.
-    PerShard(Vec<Sarsa>),
-    /// Frozen learners read by many envs (greedy evaluation): env i uses
-    /// `learners[of_env[i]]`.
-    Frozen {
-        /// The learners.
-        learners: Vec<Arc<Sarsa>>,
-        /// Learner index of every env.
-        of_env: Vec<u32>,
-    },
-}
-
-/// A learner as a shard holds it.
-#[derive(Debug)]
-pub enum LearnerRef {
-    /// Owned and updated by its env.
-    Owned(Sarsa),
-    /// Shared and read-only.
-    Frozen(Arc<Sarsa>),
-}
-
-impl LearnerRef {
-    /// The learner.
-    pub fn get(&self) -> &Sarsa {
-        match self {
-            LearnerRef::Owned(l) => l,
-            LearnerRef::Frozen(l) => l,
-        }
-    }
-}
-
-/// One learner of a shard and its feature scratch buffers.
-#[derive(Debug)]
-pub struct LearnerSlot {
-    /// The learner.
-    pub learner: LearnerRef,
-    /// φ(s) scratch.
-    pub phi: Phi,
-    /// φ(s′) scratch.
-    pub phi_next: Phi,
-}
-
-/// The learners of a shard, indexed by [`EnvState::learner`].
-#[derive(Resource, Debug, Default)]
-pub struct Learners(pub Vec<LearnerSlot>);
-
-/// Engine configuration.
-#[derive(Debug, Clone)]
-pub struct EngineConfig {
-    /// Environments per rapier world (K).
-    pub envs_per_world: usize,
-    /// Seed of every random stream.
-    pub seed: u64,
-    /// Rayon threads (0: all cores).
-    pub threads: usize,
-    /// Who chooses actions.
-    pub policy: PolicyKind,
-    /// Start states; its `first.len()` is the number of envs.
-    pub plan: StartPlan,
-    /// Keep a record of every finished episode in [`EpisodeLog`].
-    pub record_episodes: bool,
-    /// Learners, with `PolicyKind::Learner`.
-    pub learners: LearnerPlan,
-}
-
-/// Everything the systems need to know about the problem, derived once.
-#[derive(Resource, Debug, Clone)]
-pub struct SimConfig {
-    /// The scenario.
-    pub scenario: Scenario,
-    /// Envs per world.
-    pub k: usize,
-    /// Number of envs.
-    pub envs: usize,
-    /// Links per arm.
-    pub links_per_arm: usize,
-    /// Links per env (both arms).
-    pub links_per_env: usize,
-    /// Contact slots per env.
-    pub contact_slots: usize,
-    /// Number of actions.
-    pub actions: usize,
-    /// Length of the state vector.
-    pub state_dim: usize,
-    /// Arm reach, m.
-    pub reach: f32,
-    /// Object properties.
-    pub object: ObjectProps,
-    /// Discount of the reported return.
-    pub gamma: f32,
-    /// Who chooses actions.
-    pub policy: PolicyKind,
-    /// Batch-API mode: envs wait at decision points and reset on the next step.
-    pub batch: bool,
-}
-
-/// Actions for the next decision of each env (batch API).
-#[derive(Resource, Debug, Clone, Default)]
-pub struct ActionBuffer(pub Vec<u16>);
-
-/// The start plan as a resource.
-#[derive(Resource, Debug, Clone)]
-pub struct Starts(pub StartPlan);
-
-/// One finished episode.
-#[derive(Debug, Clone, PartialEq, serde::Serialize)]
-pub struct EpisodeRecord {
-    /// Env index.
-    pub env: u32,
-    /// Episode number of that env (0-based).
-    pub episode: u32,
-    /// Start pose (x, y, θ).
-    pub start: [f32; 3],
-    /// How it ended.
-    pub outcome: Outcome,
-    /// Discounted return.
-    pub ret: f32,
-    /// Actions taken.
-    pub steps: u32,
-    /// Final object pose (x, y, θ).
-    pub final_pose: [f32; 3],
-    /// Which robot parts touched the object at the last decision (for a goal: the
-    /// closing contact set), as a [`crate::components::Toucher::bit`] mask.
-    pub touchers: u16,
-}
-
-/// Finished episodes, in (tick, env) order; the capacity is reserved up front and the
-/// driver drains it between ticks.
-#[derive(Resource, Debug, Default)]
-pub struct EpisodeLog {
-    /// Whether to record.
-    pub enabled: bool,
-    /// The records.
-    pub records: Vec<EpisodeRecord>,
-}
-
-/// Counters of a run.
-#[derive(Resource, Debug, Clone, Default, serde::Serialize)]
-pub struct RunStats {
-    /// Ticks run.
-    pub ticks: u64,
-    /// Env physics steps (acting envs stepped).
-    pub env_steps: u64,
-    /// Decisions (actions completed).
-    pub decisions: u64,
-    /// Episodes finished.
-    pub episodes: u64,
-    /// Episodes ending in each way: goal, too far, arms touch, time out, non-finite.
-    pub goal: u64,
-    /// Too-far failures.
-    pub too_far: u64,
-    /// Arms-touch failures.
-    pub arms_touch: u64,
-    /// Time-outs.
-    pub timeout: u64,
-    /// Envs reset because their state became non-finite (or the object tunnelled).
-    pub non_finite: u64,
-    /// Physics steps at which an object's centre of mass was inside the torso or a link.
-    pub tunnelled: u64,
-}
-
-impl RunStats {
-    /// Counts one finished episode.
-    pub fn count(&mut self, o: Outcome) {
-        self.episodes += 1;
-        match o {
-            Outcome::Goal => self.goal += 1,
-            Outcome::TooFar => self.too_far += 1,
-            Outcome::ArmsTouch => self.arms_touch += 1,
-            Outcome::Timeout => self.timeout += 1,
-            Outcome::NonFinite => self.non_finite += 1,
-        }
-    }
-}
-
-/// Accumulated wall time of each stage.
-#[derive(Resource, Debug, Clone, Default)]
-pub struct StageTimes(pub [Duration; STAGE_COUNT]);
-
-impl StageTimes {
-    /// Adds the time since `t0` to `stage`.
-    pub fn add(&mut self, stage: Stage, t0: Instant) {
-        self.0[stage as usize] += t0.elapsed();
-    }
-}
-
-/// Number of the shard's envs not idle.
-#[derive(Resource, Debug, Clone, Default)]
-pub struct Live(pub usize);
-
-/// Which envs a shard world holds.
-#[derive(Resource, Debug, Clone)]
-pub struct ShardInfo {
-    /// Shard index.
-    pub index: u32,
-    /// Global index of its first env.
-    pub first_env: u32,
-    /// Number of envs.
-    pub len: u32,
-}
+pub use plan::*;
+pub use resources::*;
 
 /// One shard: an ECS world of K envs and its tick schedule.
 pub struct ShardWorld {
@@ -321,6 +60,7 @@ pub struct Engine {
     /// The shards, in env order.
     pub shards: Vec<ShardWorld>,
     sim: SimConfig,
+    step: StepParams,
     pool: rayon::ThreadPool,
 }
 
@@ -423,7 +163,9 @@ impl Engine {
             .num_threads(cfg.threads)
             .build()?;
         let n_links = scenario.robot.links.len();
-        let parts = crate::shard::object_parts(&scenario.object.shape).len();
+        let parts = crate::scenario::object_parts(&scenario.object.shape)
+            .map_err(|(field, reason)| anyhow::anyhow!("{field}: {reason}"))?
+            .len();
         let sim = SimConfig {
             scenario: scenario.clone(),
             k,
@@ -432,7 +174,6 @@ impl Engine {
             links_per_env: 2 * n_links,
             contact_slots: ((2 * n_links + 1) * parts * 2)
                 .min(crate::closure::MAX_CLOSURE_CONTACTS),
-            actions: scenario.action_count(),
             state_dim: scenario.state_dim(),
             reach: scenario.reach(),
             object: object_props(scenario),
@@ -440,6 +181,7 @@ impl Engine {
             policy: cfg.policy,
             batch: cfg.policy == PolicyKind::External,
         };
+        let step = StepParams::new(scenario, &sim.object);
         let first_phase = if sim.batch {
             Phase::Waiting
         } else {
@@ -485,8 +227,6 @@ impl Engine {
                 let state = EnvState {
                     index: e as u32,
                     phase: first_phase,
-                    deciding: false,
-                    reset_pending: false,
                     offset: env_offset(scenario, slot),
                     action: 0,
                     next_action: None,
@@ -500,7 +240,6 @@ impl Engine {
                     contact_count: 0,
                     touchers: 0,
                     closure: false,
-                    outcome: None,
                     episodes_done: 0,
                     start,
                     start_cursor: 1,
@@ -531,6 +270,7 @@ impl Engine {
             };
             world.insert_resource(phys);
             world.insert_resource(sim.clone());
+            world.insert_resource(step);
             world.insert_resource(Starts(cfg.plan.clone()));
             world.insert_resource(ActionBuffer(vec![0; count]));
             world.insert_resource(EpisodeLog {
@@ -539,6 +279,7 @@ impl Engine {
             });
             world.insert_resource(RunStats::default());
             world.insert_resource(StageTimes::default());
+            world.insert_resource(StageClock::default());
             world.insert_resource(Live(count));
             world.insert_resource(Learners(slots));
             world.insert_resource(ShardInfo {
@@ -552,7 +293,12 @@ impl Engine {
             }
             shards.push(ShardWorld { world, schedule });
         }
-        Ok(Engine { shards, sim, pool })
+        Ok(Engine {
+            shards,
+            sim,
+            step,
+            pool,
+        })
     }
 
     /// Runs one tick in every shard.
@@ -621,6 +367,11 @@ impl Engine {
         &self.sim
     }
 
+    /// The step parameters every shard runs with.
+    pub fn step_params(&self) -> &StepParams {
+        &self.step
+    }
+
     /// Takes the finished episodes recorded so far, in (env, episode) order.
     pub fn drain_episodes(&mut self) -> Vec<EpisodeRecord> {
         let mut out = Vec::new();
@@ -650,74 +401,64 @@ impl Engine {
     }
 }
 
-/// Spawns torso, arms, links, object and contact slots of every env, kind by kind, in
-/// env order (so that each kind's table is in env order).
+/// The [`Link`]s of one env with handles `h` at its zero pose, right arm first, each
+/// active unless it is on the left arm of a single-arm robot.
+pub fn env_links<'a>(
+    sc: &'a Scenario,
+    h: &'a crate::shard::EnvHandles,
+) -> impl Iterator<Item = Link> + 'a {
+    let n = sc.robot.links.len();
+    let left_active = sc.robot.active_arms == ActiveArms::Both;
+    h.links
+        .iter()
+        .enumerate()
+        .map(move |(k, &(body, collider, joint))| {
+            let side = if k < n { Side::Right } else { Side::Left };
+            let spec = &sc.robot.links[k % n];
+            Link {
+                side,
+                index: (k % n) as u8,
+                active: side == Side::Right || left_active,
+                body,
+                collider,
+                joint,
+                half_length: 0.5 * spec.length,
+                radius: spec.radius,
+                limits: spec.limits,
+                kp: spec.kp,
+                kd: spec.kd,
+                angle: 0.0,
+                velocity: 0.0,
+                target: 0.0,
+                target_dirty: false,
+            }
+        })
+}
+
+/// Spawns the links, object and contact slots of every env, kind by kind, in env order
+/// (so that each kind's table is in env order).
 fn spawn_members(world: &mut World, sim: &SimConfig, phys: &ShardPhysics, envs: &[Entity]) {
     let sc = &sim.scenario;
-    let h = |e: usize| &phys.envs[e];
-    for (e, &env) in envs.iter().enumerate() {
-        world.spawn((
-            Torso {
-                body: h(e).torso.0,
-                collider: h(e).torso.1,
-            },
-            InEnv(env),
-        ));
-    }
-    let left_active = sc.robot.active_arms == ActiveArms::Both;
-    let mut arms = Vec::with_capacity(2 * envs.len());
-    for &env in envs {
-        for side in [Side::Right, Side::Left] {
-            let active = side == Side::Right || left_active;
-            arms.push(world.spawn((Arm { side, active }, InEnv(env))).id());
+    for h in &phys.envs {
+        for link in env_links(sc, h) {
+            world.spawn(link);
         }
     }
-    let n = sim.links_per_arm;
-    for (e, &env) in envs.iter().enumerate() {
-        for (k2, &(body, collider, joint)) in h(e).links.iter().enumerate() {
-            let side = if k2 < n { Side::Right } else { Side::Left };
-            let spec = &sc.robot.links[k2 % n];
-            world.spawn((
-                Link {
-                    side,
-                    index: (k2 % n) as u8,
-                    active: side == Side::Right || left_active,
-                    body,
-                    collider,
-                    joint,
-                    half_length: 0.5 * spec.length,
-                    radius: spec.radius,
-                    limits: spec.limits,
-                    kp: spec.kp,
-                    kd: spec.kd,
-                    angle: 0.0,
-                    velocity: 0.0,
-                    target: 0.0,
-                    target_dirty: false,
-                },
-                InEnv(env),
-                OfArm(arms[2 * e + (k2 / n)]),
-            ));
-        }
-    }
-    for (e, &env) in envs.iter().enumerate() {
+    for (h, &env) in phys.envs.iter().zip(envs) {
         let start = world
             .get::<EnvState>(env)
             .map(|s| s.start)
             .unwrap_or_default();
-        world.spawn((
-            Object {
-                body: h(e).object,
-                pose: start,
-                com: glam::Vec2::new(start[0], start[1]),
-                speed: 0.0,
-            },
-            InEnv(env),
-        ));
+        world.spawn(Object {
+            body: h.object,
+            pose: start,
+            com: glam::Vec2::new(start[0], start[1]),
+            speed: 0.0,
+        });
     }
-    for &env in envs {
+    for _ in envs {
         for _ in 0..sim.contact_slots {
-            world.spawn((Contact::default(), InEnv(env)));
+            world.spawn(Contact::default());
         }
     }
 }
