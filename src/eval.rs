@@ -5,7 +5,7 @@ use std::io::Write;
 use std::path::Path;
 
 use anyhow::Context;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 use crate::components::Outcome;
 use crate::engine::{Engine, EngineConfig, EpisodeRecord, LearnerPlan, PolicyKind, StartPlan};
@@ -16,7 +16,7 @@ pub const BASE_POLICY: &str = "action 0 at every decision: every driven joint +Î
      arms around the object (the thesis's hand-made reference)";
 
 /// Failure counts by mode.
-#[derive(Debug, Clone, Default, PartialEq, Serialize)]
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct Failures {
     /// Episodes that ran out of actions.
     pub timeout: u32,
@@ -29,7 +29,7 @@ pub struct Failures {
 }
 
 /// The summary of an evaluation.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Summary {
     /// Scenario name.
     pub scenario: String,

@@ -200,7 +200,7 @@ pub fn pass_seed(seed: u64, pass: u64) -> u64 {
 }
 
 /// What a training run reports after one pass.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct PassReport {
     /// Pass number, 1-based.
     pub pass: usize,

@@ -36,7 +36,7 @@ pub fn value_error(e: anyhow::Error) -> PyErr {
 /// the one `wholearm check` prints after `error: `.
 pub fn scenario_error(e: ScenarioError) -> PyErr {
     let kind = match &e {
-        ScenarioError::Io { source, .. } => Some(source.kind()),
+        ScenarioError::Io { error, .. } => Some(error.kind()),
         _ => None,
     };
     let msg = format!("{:#}", anyhow::Error::from(e));
@@ -105,10 +105,15 @@ pub fn timeout_name(mode: TimeoutMode) -> &'static str {
     }
 }
 
-/// `load_scenario`'s Rust half: the validated scenario as JSON text.
+/// `load_scenario`'s Rust half: the validated scenario as JSON text, with `train`'s
+/// keyword overrides applied when given.
 #[pyfunction]
-pub fn scenario_json(scenario: &Bound<'_, PyAny>) -> PyResult<String> {
-    let sc = scenario_arg(scenario)?;
+#[pyo3(signature = (scenario, overrides = None))]
+pub fn scenario_json(
+    scenario: &Bound<'_, PyAny>,
+    overrides: Option<&Bound<'_, PyDict>>,
+) -> PyResult<String> {
+    let sc = apply_overrides(&scenario_arg(scenario)?, overrides)?;
     serde_json::to_string(&sc).map_err(|e| value_error(e.into()))
 }
 

@@ -1,6 +1,8 @@
 //! `wholearm._core.BatchEnv`: [`wholearm::batch::BatchEnv`] with numpy buffers.
 
-use numpy::{PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray1};
+use numpy::{
+    PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2, PyUntypedArrayMethods,
+};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use wholearm::batch::{BatchEnv, Step};
@@ -186,6 +188,48 @@ impl PyBatchEnv {
         }
         let (env, acts) = (&mut self.env, &self.actions);
         let step = py.detach(move || env.step(acts));
+        copy_step(py, &self.buf, &step)
+    }
+
+    /// Steps through `actions` (`steps × num_envs` int64, one row per step) in a Rust
+    /// loop over the Rust `BatchEnv::step` with the GIL released: the Rust batch API
+    /// without Python in the loop, for benchmarks. The buffers receive the last step's
+    /// results only. Raises `ValueError` for a wrong shape or an action out of range,
+    /// before anything is stepped.
+    fn step_rows(&mut self, py: Python<'_>, actions: PyReadonlyArray2<'_, i64>) -> PyResult<()> {
+        let n = self.env.num_envs();
+        let shape = actions.shape();
+        if shape[1] != n {
+            return Err(PyValueError::new_err(format!(
+                "actions: expected shape (steps, {n}), got ({}, {})",
+                shape[0], shape[1]
+            )));
+        }
+        let k = self.env.num_actions() as i64;
+        let rows: Vec<u16> = actions
+            .as_array()
+            .iter()
+            .map(|&x| {
+                if (0..k).contains(&x) {
+                    Ok(x as u16)
+                } else {
+                    Err(PyValueError::new_err(format!(
+                        "actions: {x} is not an action in 0..{k}"
+                    )))
+                }
+            })
+            .collect::<PyResult<_>>()?;
+        if rows.is_empty() {
+            return Ok(());
+        }
+        let env = &mut self.env;
+        let last = rows.len() - n;
+        let step = py.detach(move || {
+            for row in rows[..last].chunks_exact(n) {
+                env.step(row);
+            }
+            env.step(&rows[last..])
+        });
         copy_step(py, &self.buf, &step)
     }
 

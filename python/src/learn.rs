@@ -148,6 +148,34 @@ impl PyPolicy {
 }
 
 impl PyPolicy {
+    /// A policy of `learner` for `scenario`, labelled `name`.
+    pub fn new(learner: Sarsa, scenario: Scenario, name: String) -> PyPolicy {
+        PyPolicy {
+            learner: Arc::new(learner),
+            scenario,
+            name,
+        }
+    }
+
+    /// Whether the policy fits `sc` (state dimension, feature bounds, actions).
+    fn fits(&self, sc: &Scenario) -> bool {
+        self.scenario.state_dim() == sc.state_dim()
+            && self.scenario.state_bounds() == sc.state_bounds()
+            && self.learner.n_actions() == sc.action_count()
+    }
+
+    /// A copy of the learner to continue training on `sc`; a `ValueError` naming
+    /// `what` when it does not fit.
+    pub fn learner_for(&self, sc: &Scenario, what: &str) -> PyResult<Sarsa> {
+        if !self.fits(sc) {
+            return Err(PyValueError::new_err(format!(
+                "{what}: the policy for `{}` does not fit scenario `{}`",
+                self.scenario.name, sc.name
+            )));
+        }
+        Ok(Sarsa::clone(&self.learner))
+    }
+
     fn shape(&self, obs: &PyReadonlyArray2<'_, f32>) -> PyResult<(usize, usize)> {
         let s = obs.shape();
         let d = self.scenario.state_dim();
@@ -211,7 +239,8 @@ fn json<T: serde::Serialize>(v: &T) -> PyResult<String> {
     serde_json::to_string(v).map_err(|e| value_error(e.into()))
 }
 
-fn check_threads(threads: usize) -> PyResult<()> {
+/// Checks a `threads` argument (0: every core) against the CLI's bound.
+pub fn check_threads(threads: usize) -> PyResult<()> {
     // The same bound as the CLI's `--threads`: more workers than this only thrash.
     const MAX_THREADS: usize = 1024;
     if threads > MAX_THREADS {
@@ -242,19 +271,7 @@ pub fn train<'py>(
     let sc = apply_overrides(&scenario_arg(scenario)?, overrides)?;
     check_threads(threads)?;
     let init = match init {
-        Some(p) => {
-            let p = p.get();
-            if p.scenario.state_dim() != sc.state_dim()
-                || p.scenario.state_bounds() != sc.state_bounds()
-                || p.learner.n_actions() != sc.action_count()
-            {
-                return Err(PyValueError::new_err(format!(
-                    "init: the policy for `{}` does not fit scenario `{}`",
-                    p.scenario.name, sc.name
-                )));
-            }
-            Some(Sarsa::clone(&p.learner))
-        }
+        Some(p) => Some(p.get().learner_for(&sc, "init")?),
         None => None,
     };
     let opts = TrainOptions {
@@ -287,11 +304,7 @@ pub fn train<'py>(
     let learner = run
         .learner
         .ok_or_else(|| PyValueError::new_err("training kept no learner"))?;
-    let policy = PyPolicy {
-        learner: Arc::new(learner),
-        name: run.summary.policy.clone(),
-        scenario: sc,
-    };
+    let policy = PyPolicy::new(learner, sc, run.summary.policy.clone());
     d.set_item("policy", Bound::new(py, policy)?)?;
     Ok(d)
 }
@@ -320,10 +333,7 @@ pub fn evaluate<'py>(
     }
     let (records, label, k) = if let Ok(p) = policy.cast::<PyPolicy>() {
         let p = p.get();
-        if p.scenario.state_dim() != sc.state_dim()
-            || p.scenario.state_bounds() != sc.state_bounds()
-            || p.learner.n_actions() != sc.action_count()
-        {
+        if !p.fits(&sc) {
             return Err(PyValueError::new_err(format!(
                 "policy: trained for `{}`, does not fit scenario `{}`",
                 p.scenario.name, sc.name

@@ -13,18 +13,23 @@ mod convert;
 mod env;
 mod learn;
 mod reference;
+mod sweep;
 
 /// The extension module.
 #[pymodule]
 fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<env::PyBatchEnv>()?;
     m.add_class::<learn::PyPolicy>()?;
+    m.add_class::<sweep::PyTrainer>()?;
     m.add_function(wrap_pyfunction!(convert::scenario_json, m)?)?;
     m.add_function(wrap_pyfunction!(convert::check, m)?)?;
     m.add_function(wrap_pyfunction!(learn::train, m)?)?;
     m.add_function(wrap_pyfunction!(learn::evaluate, m)?)?;
     m.add_function(wrap_pyfunction!(reference::reference_rollout, m)?)?;
-    m.add_function(wrap_pyfunction!(reference::rust_bench, m)?)?;
+    m.add_function(wrap_pyfunction!(sweep::sweep_train, m)?)?;
+    m.add_function(wrap_pyfunction!(sweep::sweep_base, m)?)?;
+    m.add_function(wrap_pyfunction!(sweep::sweep_result_key, m)?)?;
+    m.add_function(wrap_pyfunction!(sweep::sweep_write, m)?)?;
     m.add("OUTCOMES", convert::OUTCOMES.to_vec())?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())

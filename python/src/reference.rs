@@ -1,8 +1,6 @@
 //! The Rust batch API driven from Rust alone, for comparisons: a reference rollout
-//! (what `BatchEnv` returns for a given action sequence, collected in plain Rust vectors)
-//! and a timed loop (the throughput of the batch API without Python in the loop).
-
-use std::time::Instant;
+//! (what `BatchEnv` returns for a given action sequence, collected in plain Rust
+//! vectors). `BatchEnv.step_rows` (env.rs) is the Rust loop the benchmark times.
 
 use numpy::{PyArray1, PyArray3, PyArrayMethods, PyReadonlyArray2, PyUntypedArrayMethods};
 use pyo3::exceptions::PyValueError;
@@ -109,48 +107,5 @@ pub fn reference_rollout<'py>(
     out.set_item("outcome", shaped2!(outc))?;
     out.set_item("contacts", shaped2!(cont))?;
     out.set_item("closure", shaped2!(clos))?;
-    Ok(out)
-}
-
-/// Times the Rust batch API alone: builds `BatchEnv(scenario, num_envs, seed,
-/// envs_per_world)`, resets it, then steps it through `actions` (`steps × num_envs`) in
-/// a Rust loop (GIL released) and returns `seconds` (the stepping loop), `steps`,
-/// `decisions` and `env_steps` (the engine's counters) and `episodes`.
-#[pyfunction]
-#[pyo3(signature = (scenario, num_envs, actions, seed = 0, envs_per_world = 1))]
-pub fn rust_bench<'py>(
-    py: Python<'py>,
-    scenario: &Bound<'py, PyAny>,
-    num_envs: usize,
-    actions: PyReadonlyArray2<'py, i64>,
-    seed: u64,
-    envs_per_world: usize,
-) -> PyResult<Bound<'py, PyDict>> {
-    let sc = scenario_arg(scenario)?;
-    let shape = actions.shape();
-    let (steps, n) = (shape[0], shape[1]);
-    if n != num_envs {
-        return Err(PyValueError::new_err(format!(
-            "actions: expected {num_envs} columns, got {n}"
-        )));
-    }
-    let rows = action_rows(&actions, sc.action_count())?;
-    let (secs, stats) = py
-        .detach(|| -> anyhow::Result<_> {
-            let mut env = BatchEnv::new(&sc, num_envs, seed, envs_per_world)?;
-            env.reset();
-            let t0 = Instant::now();
-            for row in rows.chunks_exact(n) {
-                env.step(row);
-            }
-            Ok((t0.elapsed().as_secs_f64(), env.engine().stats()))
-        })
-        .map_err(value_error)?;
-    let out = PyDict::new(py);
-    out.set_item("seconds", secs)?;
-    out.set_item("steps", steps)?;
-    out.set_item("decisions", stats.decisions)?;
-    out.set_item("env_steps", stats.env_steps)?;
-    out.set_item("episodes", stats.episodes)?;
     Ok(out)
 }

@@ -6,6 +6,7 @@ from __future__ import annotations
 import json
 import re
 import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -144,3 +145,39 @@ def test_evaluate_matches_the_cli(cli, tmp_path):
             assert int(cells[0]) == rec["point"] and cells[4] == rec["outcome"]
             assert np.float32(cells[5]) == rec["return"] and int(cells[6]) == rec["steps"]
             assert cells[10] == rec["touchers"]
+
+
+def test_step_rows_is_the_same_batch_api():
+    """`BatchEnv.step_rows` (the benchmark's Rust loop) does the work of as many `step`
+    calls: the same counters and the same last step."""
+    n, steps = 12, 60
+    actions = np.random.default_rng(5).integers(0, 27, (steps, n))
+    a = wholearm.VectorEnv(LARGE_BOX, num_envs=n, seed=3, envs_per_world=4)
+    b = wholearm.VectorEnv(LARGE_BOX, num_envs=n, seed=3, envs_per_world=4)
+    a.reset()
+    b.reset()
+    for row in actions:
+        last = a.step(row)
+    b._core.step_rows(actions)
+    assert a.stats() == b.stats() and a.stats()["episodes"] > 0
+    np.testing.assert_array_equal(last[0], b._core.obs)
+    np.testing.assert_array_equal(last[1], b._core.rewards)
+    np.testing.assert_array_equal(last[4]["outcome"], b._core.outcome)
+    with pytest.raises(ValueError, match=r"shape \(steps, 12\)"):
+        b._core.step_rows(actions[:, :5])
+    with pytest.raises(ValueError, match="27 is not an action"):
+        b._core.step_rows(np.full((2, n), 27))
+    assert a.stats() == b.stats()  # nothing was stepped
+
+
+def test_bench_script_runs(tmp_path):
+    out = tmp_path / "bench.json"
+    r = subprocess.run(
+        [sys.executable, str(ROOT / "python" / "bench.py"), "--envs", "16", "--steps", "4",
+         "--repeats", "1", "--json", str(out)],
+        capture_output=True, text=True,
+    )  # fmt: skip
+    assert r.returncode == 0, r.stderr
+    assert "python VectorEnv.step" in r.stdout
+    figures = json.loads(out.read_text())["best"]
+    assert figures["rust"]["env_steps"] == figures["python"]["env_steps"] > 0

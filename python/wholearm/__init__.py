@@ -12,7 +12,10 @@ are Rust; this package puts them behind Gymnasium's interfaces and numpy:
 * :func:`load_scenario`, :func:`check` — scenario files (RON) as dicts; errors name the
   file, field and line:column exactly as ``wholearm check`` prints them.
 * :func:`train`, :func:`evaluate`, :class:`Policy` — the trainer and the evaluation of
-  the ``wholearm`` command, with results as dicts and numpy structured arrays.
+  the ``wholearm`` command, with results as dicts and numpy structured arrays;
+  :class:`Trainer` trains pass by pass.
+* :mod:`wholearm.sweep` — grids of scenarios × settings × seeds as Ray tasks
+  (``python -m wholearm.sweep CONFIG``); :mod:`wholearm.tune` — a Ray Tune trainable.
 
 Quick start::
 
@@ -78,6 +81,7 @@ __all__ = [
     "GraspEnv",
     "Policy",
     "TrainResult",
+    "Trainer",
     "VectorEnv",
     "check",
     "evaluate",
@@ -494,6 +498,63 @@ def train(
         result.policy.save(d / "policy.bin")
         (d / "summary.json").write_text(json.dumps(result.summary, indent=2))
     return result
+
+
+class Trainer:
+    """Training one pass at a time: each :meth:`train_pass` continues the run where the
+    previous one stopped, so N passes give exactly what ``train(…, episodes=N,
+    eval_every=1)`` gives, pass for pass (``wholearm.tune`` is built on it).
+
+    Args:
+        scenario: path or dict.
+        seed, threads: as for :func:`train`.
+        init, first_pass: continue a run from the policy saved after ``first_pass``
+            passes.
+        **overrides: the overrides :func:`train` takes; ``episodes`` only tells
+            :attr:`scenario` how many passes are meant (nothing here stops at it).
+    """
+
+    def __init__(
+        self,
+        scenario: ScenarioLike,
+        *,
+        seed: int = 0,
+        threads: int = 0,
+        init: Policy | None = None,
+        first_pass: int = 0,
+        **overrides: Any,
+    ) -> None:
+        self._core = _core.Trainer(
+            scenario, overrides, seed, threads, None if init is None else init._core, first_pass
+        )
+
+    def train_pass(self) -> dict[str, Any]:
+        """Trains one pass and evaluates the greedy policy over the test points; returns
+        the pass's report (``pass``, ``episodes`` and ``train_success``,
+        ``train_return``, ``train_secs`` of this pass's training episodes, and
+        ``greedy``, the evaluation's summary). The GIL is released meanwhile."""
+        return json.loads(self._core.train_pass())
+
+    @property
+    def passes(self) -> int:
+        """Passes trained so far (counting ``first_pass``)."""
+        return self._core.passes
+
+    @property
+    def policy(self) -> Policy | None:
+        """The greedy policy now (a copy), None before the first pass of a fresh run."""
+        p = self._core.policy()
+        return None if p is None else Policy(p)
+
+    @property
+    def scenario(self) -> dict[str, Any]:
+        """The scenario trained on, overrides applied."""
+        return json.loads(self._core.scenario_json())
+
+    @property
+    def config(self) -> str:
+        """The same as RON text (``config.ron``)."""
+        return self._core.config()
 
 
 def evaluate(

@@ -30,6 +30,9 @@ class BatchEnv:
     def step(self, actions: npt.NDArray[np.int64]) -> None:
         """One decision per env; releases the GIL; fills the buffers. `ValueError` for a
         wrong length or an action out of range, before anything is stepped."""
+    def step_rows(self, actions: npt.NDArray[np.int64]) -> None:
+        """One step per row of `actions` (`steps × num_envs`) in a Rust loop, GIL
+        released (the benchmark's Rust side); the buffers get the last step's results."""
     @property
     def num_envs(self) -> int: ...
     @property
@@ -80,7 +83,28 @@ class Policy:
     def scenario_name(self) -> str: ...
     def scenario_json(self) -> str: ...
 
-def scenario_json(scenario: _Scenario) -> str: ...
+class Trainer:
+    """Training one pass per call, each continuing the run exactly."""
+
+    def __init__(
+        self,
+        scenario: _Scenario,
+        overrides: dict[str, Any] | None = None,
+        seed: int = 0,
+        threads: int = 0,
+        init: Policy | None = None,
+        first_pass: int = 0,
+    ) -> None: ...
+    def train_pass(self) -> str:
+        """One pass and a greedy evaluation; the pass's report as JSON text."""
+    @property
+    def passes(self) -> int: ...
+    def policy(self) -> Policy | None: ...
+    def config(self) -> str: ...
+    def scenario_json(self) -> str: ...
+
+def scenario_json(scenario: _Scenario, overrides: dict[str, Any] | None = None) -> str:
+    """The validated scenario (overrides applied) as JSON text."""
 def check(path: str | os.PathLike[str]) -> dict[str, Any]: ...
 def train(
     scenario: _Scenario,
@@ -110,11 +134,17 @@ def reference_rollout(
 ) -> dict[str, npt.NDArray[Any]]:
     """The Rust `BatchEnv` stepped through `actions` in plain Rust: the reference the
     tests compare `VectorEnv` with."""
-def rust_bench(
-    scenario: _Scenario,
-    num_envs: int,
-    actions: npt.NDArray[np.int64],
-    seed: int = 0,
-    envs_per_world: int = 1,
-) -> dict[str, float | int]:
-    """The Rust batch API stepped through `actions` by a Rust loop, timed."""
+def sweep_train(
+    scenario: _Scenario, seed: int, eval_every: int, threads: int, key: str
+) -> tuple[str, bytes]:
+    """One seed's training as a sweep task: the run as JSON text (with `key`) and the
+    policy file's bytes."""
+def sweep_base(scenario: _Scenario, threads: int, key: str) -> str:
+    """The base policy's evaluation as a sweep task result (JSON text with `key`)."""
+def sweep_result_key(text: str) -> str:
+    """The key inside a task result; `ValueError` for text that is not one."""
+def sweep_write(
+    out: str | os.PathLike[str], scenario: _Scenario, base: str, runs: list[str]
+) -> tuple[str, str]:
+    """Writes a `wholearm sweep` folder from task results; returns the table and
+    `sweep.json`'s text."""

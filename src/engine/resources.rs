@@ -55,7 +55,7 @@ pub struct ActionBuffer(pub Vec<u16>);
 pub struct Starts(pub StartPlan);
 
 /// One finished episode.
-#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct EpisodeRecord {
     /// Env index.
     pub env: u32,
