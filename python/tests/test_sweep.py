@@ -282,3 +282,15 @@ def test_module_entry_point(tmp_path, tiny_scenario):
     r = subprocess.run([__import__("sys").executable, "-m", "wholearm.sweep", str(bad)],
                        capture_output=True, text=True)  # fmt: skip
     assert r.returncode == 2 and r.stderr.startswith("error: ") and "scenarios" in r.stderr
+
+
+@pytest.mark.parametrize("name, cells, tasks", [("small_grid.toml", 4, 4 * 6), ("thesis_grid.toml", 16, 16 * 21)])
+def test_example_configurations_load(name, cells, tasks):
+    cfg = sweep.load_config(Path(__file__).parents[1] / "examples" / name)
+    assert len(cfg.cells) == cells and len(cfg.tasks()) == tasks
+    for c in cfg.cells:
+        assert c.scenario_path.is_file()
+    if name == "thesis_grid.toml":
+        lr = cfg.cells[0].scenario["learner"]
+        assert (lr["tilings"], lr["traces"], lr["epsilon"], lr["default_prior"]) == (1, "Accumulating", "InverseT", 0.0)
+        assert cfg.cells[0].scenario["control"]["timeout"] == "Failure"
