@@ -8,6 +8,7 @@ use std::time::Duration;
 use bevy_ecs::prelude::*;
 
 use crate::components::*;
+use crate::hold::{GraspState, HoldResult};
 use crate::scenario::Scenario;
 use crate::shard::ObjectProps;
 use crate::systems::STAGE_COUNT;
@@ -24,6 +25,8 @@ pub struct SimConfig {
     pub scenario: Scenario,
     /// Envs per world.
     pub k: usize,
+    /// How the envs of a world are placed ([`Layout::for_envs_per_world`] of `k`).
+    pub layout: crate::shard::Layout,
     /// Number of envs.
     pub envs: usize,
     /// Links per arm.
@@ -74,6 +77,13 @@ pub struct EpisodeRecord {
     /// Which robot parts touched the object at the last decision (for a goal: the
     /// closing contact set), as a [`crate::components::Toucher::bit`] mask.
     pub touchers: u16,
+    /// A goal's grasp quality: the Ferrari–Canny ε of its contacts
+    /// ([`crate::hold`]); `None` for any other outcome.
+    pub epsilon: Option<f32>,
+    /// A goal's hold test ([`crate::hold::hold_test`]), when the engine runs it
+    /// (`hold.enabled`; not for training episodes nor the learning curve's
+    /// evaluations); `None` otherwise.
+    pub hold: Option<HoldResult>,
 }
 
 /// Finished episodes, in (tick, env) order; the capacity is reserved up front and the
@@ -84,6 +94,10 @@ pub struct EpisodeLog {
     pub enabled: bool,
     /// The records.
     pub records: Vec<EpisodeRecord>,
+    /// The grasp of every goal among `records` (its index in `records`), for the
+    /// goal-state checks that [`Engine::drain_episodes`](super::Engine::drain_episodes)
+    /// runs.
+    pub grasps: Vec<GraspState>,
 }
 
 /// Counters of a run.

@@ -7,6 +7,7 @@ mod check;
 mod eval;
 mod experiment;
 mod overrides;
+mod replay;
 mod run;
 mod sweep;
 mod train;
@@ -27,6 +28,7 @@ pub use check::{check, CheckArgs};
 pub use eval::{eval, EvalArgs};
 pub use experiment::{experiment, ExperimentArgs};
 pub use overrides::Overrides;
+pub use replay::{replay, ReplayArgs};
 pub use run::{run, RunArgs};
 pub use sweep::{sweep, SweepArgs};
 pub use train::{train, TrainArgs};
@@ -95,6 +97,17 @@ fn check_envs_per_world(k: usize) -> anyhow::Result<()> {
     Ok(())
 }
 
+/// What a command prints (to stderr) when its K gives up exactness: `None` for K up to
+/// [`wholearm::engine::EXACT_ENVS_PER_WORLD`].
+fn exactness_note(k: usize) -> Option<String> {
+    let exact = wholearm::engine::EXACT_ENVS_PER_WORLD;
+    (k > exact).then(|| {
+        format!(
+            "note: K = {k} envs per world: results are not exact (an env's last bits depend on              its cell and its world-mates); K <= {exact} runs every env bit for bit as alone"
+        )
+    })
+}
+
 /// Refuses seed counts outside 1..=[`MAX_SEEDS`].
 fn check_seed_count(n: u64, flag: &str) -> anyhow::Result<()> {
     anyhow::ensure!(
@@ -156,6 +169,21 @@ fn fixed_policy(name: &str) -> anyhow::Result<PolicyKind> {
         "random" => Ok(PolicyKind::Random),
         other => anyhow::bail!("unknown policy `{other}` (expected `base` or `random`)"),
     }
+}
+
+/// Loads the saved policy file `name` (`--policy`) for `sc`: a missing file or a
+/// folder is refused with what `--policy` expects.
+fn saved_policy(name: &str, sc: &Scenario) -> anyhow::Result<wholearm::learner::Sarsa> {
+    let path = Path::new(name);
+    anyhow::ensure!(
+        path.exists(),
+        "--policy {name}: no such file (expected `base`, `random` or a saved policy file)"
+    );
+    anyhow::ensure!(
+        path.is_file(),
+        "--policy {name}: is a folder, not a policy file (train writes <folder>/policy.bin)"
+    );
+    wholearm::train::load_policy(path, sc)
 }
 
 /// A progress bar on a terminal, hidden otherwise.
