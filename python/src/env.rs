@@ -1,7 +1,7 @@
 //! `wholearm._core.BatchEnv`: [`wholearm::batch::BatchEnv`] with numpy buffers.
 
 use numpy::{
-    PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2, PyUntypedArrayMethods,
+    PyArray1, PyArray2, PyArray3, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2, PyUntypedArrayMethods,
 };
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
@@ -340,5 +340,35 @@ impl PyBatchEnv {
     #[getter]
     fn closure<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<bool>> {
         self.buf.closure.bind(py).clone()
+    }
+
+    /// Env `env`'s current state drawn as an RGB image, a `height × width × 3` uint8
+    /// array (torso, links coloured per arm, the object — green in force closure — its
+    /// contacts with their friction cones, the table and the test region). Nothing is
+    /// stepped.
+    #[pyo3(signature = (env = 0, width = 400, height = 400))]
+    fn render<'py>(
+        &mut self,
+        py: Python<'py>,
+        env: usize,
+        width: u32,
+        height: u32,
+    ) -> PyResult<Bound<'py, PyArray3<u8>>> {
+        let n = self.env.num_envs();
+        if env >= n {
+            return Err(PyValueError::new_err(format!(
+                "env {env}: the envs are 0 to {}",
+                n - 1
+            )));
+        }
+        let max = wholearm_render::raster::MAX_SIDE;
+        if !(1..=max).contains(&width) || !(1..=max).contains(&height) {
+            return Err(PyValueError::new_err(format!(
+                "render size {width} × {height}: 1 to {max} px a side"
+            )));
+        }
+        let batch = &mut self.env;
+        let rgb = py.detach(|| wholearm_render::render_env(batch, env, width, height));
+        PyArray1::from_vec(py, rgb).reshape([height as usize, width as usize, 3])
     }
 }

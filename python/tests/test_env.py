@@ -214,7 +214,7 @@ def test_single_env_passes_check_env():
     assert [str(w.message) for w in caught] == []
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
-        check_env(wholearm.make(LARGE_BOX), skip_render_check=True)
+        check_env(wholearm.make(LARGE_BOX, render_mode="rgb_array"))
     assert [str(w.message) for w in caught] == []
 
 
@@ -285,3 +285,47 @@ def test_reset_with_options_and_bad_constructor_arguments():
         wholearm.VectorEnv(SMALL_BOX, num_envs=-1)
     with pytest.raises(TypeError, match="scenario"):
         wholearm.VectorEnv(42)
+
+
+def _object_centroid(img: np.ndarray) -> np.ndarray:
+    """Mean pixel position of the object's fill (grey, or green in force closure)."""
+    grey = np.all(img == np.array([150, 160, 172], dtype=np.uint8), axis=-1)
+    ys, xs = np.nonzero(grey)
+    assert xs.size > 50, "the object is drawn"
+    return np.array([xs.mean(), ys.mean()])
+
+
+def test_render_rgb_array_shows_the_object_where_it_is():
+    env = wholearm.make(LARGE_BOX, render_mode="rgb_array")
+    assert "rgb_array" in env.metadata["render_modes"]
+    obs, _ = env.reset(seed=0)
+    first = env.render()
+    assert first.shape == (400, 400, 3) and first.dtype == np.uint8
+    start = _object_centroid(first)
+    # The base action until the object has moved 3 cm; its pixels move with it.
+    for _ in range(40):
+        new, _, term, trunc, _ = env.step(0)
+        if term or trunc or np.hypot(*(new[6:8] - obs[6:8])) > 0.03:
+            break
+    moved = np.hypot(*(new[6:8] - obs[6:8]))
+    assert moved > 0.03, "the base policy pushes the object"
+    img = env.render()
+    shift = np.hypot(*(_object_centroid(img) - start))
+    assert shift > 3.0, f"the object moved {moved:.3f} m but its pixels {shift:.1f} px"
+    assert not np.array_equal(img, first)
+    # Without a render mode nothing is drawn; an unknown mode is refused.
+    assert wholearm.make(LARGE_BOX).render() is None
+    with pytest.raises(ValueError, match="render_mode"):
+        wholearm.make(LARGE_BOX, render_mode="human")
+
+
+def test_vector_env_renders_every_env():
+    env = wholearm.VectorEnv(SMALL_BOX, num_envs=3, render_mode="rgb_array")
+    env.reset(seed=0)
+    frames = env.render()
+    assert len(frames) == 3 and all(f.shape == (400, 400, 3) for f in frames)
+    assert not np.array_equal(frames[0], frames[1]), "envs start at different test points"
+    small = env.render_env(2, width=64, height=32)
+    assert small.shape == (32, 64, 3)
+    with pytest.raises(ValueError, match="env 3"):
+        env.render_env(3)

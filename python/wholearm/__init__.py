@@ -159,6 +159,18 @@ def check(path: str | os.PathLike[str]) -> dict[str, Any]:
     return _core.check(path)
 
 
+#: Side of the images ``render()`` returns, px.
+RENDER_SIZE = 400
+#: Frames per second a video recorder plays ``render()`` images at (one per decision).
+RENDER_FPS = 4
+
+
+def _render_mode(mode: str | None) -> str | None:
+    if mode not in (None, "rgb_array"):
+        raise ValueError(f"render_mode {mode!r}: wholearm renders \"rgb_array\" (or None)")
+    return mode
+
+
 class VectorEnv(gym.vector.VectorEnv):
     """``num_envs`` grasping environments stepped together in Rust.
 
@@ -172,6 +184,8 @@ class VectorEnv(gym.vector.VectorEnv):
         timeout: ``"failure"`` or ``"truncate"`` overrides ``control.timeout``.
         copy: return fresh arrays from ``reset``/``step`` (default). ``False`` returns the
             extension's buffers themselves, overwritten by the next call (no copy).
+        render_mode: ``"rgb_array"`` makes :meth:`render` return one
+            ``(400, 400, 3)`` uint8 image per env (``None``: no rendering).
 
     Spaces: ``single_observation_space`` is ``Box(low, high, (obs_dim,), float32)`` with
     the feature bounds, ``observation_space`` its batch ``(num_envs, obs_dim)``;
@@ -189,7 +203,8 @@ class VectorEnv(gym.vector.VectorEnv):
 
     metadata: dict[str, Any] = {
         "autoreset_mode": AutoresetMode.NEXT_STEP,
-        "render_modes": [],
+        "render_modes": ["rgb_array"],
+        "render_fps": RENDER_FPS,
     }
 
     def __init__(
@@ -200,7 +215,9 @@ class VectorEnv(gym.vector.VectorEnv):
         envs_per_world: int = 1,
         timeout: str | None = None,
         copy: bool = True,
+        render_mode: str | None = None,
     ) -> None:
+        self.render_mode = _render_mode(render_mode)
         self._core = _core.BatchEnv(scenario, num_envs, seed, envs_per_world, timeout)
         self.num_envs = self._core.num_envs
         self.copy = copy
@@ -257,6 +274,20 @@ class VectorEnv(gym.vector.VectorEnv):
         }
         return obs, rew, term, trunc, infos
 
+    def render(self) -> tuple[np.ndarray, ...] | None:
+        """With ``render_mode="rgb_array"``, every env's current state as a
+        ``(400, 400, 3)`` uint8 image (a tuple, env order); ``None`` otherwise."""
+        if self.render_mode is None:
+            return None
+        return tuple(self._core.render(i, RENDER_SIZE, RENDER_SIZE) for i in range(self.num_envs))
+
+    def render_env(self, env: int = 0, width: int = 400, height: int = 400) -> np.ndarray:
+        """Env ``env``'s current state as a ``(height, width, 3)`` uint8 image, whatever
+        the render mode: torso, links (blue right arm, orange left), the object (green
+        while its contacts are in force closure), contacts with their friction cones,
+        table and test region."""
+        return self._core.render(env, width, height)
+
     def stats(self) -> dict[str, int]:
         """The engine's counters since the last build: ``ticks``, ``env_steps``
         (physics steps of acting envs), ``decisions``, ``episodes`` and outcome
@@ -285,7 +316,7 @@ class GraspEnv(gym.Env):
     point 0.
     """
 
-    metadata: dict[str, Any] = {"render_modes": []}
+    metadata: dict[str, Any] = {"render_modes": ["rgb_array"], "render_fps": RENDER_FPS}
 
     def __init__(
         self,
@@ -294,8 +325,7 @@ class GraspEnv(gym.Env):
         timeout: str | None = None,
         render_mode: str | None = None,
     ) -> None:
-        if render_mode is not None:
-            raise ValueError(f"render_mode {render_mode!r}: wholearm does not render")
+        self.render_mode = _render_mode(render_mode)
         self._core = _core.BatchEnv(scenario, 1, seed, 1, timeout)
         low, high = self._core.bounds()
         self.observation_space = spaces.Box(low, high, dtype=np.float32)
@@ -338,8 +368,18 @@ class GraspEnv(gym.Env):
         )
 
 
+    def render(self) -> np.ndarray | None:
+        """With ``render_mode="rgb_array"``, the current state as a ``(400, 400, 3)``
+        uint8 image (torso, links, object — green in force closure — contacts with
+        their friction cones, table, test region); ``None`` otherwise."""
+        if self.render_mode is None:
+            return None
+        return self._core.render(0, RENDER_SIZE, RENDER_SIZE)
+
+
 def make(scenario: ScenarioLike, **kwargs: Any) -> GraspEnv:
-    """One :class:`GraspEnv` of ``scenario`` (keywords: ``seed``, ``timeout``)."""
+    """One :class:`GraspEnv` of ``scenario`` (keywords: ``seed``, ``timeout``,
+    ``render_mode``)."""
     return GraspEnv(scenario, **kwargs)
 
 

@@ -64,6 +64,9 @@ class BatchEnv:
     def contacts(self) -> npt.NDArray[np.uint16]: ...
     @property
     def closure(self) -> npt.NDArray[np.bool_]: ...
+    def render(self, env: int = 0, width: int = 400, height: int = 400) -> npt.NDArray[np.uint8]:
+        """Env ``env``'s current state as a ``(height, width, 3)`` uint8 RGB image."""
+        ...
 
 class Policy:
     """A trained SARSA(λ) learner's greedy policy."""
