@@ -165,7 +165,7 @@ impl GraspState {
 }
 
 /// The result of a hold test.
-#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct HoldResult {
     /// The object stayed within both thresholds under every disturbance.
     pub holds: bool,
