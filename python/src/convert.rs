@@ -83,6 +83,36 @@ pub fn scenario_arg(obj: &Bound<'_, PyAny>) -> PyResult<Scenario> {
 }
 
 /// A time-out override: `"failure"`, `"truncate"` or `None` (the scenario's).
+/// `noise=`: `None` keeps the scenario's section, `"off"` turns it off, a path reads a
+/// noise file (as `--noise FILE`), a dict gives the section's fields
+/// (`{"start": [0.01, 0.01, 0.05], "actuator": 0.01, …}`). Validated with the scenario.
+pub fn noise_arg(sc: &mut Scenario, noise: Option<&Bound<'_, PyAny>>) -> PyResult<()> {
+    let Some(obj) = noise else { return Ok(()) };
+    let here = Path::new("scenario");
+    let with = if obj.is_instance_of::<PyDict>() {
+        let text = to_json(obj.py(), obj).map_err(|e| {
+            PyValueError::new_err(format!("noise dict: not representable as JSON: {e}"))
+        })?;
+        let spec: wholearm::scenario::NoiseSpec = serde_json::from_str(&text)
+            .map_err(|e| PyValueError::new_err(format!("noise dict: {e}")))?;
+        let mut s = sc.clone();
+        s.noise = spec;
+        s.validate().map_err(|(field, reason)| {
+            PyValueError::new_err(format!("noise dict: field `{field}`: {reason}"))
+        })?;
+        s
+    } else {
+        let text: PathBuf = obj.extract().map_err(|_| {
+            PyTypeError::new_err("noise: expected \"off\", a noise file path or a dict")
+        })?;
+        let path = (text.as_os_str() != "off").then_some(text.as_path());
+        sc.with_noise(path, here)
+            .map_err(|e| PyValueError::new_err(e.to_string()))?
+    };
+    *sc = with;
+    Ok(())
+}
+
 pub fn timeout_arg(sc: &mut Scenario, timeout: Option<&str>) -> PyResult<()> {
     match timeout {
         None => {}

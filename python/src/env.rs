@@ -9,7 +9,9 @@ use pyo3::prelude::*;
 use wholearm::batch::{BatchEnv, Step};
 use wholearm::scenario::Scenario;
 
-use crate::convert::{outcome_code, scenario_arg, timeout_arg, timeout_name, value_error};
+use crate::convert::{
+    noise_arg, outcome_code, scenario_arg, timeout_arg, timeout_name, value_error,
+};
 
 /// The output buffers, allocated once: every `reset` and `step` overwrites them.
 struct Buffers {
@@ -92,12 +94,13 @@ fn copy_obs(py: Python<'_>, buf: &Buffers, obs: &[f32]) -> PyResult<()> {
 
 #[pymethods]
 impl PyBatchEnv {
-    /// `BatchEnv(scenario, num_envs, seed=0, envs_per_world=1, timeout=None)`: builds
-    /// `num_envs` environments of `scenario` (a path or a dict), env random streams from
-    /// `seed`, `envs_per_world` to a physics world; `timeout` ("failure" or "truncate")
-    /// overrides the scenario's `control.timeout`.
+    /// `BatchEnv(scenario, num_envs, seed=0, envs_per_world=1, timeout=None,
+    /// noise=None)`: builds `num_envs` environments of `scenario` (a path or a dict), env
+    /// random streams from `seed`, `envs_per_world` to a physics world; `timeout`
+    /// ("failure" or "truncate") overrides the scenario's `control.timeout`, `noise`
+    /// ("off", a noise file path or a dict of the section) its `noise` section.
     #[new]
-    #[pyo3(signature = (scenario, num_envs, seed = 0, envs_per_world = 1, timeout = None))]
+    #[pyo3(signature = (scenario, num_envs, seed = 0, envs_per_world = 1, timeout = None, noise = None))]
     fn new(
         py: Python<'_>,
         scenario: &Bound<'_, PyAny>,
@@ -105,9 +108,11 @@ impl PyBatchEnv {
         seed: u64,
         envs_per_world: usize,
         timeout: Option<&str>,
+        noise: Option<&Bound<'_, PyAny>>,
     ) -> PyResult<Self> {
         let mut sc = scenario_arg(scenario)?;
         timeout_arg(&mut sc, timeout)?;
+        noise_arg(&mut sc, noise)?;
         if num_envs == 0 {
             return Err(PyValueError::new_err("num_envs must be at least 1"));
         }

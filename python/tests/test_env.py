@@ -329,3 +329,24 @@ def test_vector_env_renders_every_env():
     assert small.shape == (32, 64, 3)
     with pytest.raises(ValueError, match="env 3"):
         env.render_env(3)
+
+
+def test_noise_perturbs_what_the_policy_sees_and_repeats_exactly():
+    plain = wholearm.VectorEnv(SMALL_BOX, num_envs=4)
+    noisy = wholearm.VectorEnv(SMALL_BOX, num_envs=4, noise={"observation": [0.01]})
+    again = wholearm.VectorEnv(SMALL_BOX, num_envs=4, noise={"observation": [0.01]})
+    a, _ = plain.reset(seed=0)
+    b, _ = noisy.reset(seed=0)
+    c, _ = again.reset(seed=0)
+    assert not np.array_equal(a, b) and np.abs(a - b).max() < 0.05
+    np.testing.assert_array_equal(b, c)
+    moderate = SMALL_BOX.parent / "noise" / "moderate.ron"
+    env = wholearm.VectorEnv(SMALL_BOX, num_envs=2, noise=str(moderate))
+    env.reset(seed=0)
+    env.step(np.zeros(2, dtype=np.int64))
+    off = wholearm.VectorEnv(SMALL_BOX, num_envs=2, noise="off")
+    np.testing.assert_array_equal(off.reset(seed=0)[0], a[:2])
+    with pytest.raises(ValueError, match="noise"):
+        wholearm.VectorEnv(SMALL_BOX, num_envs=1, noise={"actuator": -1.0})
+    with pytest.raises(ValueError, match="nope"):
+        wholearm.VectorEnv(SMALL_BOX, num_envs=1, noise="nope.ron")

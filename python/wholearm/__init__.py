@@ -186,6 +186,10 @@ class VectorEnv(gym.vector.VectorEnv):
             extension's buffers themselves, overwritten by the next call (no copy).
         render_mode: ``"rgb_array"`` makes :meth:`render` return one
             ``(400, 400, 3)`` uint8 image per env (``None``: no rendering).
+        noise: the world's uncertainty: ``"off"``, a noise file (e.g.
+            ``scenarios/noise/moderate.ron``) or a dict of the scenario's ``noise``
+            section (``{"start": [0.01, 0.01, 0.05], "actuator": 0.01}``); ``None``
+            keeps the scenario's own section. Draws come from each env's seeded stream.
 
     Spaces: ``single_observation_space`` is ``Box(low, high, (obs_dim,), float32)`` with
     the feature bounds, ``observation_space`` its batch ``(num_envs, obs_dim)``;
@@ -216,9 +220,10 @@ class VectorEnv(gym.vector.VectorEnv):
         timeout: str | None = None,
         copy: bool = True,
         render_mode: str | None = None,
+        noise: str | os.PathLike[str] | dict[str, Any] | None = None,
     ) -> None:
         self.render_mode = _render_mode(render_mode)
-        self._core = _core.BatchEnv(scenario, num_envs, seed, envs_per_world, timeout)
+        self._core = _core.BatchEnv(scenario, num_envs, seed, envs_per_world, timeout, noise)
         self.num_envs = self._core.num_envs
         self.copy = copy
         low, high = self._core.bounds()
@@ -324,9 +329,10 @@ class GraspEnv(gym.Env):
         seed: int = 0,
         timeout: str | None = None,
         render_mode: str | None = None,
+        noise: str | os.PathLike[str] | dict[str, Any] | None = None,
     ) -> None:
         self.render_mode = _render_mode(render_mode)
-        self._core = _core.BatchEnv(scenario, 1, seed, 1, timeout)
+        self._core = _core.BatchEnv(scenario, 1, seed, 1, timeout, noise)
         low, high = self._core.bounds()
         self.observation_space = spaces.Box(low, high, dtype=np.float32)
         self.action_space = spaces.Discrete(self._core.num_actions)
@@ -379,7 +385,7 @@ class GraspEnv(gym.Env):
 
 def make(scenario: ScenarioLike, **kwargs: Any) -> GraspEnv:
     """One :class:`GraspEnv` of ``scenario`` (keywords: ``seed``, ``timeout``,
-    ``render_mode``)."""
+    ``render_mode``, ``noise``)."""
     return GraspEnv(scenario, **kwargs)
 
 

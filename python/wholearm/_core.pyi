@@ -24,6 +24,7 @@ class BatchEnv:
         seed: int = 0,
         envs_per_world: int = 1,
         timeout: str | None = None,
+        noise: str | os.PathLike[str] | dict[str, Any] | None = None,
     ) -> None: ...
     def reset(self, seed: int | None = None) -> npt.NDArray[np.float32]:
         """Resets every env (with `seed`: rebuilds with it); returns the `obs` buffer."""

@@ -572,3 +572,118 @@ fn agrees_with_brute_force_convex_hull() {
     }
     assert!(yes > 100 && no > 100, "yes {yes} no {no}");
 }
+
+/// The T of `dual_arm_t_shape.ron` against its convex hull: wherever the robot touches
+/// both at the same points (the boundary they share: the crossbar's top and ends, the
+/// stem's foot), the contacts on the compound's parts give the closure verdict that the
+/// same contacts on the hull give, both judged about the compound's centre of mass.
+#[test]
+fn closure_on_a_compound_object_agrees_with_its_convex_hull_where_the_contacts_do() {
+    use rand::{RngExt, SeedableRng};
+    use wholearm::closure::{is_force_closure, ContactPoint};
+    use wholearm::probe::Probe;
+    use wholearm::scenario::Shape;
+
+    let compound = crate::common::load("dual_arm_t_shape.ron");
+    let mut hull = compound.clone();
+    hull.object.shape = Shape::Polygon {
+        vertices: vec![
+            [-0.05, -0.19],
+            [0.05, -0.19],
+            [0.15, 0.01],
+            [0.15, 0.11],
+            [-0.15, 0.11],
+            [-0.15, 0.01],
+        ],
+    };
+    hull.validate().expect("the hull is a valid object");
+    let mut on_parts = Probe::new(&compound).unwrap();
+    let mut on_hull = Probe::new(&hull).unwrap();
+    let (mu, r) = (compound.physics.mu_robot, on_parts.gyration_radius());
+    let points = |v: &wholearm::probe::Verdict| -> Vec<ContactPoint> {
+        v.contacts
+            .iter()
+            .map(|c| ContactPoint {
+                point: c.point.into(),
+                normal: c.normal.into(),
+            })
+            .collect()
+    };
+    // States: the goal states of the base policy's grasps (in closure on the parts),
+    // then random arm configurations and object poses.
+    let eval =
+        wholearm::eval::evaluate(&compound, wholearm::engine::PolicyKind::Base, 0.0, 0, 16, 0)
+            .unwrap();
+    let mut states: Vec<(Vec<f32>, [f32; 3])> = Vec::new();
+    for (i, _) in eval
+        .iter()
+        .enumerate()
+        .filter(|(_, r)| r.outcome == wholearm::components::Outcome::Goal)
+        .take(12)
+    {
+        let replay = wholearm::replay::record_episode(
+            &compound,
+            &wholearm::replay::ReplayOptions {
+                policy: wholearm::replay::ReplayPolicy::Base,
+                start: wholearm::replay::ReplayStart::Point(i),
+                rotation: None,
+                seed: 0,
+            },
+        )
+        .unwrap();
+        let last = replay.frames.last().unwrap();
+        states.push((last.joints.clone(), last.object));
+    }
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+    for _ in 0..3000 {
+        let j: Vec<f32> = (0..6).map(|_| rng.random_range(-0.3..2.3)).collect();
+        let pose = [
+            rng.random_range(-0.15..0.15),
+            rng.random_range(0.35..0.75),
+            rng.random_range(-0.5..0.5),
+        ];
+        states.push((j, pose));
+    }
+    let (mut agreeing, mut in_closure, mut differing) = (0, 0, 0);
+    for (j, pose) in states {
+        let (Ok(a), Ok(b)) = (on_parts.judge(&j, pose, 0), on_hull.judge(&j, pose, 0)) else {
+            continue;
+        };
+        if a.contacts.len() < 2 {
+            continue;
+        }
+        let (pa, pb) = (points(&a), points(&b));
+        // The same contacts, in whatever order the colliders list them.
+        let same = pa.len() == pb.len()
+            && pa.iter().all(|x| {
+                pb.iter().any(|y| {
+                    (x.point - y.point).length() < 1e-3 && (x.normal - y.normal).length() < 1e-3
+                })
+            });
+        if !same {
+            differing += 1;
+            continue;
+        }
+        let com = glam::Vec2::from(a.com);
+        let closure_parts = is_force_closure(&pa, com, mu, r);
+        assert_eq!(
+            closure_parts, a.closure,
+            "the probe judges about the compound's centre"
+        );
+        assert_eq!(
+            closure_parts,
+            is_force_closure(&pb, com, mu, r),
+            "{j:?} {pose:?}"
+        );
+        agreeing += 1;
+        in_closure += closure_parts as usize;
+    }
+    assert!(
+        agreeing >= 20,
+        "{agreeing} agreeing states of ≥ 2 contacts ({differing} differ)"
+    );
+    assert!(
+        in_closure >= 1,
+        "some agreeing states are in closure ({agreeing} agree)"
+    );
+}

@@ -87,8 +87,8 @@ fn expect_syntax(result: Result<Scenario, ScenarioError>) -> String {
 fn every_bundled_scenario_loads_and_round_trips() {
     let files = bundled_files();
     assert!(
-        files.len() >= 7,
-        "expected the 7 bundled scenarios, found {files:?}"
+        files.len() >= 8,
+        "expected the 8 bundled scenarios, found {files:?}"
     );
     for path in files {
         let scenario = Scenario::load(&path).unwrap_or_else(|e| panic!("{e}"));
