@@ -12,7 +12,9 @@ use wholearm::engine::{EpisodeRecord, PolicyKind};
 use wholearm::eval::{evaluate_base, touchers_name, Summary};
 use wholearm::learner::Sarsa;
 use wholearm::scenario::Scenario;
-use wholearm::train::{evaluate_learners, load_policy, save_policy, train_seeds, TrainOptions};
+use wholearm::train::{
+    evaluate_learners_packed, load_policy, save_policy, train_seeds, TrainOptions,
+};
 
 use crate::convert::{
     apply_overrides, existing_file, outcome_code, scenario_arg, scenario_error, value_error,
@@ -232,6 +234,28 @@ fn columns<'py>(py: Python<'py>, records: &[EpisodeRecord]) -> PyResult<Bound<'p
             .map(|r| touchers_name(r.touchers))
             .collect::<Vec<String>>(),
     )?;
+    d.set_item(
+        "epsilon",
+        PyArray1::from_vec(py, col(&|r| r.epsilon.unwrap_or(f32::NAN))),
+    )?;
+    d.set_item(
+        "holds",
+        PyArray1::from_vec(
+            py,
+            records
+                .iter()
+                .map(|r| r.hold.map_or(-1i8, |h| h.holds as i8))
+                .collect(),
+        ),
+    )?;
+    d.set_item(
+        "hold_displacement",
+        PyArray1::from_vec(py, col(&|r| r.hold.map_or(f32::NAN, |h| h.displacement))),
+    )?;
+    d.set_item(
+        "hold_rotation",
+        PyArray1::from_vec(py, col(&|r| r.hold.map_or(f32::NAN, |h| h.rotation))),
+    )?;
     Ok(d)
 }
 
@@ -312,7 +336,7 @@ pub fn train<'py>(
 /// `evaluate`'s Rust half: one episode of `policy` ("base", "random" or a `Policy`)
 /// from every test point, as `wholearm eval`; returns `(summary JSON text, columns)`.
 #[pyfunction]
-#[pyo3(signature = (scenario, policy, seed = 0, rotation = None, envs_per_world = 1, threads = 0))]
+#[pyo3(signature = (scenario, policy, seed = 0, rotation = None, envs_per_world = 16, threads = 0))]
 pub fn evaluate<'py>(
     py: Python<'py>,
     scenario: &Bound<'py, PyAny>,
@@ -340,11 +364,12 @@ pub fn evaluate<'py>(
             )));
         }
         let learner = Arc::clone(&p.learner);
-        let r = py
-            .detach(|| evaluate_learners(&sc, &[learner], rotation, seed, threads))
+        let (r, k) = py
+            .detach(|| {
+                evaluate_learners_packed(&sc, &[learner], rotation, seed, envs_per_world, threads)
+            })
             .map_err(value_error)?;
-        // Greedy learners are evaluated one env per world.
-        (r.into_iter().next().unwrap_or_default(), p.name.clone(), 1)
+        (r.into_iter().next().unwrap_or_default(), p.name.clone(), k)
     } else {
         let name: String = policy.extract().map_err(|_| {
             PyTypeError::new_err("policy: expected \"base\", \"random\" or a wholearm.Policy")
@@ -358,10 +383,12 @@ pub fn evaluate<'py>(
                 )))
             }
         };
-        let r = py
-            .detach(|| wholearm::eval::evaluate(&sc, kind, rotation, seed, envs_per_world, threads))
+        let (r, k) = py
+            .detach(|| {
+                wholearm::eval::evaluate_packed(&sc, kind, rotation, seed, envs_per_world, threads)
+            })
             .map_err(value_error)?;
-        (r, name, envs_per_world)
+        (r, name, k)
     };
     let summary = Summary::from_records(&sc.name, &label, &records, rotation, seed, k);
     Ok((json(&summary)?, columns(py, &records)?))

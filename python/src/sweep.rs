@@ -209,6 +209,9 @@ impl PyTrainer {
         };
         let mut one_pass = sc.clone();
         one_pass.learner.episodes = 1;
+        // Each pass's evaluation is a point of the learning curve, which `train` does
+        // not hold-test (only its last evaluation): the same here.
+        one_pass.hold.enabled = false;
         Ok(PyTrainer {
             scenario: sc,
             one_pass,

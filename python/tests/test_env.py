@@ -207,14 +207,14 @@ def test_timeout_argument_overrides_the_file():
 
 
 def test_single_env_passes_check_env():
-    env = gym.make("wholearm/Grasp-v0", scenario=str(SMALL_BOX))
+    env = gym.make("wholearm/Grasp-v0", scenario=str(SMALL_BOX), render_mode="rgb_array")
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         check_env(env.unwrapped)
     assert [str(w.message) for w in caught] == []
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
-        check_env(wholearm.make(LARGE_BOX, render_mode="rgb_array"))
+        check_env(wholearm.make(LARGE_BOX), skip_render_check=True)
     assert [str(w.message) for w in caught] == []
 
 

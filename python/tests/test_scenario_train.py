@@ -101,7 +101,9 @@ def test_short_training_beats_the_base_policy(tmp_path):
     again = wholearm.evaluate(LARGE_BOX, run.policy)
     for k in ("success_rate", "successes", "failures", "mean_return", "mean_steps"):
         assert again.summary[k] == run.summary[k], k
-    np.testing.assert_array_equal(again.episodes, run.episodes)
+    # Field by field: NaN (no ε, no hold test) equals NaN there, not in a whole record.
+    for name in run.episodes.dtype.names:
+        np.testing.assert_array_equal(again.episodes[name], run.episodes[name])
 
     # Saved and loaded (config.ron beside the file), it acts the same.
     loaded = wholearm.Policy.load(tmp_path / "run" / "policy.bin")

@@ -24,9 +24,14 @@ def test_pass_by_pass_equals_one_run():
     assert t.scenario["learner"]["episodes"] == 3 and "episodes: 3" in t.config
     reports = [t.train_pass() for _ in range(3)]
     assert t.passes == 3
+    # The Trainer's evaluations are learning-curve points: no hold test (a `train` run
+    # hold-tests its last evaluation only).
+    def unheld(summary):
+        return {k: v for k, v in summary.items() if k not in ("hold_rate", "holds")}
+
     for mine, theirs in zip(reports, run.curve):
         assert mine["pass"] == theirs["pass"]
-        assert mine["greedy"] == theirs["greedy"]
+        assert unheld(mine["greedy"]) == unheld(theirs["greedy"])
         assert mine["train_success"] == theirs["train_success"]
         assert mine["train_return"] == theirs["train_return"]
         assert mine["episodes"] == 6  # this pass's: the multiple case's six starts

@@ -111,6 +111,12 @@ _EPISODE_FIELDS = [
     ("final_y", np.float32),
     ("final_theta", np.float32),
     ("touchers", "U32"),
+    # A goal's grasp quality and hold test (NaN / -1 where there is none: not a goal, or
+    # not tested): episodes.csv leaves those cells empty.
+    ("epsilon", np.float32),
+    ("holds", np.int8),
+    ("hold_displacement", np.float32),
+    ("hold_rotation", np.float32),
 ]
 
 
@@ -609,12 +615,13 @@ def evaluate(
     *,
     seed: int = 0,
     rotation: float | None = None,
-    envs_per_world: int = 1,
+    envs_per_world: int = 16,
     threads: int = 0,
 ) -> Evaluation:
     """Runs ``policy`` (``"base"``, ``"random"`` or a :class:`Policy`) once from every
-    test point, as ``wholearm eval`` does; returns the summary and the episodes.
-    ``rotation`` (rad) overrides the test region's object rotation."""
+    test point, as ``wholearm eval`` does (16 envs per world by default, every env bit
+    for bit as alone); returns the summary and the episodes. ``rotation`` (rad)
+    overrides the test region's object rotation."""
     p = policy._core if isinstance(policy, Policy) else policy
     text, cols = _core.evaluate(scenario, p, seed, rotation, envs_per_world, threads)
     return Evaluation(summary=json.loads(text), episodes=_episodes(cols))

@@ -124,7 +124,7 @@ def evaluate(
     policy: str | Policy,
     seed: int = 0,
     rotation: float | None = None,
-    envs_per_world: int = 1,
+    envs_per_world: int = 16,
     threads: int = 0,
 ) -> tuple[str, dict[str, Any]]: ...
 def reference_rollout(
