@@ -22,11 +22,11 @@ use rapier2d::prelude::CollisionPipeline;
 use serde::Serialize;
 
 use crate::closure::{is_force_closure, ContactPoint, MAX_CLOSURE_CONTACTS};
-use crate::components::{Contact, Outcome, Toucher};
+use crate::components::{Contact, Outcome};
 use crate::scenario::{ActiveArms, Scenario, TimeoutMode};
 use crate::scene::{owner_name, SceneContact};
-use crate::shard::{object_props, ColliderTag, Layout, ObjectProps, SameEnvOnly, ShardPhysics};
-use crate::systems::{classify, fill_contacts, right_touches_left, state_vector};
+use crate::shard::{object_props, Layout, ObjectProps, SameEnvOnly, ShardPhysics};
+use crate::systems::{classify, fill_contacts, right_touches_left, robot_part, state_vector};
 
 /// How far beyond its limits a reported joint angle may be, rad: a robot's encoders and
 /// rapier's soft limits both overshoot a little.
@@ -294,14 +294,8 @@ impl Probe {
                 } else {
                     pair.collider1
                 };
-                let owner = match w
-                    .colliders
-                    .get(other)
-                    .and_then(|c| ColliderTag::decode(c.user_data))
-                {
-                    Some(ColliderTag::Torso { .. }) => Toucher::Torso,
-                    Some(ColliderTag::Link { side, index, .. }) => Toucher::Link { side, index },
-                    _ => continue,
+                let Some(owner) = robot_part(w, other) else {
+                    continue;
                 };
                 for m in pair.manifolds() {
                     for p in &m.points {

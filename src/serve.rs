@@ -75,6 +75,20 @@ struct Episode {
     outcome: Option<crate::components::Outcome>,
 }
 
+impl Episode {
+    /// A fresh episode on `env`.
+    fn new(env: BatchEnv) -> Episode {
+        Episode {
+            env,
+            done: false,
+            actions: 0,
+            ret: 0.0,
+            discount: 1.0,
+            outcome: None,
+        }
+    }
+}
+
 /// A policy server: a probe for states, a one-env simulator for episodes, a policy.
 pub struct Server {
     sc: Scenario,
@@ -304,14 +318,7 @@ impl Server {
         plan.streams = vec![(self.seed, stream)];
         let env = BatchEnv::with_plan(&self.sc, plan, self.seed, 1)
             .map_err(|e| StateError::new("reset", e.to_string()))?;
-        self.episode = Some(Episode {
-            env,
-            done: false,
-            actions: 0,
-            ret: 0.0,
-            discount: 1.0,
-            outcome: None,
-        });
+        self.episode = Some(Episode::new(env));
         self.answer_episode(None)
     }
 
@@ -326,14 +333,7 @@ impl Server {
                 1,
             )
             .map_err(|e| StateError::new("", e.to_string()))?;
-            self.episode = Some(Episode {
-                env,
-                done: false,
-                actions: 0,
-                ret: 0.0,
-                discount: 1.0,
-                outcome: None,
-            });
+            self.episode = Some(Episode::new(env));
         }
         Ok(self.episode.as_mut().expect("just built"))
     }

@@ -709,24 +709,7 @@ fn check_training_rotations(s: &Scenario) -> Check {
     }
     let object = object_parts(&s.object.shape)?;
     let robot = robot_parts(&s.robot);
-    let mut starts: Vec<(String, [f32; 2])> = Vec::new();
-    for (name, list) in [
-        ("training.single", &s.training.single),
-        ("training.multiple", &s.training.multiple),
-    ] {
-        starts.extend(
-            list.iter()
-                .enumerate()
-                .map(|(i, p)| (format!("{name}[{i}]"), *p)),
-        );
-    }
-    starts.extend(
-        s.test_region
-            .points()
-            .into_iter()
-            .enumerate()
-            .map(|(k, p)| (format!("test point {k} (region case)"), p)),
-    );
+    let starts = named_starts(s);
     for (i, &r) in rotations.iter().enumerate() {
         for (what, at) in &starts {
             check_start_turned(s, &object, &robot, *at, r).map_err(|reason| {
@@ -740,15 +723,9 @@ fn check_training_rotations(s: &Scenario) -> Check {
     Ok(())
 }
 
-/// With start noise, every test point and listed training start moved by up to 2σ (the
-/// truncation) in x, y and θ — the 8 corners of that box — is still a valid start.
-fn check_noisy_starts(s: &Scenario) -> Check {
-    let [sx, sy, st] = s.noise.start;
-    if [sx, sy, st] == [0.0; 3] {
-        return Ok(());
-    }
-    let object = object_parts(&s.object.shape)?;
-    let robot = robot_parts(&s.robot);
+/// Every test point and listed training start (the region case's starts lie among the
+/// test points), each with the name an error gives it.
+fn named_starts(s: &Scenario) -> Vec<(String, [f32; 2])> {
     let mut starts: Vec<(String, [f32; 2])> = s
         .test_region
         .points()
@@ -766,6 +743,19 @@ fn check_noisy_starts(s: &Scenario) -> Check {
                 .map(|(i, p)| (format!("{name}[{i}]"), *p)),
         );
     }
+    starts
+}
+
+/// With start noise, every test point and listed training start moved by up to 2σ (the
+/// truncation) in x, y and θ — the 8 corners of that box — is still a valid start.
+fn check_noisy_starts(s: &Scenario) -> Check {
+    let [sx, sy, st] = s.noise.start;
+    if [sx, sy, st] == [0.0; 3] {
+        return Ok(());
+    }
+    let object = object_parts(&s.object.shape)?;
+    let robot = robot_parts(&s.robot);
+    let starts = named_starts(s);
     let theta = s.test_region.rotation;
     for (what, [x, y]) in starts {
         for corner in 0..8 {

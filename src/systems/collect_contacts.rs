@@ -8,6 +8,7 @@ use crate::components::{Contact, EnvState, Phase, Toucher};
 use crate::engine::SimConfig;
 use crate::shard::{ColliderTag, ShardPhysics};
 use crate::step::StepParams;
+use rapier2d::prelude::ColliderHandle;
 
 /// Refills each deciding env's contact pool in place from its shard's contact
 /// manifolds: every tracked point between the object and a link or the torso whose
@@ -34,6 +35,19 @@ pub fn collect_object_contacts(
     }
 }
 
+/// The robot part a collider of `shard` is (torso or link), `None` for anything else.
+pub fn robot_part(shard: &ShardPhysics, collider: ColliderHandle) -> Option<Toucher> {
+    match shard
+        .colliders
+        .get(collider)
+        .and_then(|c| ColliderTag::decode(c.user_data))
+    {
+        Some(ColliderTag::Torso { .. }) => Some(Toucher::Torso),
+        Some(ColliderTag::Link { side, index, .. }) => Some(Toucher::Link { side, index }),
+        _ => None,
+    }
+}
+
 /// Fills `pool` with the object contacts of env `slot` (cell origin `offset`) of
 /// `shard`, points and normals in the env's torso frame; returns how many were found (at
 /// most the pool's size).
@@ -56,14 +70,8 @@ pub fn fill_contacts(
             } else {
                 pair.collider1
             };
-            let toucher = match shard
-                .colliders
-                .get(other)
-                .and_then(|c| ColliderTag::decode(c.user_data))
-            {
-                Some(ColliderTag::Torso { .. }) => Toucher::Torso,
-                Some(ColliderTag::Link { side, index, .. }) => Toucher::Link { side, index },
-                _ => continue,
+            let Some(toucher) = robot_part(shard, other) else {
+                continue;
             };
             let obj_pos = shard.colliders[obj].position();
             for m in pair.manifolds() {

@@ -29,7 +29,7 @@ mod table_friction;
 pub use act::apply_actions;
 pub use action_done::finish_actions;
 pub use closure::check_force_closure;
-pub use collect_contacts::{collect_object_contacts, fill_contacts};
+pub use collect_contacts::{collect_object_contacts, fill_contacts, robot_part};
 pub use learn::update_learners;
 pub use pd_control::drive_joint_motors;
 pub use physics_step::step_physics_worlds;
