@@ -69,10 +69,17 @@ pub fn serve(a: ServeArgs) -> anyhow::Result<()> {
             drop(server);
             for conn in listener.incoming() {
                 let Ok(conn) = conn else { continue };
-                let server = Server::new(&sc, policy.clone(), a.seed)?;
-                std::thread::spawn(move || {
-                    let _ = serve_connection(server, conn);
-                });
+                // A connection that cannot get a simulator is closed; the others go on.
+                match Server::new(&sc, policy.clone(), a.seed) {
+                    Ok(server) => {
+                        std::thread::spawn(move || {
+                            let _ = serve_connection(server, conn);
+                        });
+                    }
+                    Err(e) => {
+                        let _ = writeln!(std::io::stderr(), "wholearm serve: {e}");
+                    }
+                }
             }
             Ok(())
         }
