@@ -222,9 +222,9 @@ fn table_grids(sc: &Scenario) -> Vec<usize> {
 
 /// Loads a scenario with the experiment's test-grid override, the hold test off: the
 /// experiment reports what the thesis did (success, failure modes, return), and the
-/// hold test of every goal of its final evaluations (13–15 ms each, tens of thousands
-/// of goals at 20 seeds) would add minutes for figures no table shows (`eval` and
-/// `trials` report holding).
+/// hold test of every goal of its final evaluations (13–15 ms each) cost 49 s of the
+/// 20-seed run's 1504 s for figures no table shows (`eval` and `trials` report
+/// holding).
 fn load(path: &Path, cfg: &ThesisConfig) -> anyhow::Result<Scenario> {
     let mut sc = Scenario::load(path)?;
     if let Some(g) = cfg.test_grid {
