@@ -259,18 +259,21 @@ pub fn is_force_closure(
     contact_wrenches(contacts, center, mu, torque_scale).positively_spans()
 }
 
+/// a · b (shared with [`crate::quality`]).
 #[inline]
-fn dot(a: Wrench, b: Wrench) -> f64 {
+pub(crate) fn dot(a: Wrench, b: Wrench) -> f64 {
     a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
 }
 
+/// a − b.
 #[inline]
-fn sub(a: Wrench, b: Wrench) -> Wrench {
+pub(crate) fn sub(a: Wrench, b: Wrench) -> Wrench {
     [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
 }
 
+/// a × b.
 #[inline]
-fn cross(a: Wrench, b: Wrench) -> Wrench {
+pub(crate) fn cross(a: Wrench, b: Wrench) -> Wrench {
     [
         a[1] * b[2] - a[2] * b[1],
         a[2] * b[0] - a[0] * b[2],

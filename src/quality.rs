@@ -69,7 +69,7 @@ use glam::Vec2;
 use parry3d_f64::math::Vector as HullPoint;
 use parry3d_f64::transformation::try_convex_hull;
 
-use crate::closure::{ContactPoint, Wrench};
+use crate::closure::{cross, dot, sub, ContactPoint, Wrench};
 
 /// Relative tolerance of the boundary: an `ε` (or a flatness, see the
 /// [module docs](self)) at most this times the largest wrench norm counts as zero.
@@ -227,25 +227,6 @@ pub fn ferrari_canny_wrenches(wrenches: &[Wrench]) -> Result<f64, QualityError> 
         _ => exhaustive_signed(&ws),
     };
     Ok(if signed > tol { signed } else { 0.0 })
-}
-
-#[inline]
-fn dot(a: Wrench, b: Wrench) -> f64 {
-    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
-}
-
-#[inline]
-fn sub(a: Wrench, b: Wrench) -> Wrench {
-    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
-}
-
-#[inline]
-fn cross(a: Wrench, b: Wrench) -> Wrench {
-    [
-        a[1] * b[2] - a[2] * b[1],
-        a[2] * b[0] - a[0] * b[2],
-        a[0] * b[1] - a[1] * b[0],
-    ]
 }
 
 #[inline]

@@ -13,7 +13,7 @@ use wholearm_cli::report::{default_eval_out, saved_policy_label, write_results};
 
 use super::{
     apply_noise, check_envs_per_world, check_threads, exactness_note, fixed_policy, load, out,
-    outln, parse_seed, prepare_out_dir, saved_policy,
+    outln, parse_seed, prepare_out_dir, saved_policy, set_rotation,
 };
 
 /// `eval` arguments.
@@ -61,18 +61,7 @@ pub fn eval(a: EvalArgs) -> anyhow::Result<()> {
     check_threads(a.threads)?;
     check_envs_per_world(a.envs_per_world)?;
     if let Some(r) = a.rotation {
-        anyhow::ensure!(
-            r.is_finite(),
-            "--rotation {r}: must be a finite angle (rad)"
-        );
-        // The same checks as the rotation in the file: every start clear of the robot.
-        sc.test_region.rotation = r;
-        sc.validate().map_err(|(field, reason)| {
-            anyhow::anyhow!(
-                "{}: --rotation {r}: field `{field}`: {reason}",
-                a.scenario.display()
-            )
-        })?;
+        set_rotation(&mut sc, r, &a.scenario)?;
     }
     if let Some(n) = &a.noise {
         sc = apply_noise(&sc, n, &a.scenario)?;

@@ -74,6 +74,22 @@ fn load(path: &Path) -> anyhow::Result<Scenario> {
     Ok(Scenario::load(path)?)
 }
 
+/// `--rotation R`: the test points' object orientation, checked as the file's rotation
+/// is (finite, every start clear of the robot); errors name the scenario `file`.
+fn set_rotation(sc: &mut Scenario, r: f32, file: &Path) -> anyhow::Result<()> {
+    anyhow::ensure!(
+        r.is_finite(),
+        "--rotation {r}: must be a finite angle (rad)"
+    );
+    sc.test_region.rotation = r;
+    sc.validate().map_err(|(field, reason)| {
+        anyhow::anyhow!(
+            "{}: --rotation {r}: field `{field}`: {reason}",
+            file.display()
+        )
+    })
+}
+
 /// `--noise FILE|off`: the scenario (read from `file`) with that noise section.
 fn apply_noise(sc: &Scenario, noise: &str, file: &Path) -> anyhow::Result<Scenario> {
     let path = (noise != "off").then(|| Path::new(noise));

@@ -12,7 +12,7 @@ use wholearm::replay::{record_episode, ReplayOptions, ReplayPolicy, ReplayStart}
 use wholearm_cli::report::saved_policy_label;
 use wholearm_render::Format;
 
-use super::{check_out_file, fixed_policy, load, outln, parse_seed, saved_policy};
+use super::{check_out_file, fixed_policy, load, outln, parse_seed, saved_policy, set_rotation};
 
 /// `replay` arguments.
 #[derive(Args, Debug)]
@@ -80,17 +80,7 @@ pub fn replay(a: ReplayArgs) -> anyhow::Result<()> {
     })?;
     let mut sc = load(&a.scenario)?;
     if let Some(r) = a.rotation {
-        anyhow::ensure!(
-            r.is_finite(),
-            "--rotation {r}: must be a finite angle (rad)"
-        );
-        sc.test_region.rotation = r;
-        sc.validate().map_err(|(field, reason)| {
-            anyhow::anyhow!(
-                "{}: --rotation {r}: field `{field}`: {reason}",
-                a.scenario.display()
-            )
-        })?;
+        set_rotation(&mut sc, r, &a.scenario)?;
     }
     let points = sc.test_region.grid * sc.test_region.grid;
     let start = match (a.start, a.at) {
