@@ -2,7 +2,7 @@
 //! outside `b.iter`, every random stream has a fixed seed.
 //!
 //! Groups (filter with `cargo bench --bench micro -- <group>`):
-//! * `pipeline_tick`: one `Engine::run_ticks(1)` (all 11 stages, Random policy, 2
+//! * `pipeline_tick`: one `Engine::run_ticks(1)` (all 12 stages, Random policy, 2
 //!   threads) at 1, 64, 1024 and 4096 envs, K = min(64, envs), dual-arm scenario.
 //!   Throughput in elements = env steps.
 //! * `physics_step`: `ShardPhysics::step` alone, K = 1 and 64, the arms holding a hugging
@@ -14,8 +14,9 @@
 //! * `force_closure`: `closure::is_force_closure` on 4, 8 and 16 contacts, closing and not.
 //! * `grasp_quality`: `quality::ferrari_canny` (the Ferrari–Canny ε, a 3-D hull of the
 //!   edge wrenches) on 4 and 16 contacts, closing and not.
-//! * `hold_test`: `hold::hold_test` of one base-policy goal state per reference scenario
-//!   (8 force directions and 2 torques, 30 steps each, each run in a fresh scratch world).
+//! * `hold_test`: the base policy's evaluation of each reference scenario with goals
+//!   judged (squeeze, 8 force directions and 2 torques of 30 steps each, in the episode)
+//!   and not: what the judgement costs.
 //! * `sarsa_update`: one `Sarsa::update` (features pre-encoded) for tiles and RBFs at the
 //!   grid sizes of the thesis's Table 4.1 (single arm d = 6, n = 2..6; dual arm d = 9,
 //!   n = 2..5), 27 actions, episodes of 35 decisions.
@@ -35,7 +36,7 @@ use wholearm::systems::fill_contacts;
 use rapier2d::prelude::JointAxesMask;
 use wholearm::closure::{is_force_closure, ContactPoint};
 use wholearm::components::Side;
-use wholearm::engine::{Engine, EngineConfig, EpisodeLog, PolicyKind, StartPlan};
+use wholearm::engine::{Engine, EngineConfig, PolicyKind, StartPlan};
 use wholearm::eval::test_starts;
 use wholearm::learner::{FeatureMap, Phi, Sarsa, SarsaConfig, Traces};
 use wholearm::quality::ferrari_canny;
@@ -326,8 +327,9 @@ fn grasp_quality(c: &mut Criterion) {
     g.finish();
 }
 
-/// The hold test of one goal state of each reference scenario (the base policy's first
-/// goal over the test points): ten runs of 30 steps in scratch worlds of one env.
+/// What judging goals costs: the base policy's evaluation from every test point of each
+/// reference scenario (K = 16, one thread), goals judged (squeeze and hold test in the
+/// episode) and not.
 fn hold_test(c: &mut Criterion) {
     let mut g = c.benchmark_group("hold_test");
     g.sample_size(10)
@@ -335,29 +337,29 @@ fn hold_test(c: &mut Criterion) {
         .measurement_time(Duration::from_secs(3));
     for name in [SINGLE, DUAL] {
         let sc = scenario(name);
-        let mut engine = Engine::new(
-            &sc,
-            EngineConfig {
-                envs_per_world: 1,
-                seed: 0,
-                threads: 1,
-                policy: PolicyKind::Base,
-                plan: StartPlan::each_once(test_starts(&sc, sc.test_region.rotation)),
-                record_episodes: true,
-                learners: wholearm::engine::LearnerPlan::None,
-            },
-        )
-        .unwrap();
-        engine.run_until_idle(64, |_| {});
-        let grasp = engine
-            .shards
-            .iter()
-            .find_map(|s| s.world.resource::<EpisodeLog>().grasps.first().cloned())
-            .expect("a base-policy goal");
-        let (step, object) = (*engine.step_params(), engine.config().object);
-        g.bench_function(BenchmarkId::from_parameter(&sc.name), |b| {
-            b.iter(|| wholearm::hold::hold_test(&sc, &step, &object, std::hint::black_box(&grasp)))
-        });
+        for judge in [false, true] {
+            let label = format!("{}/{}", sc.name, if judge { "judged" } else { "unjudged" });
+            g.bench_function(BenchmarkId::from_parameter(label), |b| {
+                b.iter(|| {
+                    let mut engine = Engine::new(
+                        &sc,
+                        EngineConfig {
+                            envs_per_world: 16,
+                            seed: 0,
+                            threads: 1,
+                            policy: PolicyKind::Base,
+                            plan: StartPlan::each_once(test_starts(&sc, sc.test_region.rotation)),
+                            record_episodes: true,
+                            learners: wholearm::engine::LearnerPlan::None,
+                        },
+                    )
+                    .unwrap();
+                    engine.set_hold_test(judge);
+                    engine.run_until_idle(64, |_| {});
+                    std::hint::black_box(engine.drain_episodes())
+                })
+            });
+        }
     }
     g.finish();
 }

@@ -267,7 +267,13 @@ impl BatchEnv {
             q.iter_manual(w).any(|e| {
                 matches!(
                     e.phase,
-                    Phase::Decide | Phase::Acting | Phase::Deciding { .. } | Phase::Reset
+                    Phase::Decide
+                        | Phase::Acting
+                        | Phase::Deciding { .. }
+                        | Phase::Reset
+                        | Phase::Squeeze
+                        | Phase::Judging { .. }
+                        | Phase::Judged { .. }
                 )
             })
         };

@@ -6,7 +6,7 @@
 //!
 //! | entity | components | one per |
 //! |---|---|---|
-//! | env | [`EnvState`], [`EnvRng`], [`Eligibility`] | environment |
+//! | env | [`EnvState`], [`EnvRng`], [`Eligibility`], [`crate::hold::GraspCheck`] | environment |
 //! | link | [`Link`] | link (2 × links per env, right arm first) |
 //! | object | [`Object`] | environment |
 //! | contact | [`Contact`] | contact slot (a fixed pool per env) |
@@ -50,6 +50,23 @@ pub enum Phase {
         /// How the episode ended, if it did at this decision.
         outcome: Option<Outcome>,
     },
+    /// Its episode reached force closure and the grasp is to be judged (`hold`): the
+    /// reset stage starts the squeeze.
+    Squeeze,
+    /// The grasp's squeeze (`part` 0) or hold-test run `part` (1 = the first
+    /// disturbance), `step` physics steps into it: stepped like an acting env, judged by
+    /// the judge_grasp stage ([`crate::hold`]).
+    Judging {
+        /// 0: the squeeze; k ≥ 1: disturbance k of the hold test.
+        part: u8,
+        /// Physics steps taken in this part.
+        step: u16,
+    },
+    /// The hold test's verdict is in (this tick): the reward stage scores the goal.
+    Judged {
+        /// Whether the grasp held.
+        held: bool,
+    },
     /// Batch API: reached a decision point and waits for the next `step`.
     Waiting,
     /// Batch API: its episode ended this way; the next `step` resets it.
@@ -59,6 +76,14 @@ pub enum Phase {
     /// Ran out of start states: no longer stepped or decided, its bodies out of the
     /// simulation ([`crate::shard::ShardPhysics::retire_env`]).
     Idle,
+}
+
+impl Phase {
+    /// True for the phases the physics steps: acting on an action, or a goal's grasp
+    /// being judged.
+    pub fn is_stepped(self) -> bool {
+        matches!(self, Phase::Acting | Phase::Judging { .. })
+    }
 }
 
 /// How an episode ended.
@@ -150,6 +175,7 @@ impl EnvState {
     /// How its episode ended, while the env is at that decision (`Deciding`) or waits
     /// to be reset after it (`Ended`); `None` otherwise.
     pub fn outcome(&self) -> Option<Outcome> {
+        // (A goal being judged has no outcome yet: `Squeeze`, `Judging`, `Judged`.)
         match self.phase {
             Phase::Deciding { outcome } => outcome,
             Phase::Ended(outcome) => Some(outcome),

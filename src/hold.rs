@@ -1,41 +1,56 @@
-//! Goal-state checks: the grasp quality ε of a goal state and the post-grasp hold test.
+//! What follows a goal state: the squeeze, the post-grasp hold test, the lift verdict,
+//! and the grasp quality ε.
 //!
-//! When an episode ends in a goal state and episodes are recorded, the reset stage
-//! copies the env's grasp — the bodies' poses and velocities, the motor targets and
-//! joint impulses, the object's contacts — into a [`GraspState`] beside the record
-//! (allocation-free: the log's buffers are reserved up front). The checks run when the
-//! records are taken ([`crate::engine::Engine::drain_episodes`]), one grasp per task on
-//! the engine's pool, and never touch the running worlds: the env's trajectory, and
-//! every other field of its record, are the same with the checks on or off.
+//! **In the episode.** When an episode reaches force closure and the engine judges
+//! grasps (the scenario's `hold.enabled`; training episodes only when the reward depends
+//! on the verdict, `rewards.dropped`), the env does not end at that decision. The reward
+//! stage parks it in [`Phase::Squeeze`](crate::components::Phase::Squeeze); the reset
+//! stage starts the squeeze ([`begin_squeeze`]): every driven joint's target moves
+//! `hold.squeeze × τ_max / Kp` ahead of its angle in the hugging direction, as a gripper
+//! closes on contact, and the env is stepped for `hold.squeeze_time` with the table's
+//! friction on. The judge_grasp stage then takes a snapshot of the squeezed grasp
+//! ([`GraspCheck`]: link and object poses and velocities, joint impulses), reads the lift
+//! verdict from it, and runs the hold test **in the env's own world**: each disturbance
+//! of [`disturbance`] — a constant force of `force_scale × m·g` along each of
+//! `directions` evenly spaced directions (from +x, counter-clockwise), then a torque of
+//! `torque_scale × m·g·r` (r the radius of gyration) each way — acts on the object for
+//! `duration`, every run starting from the snapshot, the motors holding the squeezed
+//! targets, no table friction (unless `hold.table_friction`). The grasp holds when, at
+//! every step of every run, the centre of mass is less than `max_displacement` from
+//! where the squeeze left it and the object has turned less than `max_rotation`; the
+//! first run that breaks either ends the test (the record keeps the worst displacement
+//! and turn seen). The verdict comes back as
+//! [`Phase::Judged`](crate::components::Phase::Judged); the reward stage scores the goal
+//! (`rewards.goal` if it held, `rewards.dropped` if not and that is set) and the episode
+//! ends as a goal.
 //!
-//! **Grasp quality** is the Ferrari–Canny ε of the goal state's contacts
+//! Everything runs in the tick, on the engine's pool, allocation-free, from the env's
+//! own state: no random draw, no other env read. Since the packed envs of a world run bit
+//! for bit as alone, a verdict depends only on the episode, never on the threads, the
+//! envs per world or the world-mates; and the episode's decisions, its return without
+//! `rewards.dropped`, and its random stream are the same with the hold test on or off
+//! (the env only spends more ticks before its next episode).
+//!
+//! **The lift verdict** ([`HoldResult::lift`]) is the PR2's test: the object lifted off
+//! the table, only friction at the contacts carries its weight. From the contact normal
+//! impulses of the squeeze's last step, `Σ μ·Nᵢ / (m·g)` (μ and m the episode's): the
+//! grasp lifts when that is at least 1 and the squeeze moved the object less than
+//! `max_displacement`.
+//!
+//! **Grasp quality** is the Ferrari–Canny ε of the goal decision's contacts
 //! ([`crate::quality::ferrari_canny`], μ = `physics.mu_robot`, torques over the radius
-//! of gyration): exactly the contacts the closure test saw.
-//!
-//! **The hold test** ([`hold_test`], scenario section `hold`) is the simulator's analogue
-//! of lifting the object. Each disturbance runs in a scratch rapier world of one env
-//! built by [`ShardPhysics::build`] and set to the grasp state: links and object at their
-//! poses and velocities, the motors holding the grasp's targets, the joints' impulses
-//! carried over. A constant force of `force_scale × m·g` acts on the object's centre of
-//! mass along each of `directions` evenly spaced directions (from +x, counter-clockwise)
-//! in turn, then a torque of `torque_scale × m·g·r` (r the radius of gyration) each way,
-//! each for `duration`, stepped with the pipeline's own step (and, with
-//! `hold.table_friction`, its table friction). Every run starts from a fresh world, so
-//! none depends on another. The grasp holds when, at every step of every run, the centre
-//! of mass is less than `max_displacement` from where it was and the object has turned
-//! less than `max_rotation`; the record keeps the worst displacement and turn seen.
-//!
-//! The result depends only on the grasp state and the scenario, never on the threads,
-//! the envs per world or the other envs of the shard.
+//! of gyration): exactly the contacts the closure test saw. It is computed when the
+//! records are taken ([`crate::engine::Engine::drain_episodes`]) from the
+//! [`GraspState`] the reset stage copies beside the record.
 
+use bevy_ecs::prelude::Component;
 use glam::Vec2;
 use rapier2d::prelude::{Pose, RigidBodyHandle, Vector};
 
 use crate::closure::{ContactPoint, MAX_CLOSURE_CONTACTS};
-use crate::components::{Contact, Link, Object};
-use crate::scenario::{hold_steps, HoldSpec, Scenario};
+use crate::components::{Contact, Link};
+use crate::scenario::{HoldSpec, Scenario};
 use crate::shard::{ObjectProps, ShardPhysics};
-use crate::step::{StepParams, TableFriction};
 
 /// Most links of one env (two arms of at most four).
 pub const MAX_ENV_LINKS: usize = 2 * crate::scenario::MAX_LINKS;
@@ -54,7 +69,8 @@ pub struct BodyState {
 }
 
 impl BodyState {
-    fn read(shard: &ShardPhysics, body: RigidBodyHandle, offset: Vec2) -> BodyState {
+    /// The state of `body` of `shard`, its env's cell at `offset`.
+    pub fn read(shard: &ShardPhysics, body: RigidBodyHandle, offset: Vec2) -> BodyState {
         let rb = &shard.bodies[body];
         BodyState {
             position: rb.translation() - offset,
@@ -64,79 +80,48 @@ impl BodyState {
         }
     }
 
-    fn write(&self, shard: &mut ShardPhysics, body: RigidBodyHandle) {
+    /// Puts `body` of `shard` (its env's cell at `offset`) in this state.
+    pub fn write(&self, shard: &mut ShardPhysics, body: RigidBodyHandle, offset: Vec2) {
         let rb = &mut shard.bodies[body];
-        rb.set_position(Pose::new(self.position, self.angle), true);
+        rb.set_position(Pose::new(self.position + offset, self.angle), true);
         rb.set_linvel(self.linvel, true);
         rb.set_angvel(self.angvel, true);
     }
 }
 
-/// One link of a grasp: its body, its motor's target and its joint's impulses.
+/// One link of a squeezed grasp: its body and its joint's impulses.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct LinkState {
     /// The link's body.
     pub body: BodyState,
-    /// Motor target, rad (hugging positive).
-    pub target: f32,
     /// The joint's accumulated impulses (rapier's warm start).
     pub impulses: glam::Vec3,
 }
 
-/// Everything the goal-state checks need of one env at its goal decision, copied out
-/// of its shard in the reset stage (a fixed size: no allocation).
+/// The goal decision's contacts, copied beside the episode's record by the reset stage
+/// (a fixed size: no allocation) for the grasp quality ε.
 #[derive(Debug, Clone, PartialEq)]
 pub struct GraspState {
     /// Index of the episode's record in its shard's log.
     pub record: u32,
-    /// The links, right arm first (`link_count` of them).
-    pub links: [LinkState; MAX_ENV_LINKS],
-    /// Number of links.
-    pub link_count: u8,
-    /// The object's body.
-    pub object: BodyState,
-    /// The object's centre of mass, torso frame, m.
+    /// The object's centre of mass at the goal decision, torso frame, m.
     pub com: Vec2,
     /// The contacts of the goal decision (`contact_count` of them), torso frame.
     pub contacts: [ContactPoint; MAX_CLOSURE_CONTACTS],
     /// Number of contacts.
     pub contact_count: u16,
-    /// The episode's physics (friction, mass): the hold test runs with them.
-    pub physics: crate::noise::EpisodePhysics,
 }
 
 impl GraspState {
-    /// Copies the grasp of env `slot` of `shard` (cell origin `offset`): its `links`, its
-    /// `object`, its contact `pool` (active slots), for the record at index `record`.
-    pub fn capture(
-        shard: &ShardPhysics,
-        slot: usize,
-        offset: Vec2,
-        links: &[Link],
-        object: &Object,
-        pool: &[Contact],
-        record: u32,
-    ) -> GraspState {
+    /// The goal decision's grasp: the active slots of the contact `pool`, the centre of
+    /// mass `com`, for the record at index `record`.
+    pub fn capture(pool: &[Contact], com: Vec2, record: u32) -> GraspState {
         let mut g = GraspState {
             record,
-            links: [LinkState::default(); MAX_ENV_LINKS],
-            link_count: links.len().min(MAX_ENV_LINKS) as u8,
-            object: BodyState::read(shard, shard.envs[slot].object, offset),
-            com: object.com,
+            com,
             contacts: [ContactPoint::default(); MAX_CLOSURE_CONTACTS],
             contact_count: 0,
-            physics: object.physics,
         };
-        for (state, link) in g.links.iter_mut().zip(links) {
-            *state = LinkState {
-                body: BodyState::read(shard, link.body, offset),
-                target: link.target,
-                impulses: shard
-                    .joints
-                    .get(link.joint)
-                    .map_or(glam::Vec3::ZERO, |j| j.impulses),
-            };
-        }
         let mut n = 0;
         for c in pool.iter().filter(|c| c.active).take(MAX_CLOSURE_CONTACTS) {
             g.contacts[n] = c.point;
@@ -164,17 +149,33 @@ impl GraspState {
     }
 }
 
-/// The result of a hold test.
+/// The result of a goal's squeeze and hold test.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct HoldResult {
     /// The object stayed within both thresholds under every disturbance.
     pub holds: bool,
-    /// Largest distance of the centre of mass from the grasp state's, over every step
-    /// of every disturbance, m (infinite if the simulation broke down).
+    /// Largest distance of the centre of mass from the squeezed grasp's, over every step
+    /// of the runs made (the test stops at the first run that breaks a threshold), m
+    /// (infinite if the simulation broke down).
     pub displacement: f32,
-    /// Largest turn of the object from the grasp state's orientation, rad (infinite if
-    /// the simulation broke down).
+    /// Largest turn of the object from the squeezed grasp's orientation, rad (infinite
+    /// if the simulation broke down).
     pub rotation: f32,
+    /// The lift verdict: `lift ≥ 1` and the squeeze moved the object less than
+    /// `max_displacement`.
+    #[serde(default)]
+    pub lifts: bool,
+    /// `Σ μ·Nᵢ / (m·g)` at the end of the squeeze: the share of the object's weight the
+    /// contacts' friction carries when it is lifted off the table.
+    #[serde(default)]
+    pub lift: f32,
+    /// How far the squeeze moved the centre of mass from the goal decision's, m.
+    #[serde(default)]
+    pub squeeze_shift: f32,
+    /// The disturbance run that broke a threshold (1-based, in [`disturbance`] order:
+    /// the directions, then the torque +, −); 0 when the grasp held.
+    #[serde(default)]
+    pub failed_run: u8,
 }
 
 /// One disturbance: a constant force (N) and torque (N·m) on the object.
@@ -186,161 +187,167 @@ pub struct Disturbance {
     pub torque: f32,
 }
 
-/// The disturbances of `spec` for an object of mass `object.mass` (`gravity` in m/s²):
-/// `directions` forces of `force_scale · m · g` at angles `2πk / directions` from +x,
-/// then the torques `± torque_scale · m · g · r`.
-pub fn disturbances(spec: &HoldSpec, object: &ObjectProps, gravity: f32) -> Vec<Disturbance> {
-    let weight = object.mass * gravity;
-    let f = spec.force_scale * weight;
-    let t = spec.torque_scale * weight * object.gyration_radius;
+/// Number of disturbance runs of `spec`: its directions, then the two torques.
+pub fn run_count(spec: &HoldSpec) -> u32 {
+    spec.directions.max(1) + 2
+}
+
+/// Disturbance `k` (0-based, below [`run_count`]) of `spec` for an object of mass `mass`
+/// (kg) and radius of gyration `gyration` (m) under `gravity` (m/s²): for `k <
+/// directions` a force of `force_scale · m · g` at angle `2πk / directions` from +x,
+/// then the torques `+` and `− torque_scale · m · g · r`.
+pub fn disturbance(spec: &HoldSpec, k: u32, mass: f32, gyration: f32, gravity: f32) -> Disturbance {
+    let weight = mass * gravity;
     let n = spec.directions.max(1);
-    let mut out: Vec<Disturbance> = (0..n)
-        .map(|k| {
-            let a = std::f64::consts::TAU * f64::from(k) / f64::from(n);
-            Disturbance {
-                force: f * Vec2::new(a.cos() as f32, a.sin() as f32),
-                torque: 0.0,
-            }
-        })
-        .collect();
-    for sign in [1.0, -1.0] {
-        out.push(Disturbance {
+    if k < n {
+        let a = std::f64::consts::TAU * f64::from(k) / f64::from(n);
+        Disturbance {
+            force: spec.force_scale * weight * Vec2::new(a.cos() as f32, a.sin() as f32),
+            torque: 0.0,
+        }
+    } else {
+        let sign = if k == n { 1.0 } else { -1.0 };
+        Disturbance {
             force: Vec2::ZERO,
-            torque: sign * t,
-        });
+            torque: sign * spec.torque_scale * weight * gyration,
+        }
     }
-    out
 }
 
-/// A world of one env (slot 0, at the origin) set to `grasp`.
-pub fn scratch_world(sc: &Scenario, grasp: &GraspState) -> ShardPhysics {
-    let start = [
-        grasp.object.position.x,
-        grasp.object.position.y,
-        grasp.object.angle,
-    ];
-    let mut w = ShardPhysics::build(sc, 1, &[start], crate::shard::Layout::Stacked);
-    let h = w.envs[0].clone();
-    let n = sc.robot.links.len();
-    for (k, (state, &(body, _, joint))) in grasp.links.iter().zip(&h.links).enumerate() {
-        state.body.write(&mut w, body);
-        let sign = if k < n { 1.0 } else { -1.0 };
-        let spec = &sc.robot.links[k % n];
-        if let Some(j) = w.joints.get_mut(joint, true) {
-            j.impulses = state.impulses;
-            if let Some(rev) = j.data.as_revolute_mut() {
-                rev.set_motor_position(sign * state.target, spec.kp, spec.kd);
+/// Every disturbance of `spec` for `object` (mass and radius of gyration) under `gravity`,
+/// in run order.
+pub fn disturbances(spec: &HoldSpec, object: &ObjectProps, gravity: f32) -> Vec<Disturbance> {
+    (0..run_count(spec))
+        .map(|k| disturbance(spec, k, object.mass, object.gyration_radius, gravity))
+        .collect()
+}
+
+/// The target lead of the squeeze for a joint of stiffness `kp` and torque limit
+/// `torque_max` (rad): `squeeze · τ_max / Kp`.
+pub fn squeeze_lead(spec: &HoldSpec, kp: f32, torque_max: f32) -> f32 {
+    spec.squeeze * torque_max / kp.max(1e-6)
+}
+
+/// The per-env state of a goal's judgement: the goal decision's pose, the squeezed
+/// grasp every disturbance run starts from, and the worst motion seen so far. Written
+/// by the reset and judge_grasp stages; fixed-size.
+#[derive(Component, Debug, Clone, Default)]
+pub struct GraspCheck {
+    /// The object's pose at the goal decision (x, y, θ, torso frame): the record's final
+    /// pose.
+    pub goal_pose: [f32; 3],
+    /// The object's centre of mass at the goal decision, torso frame.
+    pub goal_com: Vec2,
+    /// The links of the squeezed grasp, right arm first.
+    pub links: [LinkState; MAX_ENV_LINKS],
+    /// The object of the squeezed grasp.
+    pub object: BodyState,
+    /// Its centre of mass, torso frame.
+    pub com: Vec2,
+    /// The verdict so far (complete once the env is `Judged`).
+    pub result: Option<HoldResult>,
+}
+
+/// Starts the squeeze of one env: remembers the goal decision's object pose and centre of
+/// mass in `check`, and moves every active joint's target of `links` to at least its
+/// angle plus [`squeeze_lead`] (hugging positive, within its limits; a target already
+/// further ahead, the last action's, stays), marked for the motors.
+pub fn begin_squeeze(
+    sc: &Scenario,
+    check: &mut GraspCheck,
+    links: &mut [Link],
+    pose: [f32; 3],
+    com: Vec2,
+) {
+    check.goal_pose = pose;
+    check.goal_com = com;
+    check.result = None;
+    let spec = &sc.hold;
+    for link in links.iter_mut().filter(|l| l.active) {
+        let torque_max = sc.robot.links[link.index as usize].torque_max;
+        let lead = squeeze_lead(spec, link.kp, torque_max);
+        let target = link.target.max(link.angle + lead);
+        link.target = target.clamp(link.limits[0], link.limits[1]);
+        link.target_dirty = true;
+    }
+}
+
+/// Copies the squeezed grasp of env `slot` of `shard` (cell at `offset`, links `links`,
+/// object body `object`) into `check` and returns the sum of the normal impulses of the
+/// object's contacts with the robot over the last step, N·s.
+pub fn snapshot(
+    shard: &ShardPhysics,
+    slot: usize,
+    offset: Vec2,
+    links: &[Link],
+    object: RigidBodyHandle,
+    check: &mut GraspCheck,
+) -> f32 {
+    for (state, link) in check.links.iter_mut().zip(links) {
+        *state = LinkState {
+            body: BodyState::read(shard, link.body, offset),
+            impulses: shard
+                .joints
+                .get(link.joint)
+                .map_or(glam::Vec3::ZERO, |j| j.impulses),
+        };
+    }
+    check.object = BodyState::read(shard, object, offset);
+    check.com = shard.bodies[object].center_of_mass() - offset;
+    let mut impulse = 0.0;
+    for &c in &shard.envs[slot].object_colliders {
+        for pair in shard.narrow.contact_pairs_with(c) {
+            let other = if pair.collider1 == c {
+                pair.collider2
+            } else {
+                pair.collider1
+            };
+            if crate::systems::robot_part(shard, other).is_none() {
+                continue;
+            }
+            for m in pair.manifolds() {
+                impulse += m.points.iter().map(|p| p.data.impulse.abs()).sum::<f32>();
             }
         }
     }
-    grasp.object.write(&mut w, h.object);
-    if sc.noise.draws_physics() {
-        w.apply_episode_physics(sc, 0, &grasp.physics);
-    }
-    w
+    impulse
 }
 
-/// The worst displacement and turn of one disturbance run from `grasp`.
-fn run_disturbance(
-    sc: &Scenario,
-    table: Option<TableFriction>,
-    grasp: &GraspState,
+/// Puts env `slot`'s bodies back at the squeezed grasp of `check` (velocities and joint
+/// impulses too) and sets the object's applied force and torque to `d`.
+pub fn begin_run(
+    shard: &mut ShardPhysics,
+    offset: Vec2,
+    links: &[Link],
+    object: RigidBodyHandle,
+    check: &GraspCheck,
     d: Disturbance,
-    steps: u64,
-) -> (f32, f32) {
-    let mut w = scratch_world(sc, grasp);
-    let object = w.envs[0].object;
-    {
-        let rb = &mut w.bodies[object];
-        rb.add_force(Vector::new(d.force.x, d.force.y), true);
-        rb.add_torque(d.torque, true);
-    }
-    let (mut worst_d, mut worst_r) = (0.0f32, 0.0f32);
-    for _ in 0..steps {
-        if let Some(t) = &table {
-            t.apply(&mut w.bodies, object);
+) {
+    for (state, link) in check.links.iter().zip(links) {
+        state.body.write(shard, link.body, offset);
+        if let Some(j) = shard.joints.get_mut(link.joint, true) {
+            j.impulses = state.impulses;
         }
-        w.step();
-        let rb = &w.bodies[object];
-        let dist = (rb.center_of_mass() - grasp.com).length();
-        let turn = wrap_angle(rb.rotation().angle() - grasp.object.angle).abs();
-        if !(dist.is_finite() && turn.is_finite()) {
-            return (f32::INFINITY, f32::INFINITY);
-        }
-        worst_d = worst_d.max(dist);
-        worst_r = worst_r.max(turn);
     }
-    (worst_d, worst_r)
+    check.object.write(shard, object, offset);
+    let rb = &mut shard.bodies[object];
+    rb.reset_forces(true);
+    rb.reset_torques(true);
+    rb.add_force(Vector::new(d.force.x, d.force.y), true);
+    rb.add_torque(d.torque, true);
+}
+
+/// Takes the disturbance off the object (the end of the test).
+pub fn end_runs(shard: &mut ShardPhysics, object: RigidBodyHandle) {
+    let rb = &mut shard.bodies[object];
+    rb.reset_forces(true);
+    rb.reset_torques(true);
 }
 
 /// `a` wrapped into [−π, π).
-fn wrap_angle(a: f32) -> f32 {
+pub fn wrap_angle(a: f32) -> f32 {
     use std::f32::consts::{PI, TAU};
     (a + PI).rem_euclid(TAU) - PI
-}
-
-/// The hold test of `grasp` (see the [module docs](self)): every disturbance of
-/// `sc.hold` from the grasp state, each in a fresh scratch world stepped `duration / dt`
-/// times. Allocates (the scratch worlds); runs outside the tick.
-pub fn hold_test(
-    sc: &Scenario,
-    step: &StepParams,
-    object: &ObjectProps,
-    grasp: &GraspState,
-) -> HoldResult {
-    let (mut worst_d, mut worst_r) = (0.0f32, 0.0f32);
-    for run in hold_runs(sc, step, object, grasp) {
-        worst_d = worst_d.max(run.displacement);
-        worst_r = worst_r.max(run.rotation);
-    }
-    HoldResult {
-        holds: worst_d < sc.hold.max_displacement && worst_r < sc.hold.max_rotation,
-        displacement: worst_d,
-        rotation: worst_r,
-    }
-}
-
-/// One disturbance of a hold test and how far it moved the object.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct HoldRun {
-    /// The disturbance.
-    pub disturbance: Disturbance,
-    /// Largest displacement of the centre of mass during the run, m.
-    pub displacement: f32,
-    /// Largest turn during the run, rad.
-    pub rotation: f32,
-}
-
-/// Every run of the hold test of `grasp`, in [`disturbances`] order ([`hold_test`] is
-/// their worst).
-pub fn hold_runs(
-    sc: &Scenario,
-    step: &StepParams,
-    object: &ObjectProps,
-    grasp: &GraspState,
-) -> Vec<HoldRun> {
-    let spec = &sc.hold;
-    let steps = hold_steps(spec.duration, step.dt);
-    // The load of the episode's object (its mass may be the noise section's draw).
-    let episode = ObjectProps {
-        mass: grasp.physics.mass,
-        ..*object
-    };
-    // The episode's table friction, when the test keeps it.
-    let table = spec
-        .table_friction
-        .then(|| TableFriction::new(grasp.physics.mu_table, &sc.physics, object));
-    disturbances(spec, &episode, sc.physics.gravity)
-        .into_iter()
-        .map(|d| {
-            let (displacement, rotation) = run_disturbance(sc, table, grasp, d, steps);
-            HoldRun {
-                disturbance: d,
-                displacement,
-                rotation,
-            }
-        })
-        .collect()
 }
 
 #[cfg(test)]
@@ -367,6 +374,7 @@ mod tests {
         let spec = HoldSpec::default();
         let d = disturbances(&spec, &object, 9.81);
         assert_eq!(d.len(), 10);
+        assert_eq!(run_count(&spec), 10);
         let w = 0.5 * 9.81;
         let mut sum = Vec2::ZERO;
         for (k, x) in d[..8].iter().enumerate() {
@@ -380,5 +388,17 @@ mod tests {
         assert_eq!(d[8].force, Vec2::ZERO);
         assert!((d[8].torque - w * 0.1).abs() < 1e-6);
         assert_eq!(d[9].torque, -d[8].torque);
+    }
+
+    #[test]
+    fn the_squeeze_presses_with_a_share_of_the_torque_limit() {
+        let spec = HoldSpec {
+            squeeze: 0.25,
+            ..HoldSpec::default()
+        };
+        // Kp · lead = squeeze · τ_max.
+        let lead = squeeze_lead(&spec, 40.0, 30.0);
+        assert!((40.0 * lead - 0.25 * 30.0).abs() < 1e-5);
+        assert_eq!(squeeze_lead(&HoldSpec::default(), 4.0, 10.0), 0.0);
     }
 }

@@ -157,8 +157,11 @@ pub fn record_episode(sc: &Scenario, opts: &ReplayOptions) -> anyhow::Result<Rep
     }
     let geometry = SceneGeometry::new(sc)?;
     // Every action ends within its step cap, so an episode takes at most this many
-    // steps (one spare per action for the decision tick).
-    let max_steps = sc.control.action_cap as u64 * (sc.control.step_cap as u64 + 1);
+    // steps (one spare per action for the decision tick), and a goal's judgement its
+    // squeeze and hold-test runs.
+    let cfg = engine.config();
+    let judgement = cfg.squeeze_steps + u64::from(crate::hold::run_count(&sc.hold)) * cfg.run_steps;
+    let max_steps = sc.control.action_cap as u64 * (sc.control.step_cap as u64 + 1) + judgement + 1;
     let mut frames = Vec::new();
     frames.push(capture(&mut engine.shards[0].world, 0, 0));
     let mut step = 0u32;
@@ -178,6 +181,20 @@ pub fn record_episode(sc: &Scenario, opts: &ReplayOptions) -> anyhow::Result<Rep
     record.env = point.unwrap_or(0) as u32;
     if let Some(last) = frames.last_mut() {
         last.outcome = Some(record.outcome);
+        // A judged goal's last frame is the verdict, after its hold test.
+        if let Some(h) = record.hold {
+            last.decision = false;
+            last.judging = Some(crate::scene::JudgeFrame {
+                part: if h.holds {
+                    crate::hold::run_count(&sc.hold) as u8
+                } else {
+                    h.failed_run
+                },
+                force: [0.0, 0.0],
+                torque: 0.0,
+                held: Some(h.holds),
+            });
+        }
     }
     Ok(Replay {
         geometry,

@@ -204,6 +204,23 @@ pub struct SceneFrame {
     pub ret: f32,
     /// How the episode ended, on the frame where it did.
     pub outcome: Option<Outcome>,
+    /// While a goal's grasp is judged ([`crate::hold`]): the squeeze or the hold-test
+    /// run under way and its load; `None` otherwise.
+    pub judging: Option<JudgeFrame>,
+}
+
+/// What a frame of a goal's judgement shows.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct JudgeFrame {
+    /// 0: the squeeze; k ≥ 1: hold-test run k (the directions from +x
+    /// counter-clockwise, then the torque +, −).
+    pub part: u8,
+    /// The force on the object's centre of mass, N (zero during the squeeze).
+    pub force: [f32; 2],
+    /// The torque on the object, N·m.
+    pub torque: f32,
+    /// The verdict, on the frame where it came (the episode's last).
+    pub held: Option<bool>,
 }
 
 /// The owner name of a contact: `torso`, `r0`… or `l0`….
@@ -291,7 +308,34 @@ pub fn capture(world: &mut World, slot: usize, step: u32) -> SceneFrame {
         })
         .collect();
     let started = env.actions_taken > 0 || env.phase == Phase::Acting;
-    let decision = env.actions_taken > 0 && env.phase != Phase::Acting;
+    // The goal decision itself leaves the env at the start of its squeeze.
+    let judging = match env.phase {
+        Phase::Judging { part, step } if (part, step) != (0, 0) => Some(part),
+        _ => None,
+    };
+    let decision = env.actions_taken > 0 && env.phase != Phase::Acting && judging.is_none();
+    let judging = judging.map(|part| {
+        let d = if part == 0 {
+            crate::hold::Disturbance {
+                force: glam::Vec2::ZERO,
+                torque: 0.0,
+            }
+        } else {
+            crate::hold::disturbance(
+                &cfg.scenario.hold,
+                u32::from(part - 1),
+                object.physics.mass,
+                cfg.object.gyration_radius,
+                cfg.scenario.physics.gravity,
+            )
+        };
+        JudgeFrame {
+            part,
+            force: d.force.into(),
+            torque: d.torque,
+            held: None,
+        }
+    });
     let action_number = if env.phase == Phase::Acting {
         env.actions_taken + 1
     } else {
@@ -328,5 +372,6 @@ pub fn capture(world: &mut World, slot: usize, step: u32) -> SceneFrame {
         reward: env.reward,
         ret: env.ret,
         outcome: env.outcome(),
+        judging,
     }
 }

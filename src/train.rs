@@ -104,11 +104,18 @@ fn training_batch(
             learners: LearnerPlan::Owned(learners),
         },
     )?;
-    engine.set_hold_test(false);
+    // Training episodes are judged only when the reward depends on the verdict.
+    engine.set_hold_test(judges_in_training(sc));
     engine.run_until_idle(256, |_| {});
     let records = engine.drain_episodes();
     let times = engine.stage_times();
     Ok((engine.take_learners(), records, times))
+}
+
+/// Whether training episodes of `sc` judge their goals (squeeze and hold test): when
+/// the hold test is on and a goal that does not hold earns `rewards.dropped`.
+pub fn judges_in_training(sc: &Scenario) -> bool {
+    sc.hold.enabled && sc.rewards.dropped.is_some()
 }
 
 /// A start plan where env i cycles through its own list of starts.

@@ -12,9 +12,12 @@ use wholearm::scenario::scenario_stem;
 use wholearm::train::TrainRun;
 
 /// Writes `summary.json` and `episodes.csv` into `dir` (created if needed); each file
-/// is written to a temporary name and renamed into place. The last four columns of
-/// `episodes.csv` are a goal's grasp quality ε and hold test (`holds` true/false, the
-/// worst displacement in m and turn in rad), empty for other episodes.
+/// is written to a temporary name and renamed into place. The last eight columns of
+/// `episodes.csv` are a goal's grasp quality ε, its hold test (`holds` true/false, the
+/// worst displacement in m and turn in rad, the run that broke a threshold: 1-based,
+/// directions then torque +, −; 0 when it held) and its lift verdict (`lifts`, the
+/// share of the weight the contacts' friction carries, how far the squeeze moved the
+/// object in m), empty for other episodes.
 pub fn write_results(
     dir: &Path,
     summary: &Summary,
@@ -26,7 +29,7 @@ pub fn write_results(
     let mut csv = Vec::with_capacity(128 * records.len());
     writeln!(
         csv,
-        "point,start_x,start_y,start_theta,outcome,return,steps,final_x,final_y,final_theta,touchers,epsilon,holds,hold_displacement,hold_rotation"
+        "point,start_x,start_y,start_theta,outcome,return,steps,final_x,final_y,final_theta,touchers,epsilon,holds,hold_displacement,hold_rotation,hold_failed_run,lifts,lift,squeeze_shift"
     )?;
     // Goal-state columns: empty for an episode without a value (not a goal, or the
     // hold test off).
@@ -34,7 +37,7 @@ pub fn write_results(
     for r in records {
         writeln!(
             csv,
-            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
+            "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
             r.env,
             r.start[0],
             r.start[1],
@@ -50,6 +53,10 @@ pub fn write_results(
             cell(r.hold.map(|h| h.holds.to_string())),
             cell(r.hold.map(|h| h.displacement.to_string())),
             cell(r.hold.map(|h| h.rotation.to_string())),
+            cell(r.hold.map(|h| h.failed_run.to_string())),
+            cell(r.hold.map(|h| h.lifts.to_string())),
+            cell(r.hold.map(|h| h.lift.to_string())),
+            cell(r.hold.map(|h| h.squeeze_shift.to_string())),
         )?;
     }
     write_atomic(&dir.join("episodes.csv"), &csv)?;

@@ -25,6 +25,7 @@ use std::sync::Arc;
 use crate::learner::Sarsa;
 
 use crate::components::*;
+use crate::hold::GraspCheck;
 use crate::noise::{draw_episode, perturb_state, EpisodePhysics};
 use crate::scenario::{ActiveArms, Scenario};
 use crate::shard::{object_props, Layout, ShardPhysics};
@@ -70,9 +71,6 @@ impl ShardWorld {
 pub struct Engine {
     /// The shards, in env order.
     pub shards: Vec<ShardWorld>,
-    /// Whether [`Engine::drain_episodes`] runs the hold test on goal states (from the
-    /// scenario's `hold.enabled`; [`Engine::set_hold_test`]).
-    hold_test: bool,
     sim: SimConfig,
     step: StepParams,
     pool: rayon::ThreadPool,
@@ -200,6 +198,12 @@ impl Engine {
             gamma: scenario.learner.gamma,
             policy: cfg.policy,
             batch: cfg.policy == PolicyKind::External,
+            judge: scenario.hold.enabled,
+            squeeze_steps: crate::scenario::hold_steps(
+                scenario.hold.squeeze_time,
+                scenario.physics.dt,
+            ),
+            run_steps: crate::scenario::hold_steps(scenario.hold.duration, scenario.physics.dt),
         };
         let step = StepParams::new(scenario, &sim.object);
         let first_phase = if sim.batch {
@@ -295,7 +299,9 @@ impl Engine {
                     learner,
                 };
                 let rng = rngs[slot].take().expect("one stream per env");
-                let id = world.spawn((state, rng, Eligibility(traces))).id();
+                let id = world
+                    .spawn((state, rng, Eligibility(traces), GraspCheck::default()))
+                    .id();
                 env_entities.push(id);
             }
             let physics: Vec<EpisodePhysics> = draws.iter().map(|d| d.1).collect();
@@ -335,7 +341,6 @@ impl Engine {
         }
         Ok(Engine {
             shards,
-            hold_test: scenario.hold.enabled,
             sim,
             step,
             pool,
@@ -413,23 +418,28 @@ impl Engine {
         &self.step
     }
 
-    /// Whether goal states get the hold test when their records are taken (on by
-    /// default when the scenario's `hold.enabled`). Training passes and the learning
-    /// curve's evaluations turn it off: their episodes are not reported one by one. The
-    /// grasp quality ε is always computed.
+    /// Whether goals are judged — squeezed and hold-tested in the episode, before they
+    /// are scored ([`crate::hold`]) — on by default when the scenario's `hold.enabled`.
+    /// Training passes turn it off unless the reward depends on the verdict
+    /// (`rewards.dropped`), and the learning curve's evaluations turn it off: their
+    /// episodes are not reported one by one. Set it before the first tick. The grasp
+    /// quality ε is always computed.
     pub fn set_hold_test(&mut self, on: bool) {
-        self.hold_test = on;
+        self.sim.judge = on;
+        for s in &mut self.shards {
+            s.world.resource_mut::<SimConfig>().judge = on;
+        }
     }
 
-    /// Whether goal states get the hold test ([`Engine::set_hold_test`]).
+    /// Whether goals are judged ([`Engine::set_hold_test`]).
     pub fn hold_test(&self) -> bool {
-        self.hold_test
+        self.sim.judge
     }
 
     /// Takes the finished episodes recorded so far, in (env, episode) order. Goal
-    /// records get their grasp quality and (with the hold test on) their hold test
-    /// ([`crate::hold`]), one grasp per task on the engine's pool; nothing else of a
-    /// record depends on them.
+    /// records get their grasp quality ε, one grasp per task on the engine's pool (their
+    /// hold test, when goals are judged, ran in the episode); nothing else of a record
+    /// depends on it.
     pub fn drain_episodes(&mut self) -> Vec<EpisodeRecord> {
         use rayon::prelude::*;
         let mut out = Vec::new();
@@ -441,23 +451,15 @@ impl Engine {
             out.append(&mut log.records);
         }
         if !grasps.is_empty() {
-            let (sc, object, step) = (&self.sim.scenario, &self.sim.object, &self.step);
-            let hold = self.hold_test;
-            let checked: Vec<(f32, Option<crate::hold::HoldResult>)> = self.pool.install(|| {
+            let (sc, object) = (&self.sim.scenario, &self.sim.object);
+            let eps: Vec<f32> = self.pool.install(|| {
                 grasps
                     .par_iter()
-                    .map(|(_, g)| {
-                        let eps = g.epsilon(sc, object);
-                        (
-                            eps,
-                            hold.then(|| crate::hold::hold_test(sc, step, object, g)),
-                        )
-                    })
+                    .map(|(_, g)| g.epsilon(sc, object))
                     .collect()
             });
-            for ((i, _), (eps, h)) in grasps.iter().zip(checked) {
+            for ((i, _), eps) in grasps.iter().zip(eps) {
                 out[*i].epsilon = Some(eps);
-                out[*i].hold = h;
             }
         }
         out.sort_by_key(|r| (r.env, r.episode));

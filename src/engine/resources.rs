@@ -47,6 +47,13 @@ pub struct SimConfig {
     pub policy: PolicyKind,
     /// Batch-API mode: envs wait at decision points and reset on the next step.
     pub batch: bool,
+    /// Goals are judged before they are scored: the squeeze and the hold test run in the
+    /// episode ([`crate::hold`]; [`Engine::set_hold_test`](super::Engine::set_hold_test)).
+    pub judge: bool,
+    /// Physics steps of the squeeze (`hold.squeeze_time`, at least 1).
+    pub squeeze_steps: u64,
+    /// Physics steps of each hold-test run (`hold.duration`, at least 1).
+    pub run_steps: u64,
 }
 
 /// Actions for the next decision of each env (batch API).
@@ -80,9 +87,9 @@ pub struct EpisodeRecord {
     /// A goal's grasp quality: the Ferrari–Canny ε of its contacts
     /// ([`crate::hold`]); `None` for any other outcome.
     pub epsilon: Option<f32>,
-    /// A goal's hold test ([`crate::hold::hold_test`]), when the engine runs it
-    /// (`hold.enabled`; not for training episodes nor the learning curve's
-    /// evaluations); `None` otherwise.
+    /// A goal's squeeze, hold test and lift verdict ([`crate::hold`]), when the engine
+    /// judges grasps (`hold.enabled`; in training only with `rewards.dropped`, and not
+    /// for the learning curve's evaluations); `None` otherwise.
     pub hold: Option<HoldResult>,
 }
 
@@ -94,9 +101,9 @@ pub struct EpisodeLog {
     pub enabled: bool,
     /// The records.
     pub records: Vec<EpisodeRecord>,
-    /// The grasp of every goal among `records` (its index in `records`), for the
-    /// goal-state checks that [`Engine::drain_episodes`](super::Engine::drain_episodes)
-    /// runs.
+    /// The contacts of every goal among `records` (its index in `records`), for the
+    /// grasp quality that [`Engine::drain_episodes`](super::Engine::drain_episodes)
+    /// computes.
     pub grasps: Vec<GraspState>,
 }
 

@@ -273,6 +273,12 @@ pub struct RewardSpec {
     /// Shaped goal reward: a goal state earns `goal + quality_bonus × ε`, ε its
     /// Ferrari–Canny grasp quality ([`crate::quality`]). Default 0 (off).
     pub quality_bonus: f32,
+    /// The reward of a goal whose grasp fails the hold test (`hold`): closure reached,
+    /// but the object would drop. `None` (the default): a goal earns `goal` whether it
+    /// holds or not, and training episodes skip the hold test. With a value, every
+    /// goal of training and evaluation runs the squeeze and the hold test before its
+    /// reward is known, and only a grasp that holds earns `goal`.
+    pub dropped: Option<f32>,
 }
 
 impl Default for RewardSpec {
@@ -286,17 +292,23 @@ impl Default for RewardSpec {
             no_contact: -1.0,
             timeout: -100.0,
             quality_bonus: 0.0,
+            dropped: None,
         }
     }
 }
 
-/// The post-grasp hold test, the simulator's analogue of lifting the object: from a
-/// goal state, with the joint motors holding their targets, a constant disturbance acts
-/// on the object for `duration` — a force of `force_scale × m·g` in each of `directions`
+/// What follows a goal state: the squeeze, then the post-grasp hold test, the
+/// simulator's analogue of lifting the object. First the motors drive on past contact
+/// for `squeeze_time`, as a gripper closes: every driven joint's target moves ahead of
+/// its angle by `squeeze × τ_max / Kp` in the hugging direction, so that a blocked joint
+/// presses with `squeeze` of its torque limit. From the squeezed grasp, with the motors
+/// holding those targets and the table's friction gone, a constant disturbance acts on
+/// the object for `duration` — a force of `force_scale × m·g` in each of `directions`
 /// directions in turn, then a torque of `torque_scale × m·g·r` (r the radius of
-/// gyration) each way — every run starting afresh from the grasp state. The grasp holds
-/// when under every disturbance the object's centre of mass stays within
+/// gyration) each way — every run starting afresh from the squeezed grasp. The grasp
+/// holds when under every disturbance the object's centre of mass stays within
 /// `max_displacement` of where it was and the object turns less than `max_rotation`.
+/// Both run in the env's own world, as part of the episode ([`crate::hold`]).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct HoldSpec {
@@ -318,6 +330,13 @@ pub struct HoldSpec {
     /// Keep the table's friction on the object during the test. Default false: the
     /// object is lifted, the contacts alone carry the load.
     pub table_friction: bool,
+    /// How hard the motors press after closure, as a fraction of each joint's torque
+    /// limit (the target lead `squeeze × τ_max / Kp`, within the joint limits). Default 0:
+    /// the motors hold the last action's targets.
+    pub squeeze: f32,
+    /// How long the squeeze lasts before the test, s (rounded to whole physics steps, at
+    /// least one). Default 0.25.
+    pub squeeze_time: f32,
 }
 
 impl Default for HoldSpec {
@@ -331,6 +350,8 @@ impl Default for HoldSpec {
             max_displacement: 0.02,
             max_rotation: 0.1,
             table_friction: false,
+            squeeze: 0.0,
+            squeeze_time: 0.25,
         }
     }
 }

@@ -432,7 +432,11 @@ fn check_rewards(r: &RewardSpec) -> Check {
     finite("rewards.one_contact", r.one_contact)?;
     finite("rewards.no_contact", r.no_contact)?;
     finite("rewards.timeout", r.timeout)?;
-    finite("rewards.quality_bonus", r.quality_bonus)
+    finite("rewards.quality_bonus", r.quality_bonus)?;
+    match r.dropped {
+        Some(v) => finite("rewards.dropped", v),
+        None => Ok(()),
+    }
 }
 
 /// Physics steps of one hold-test run: `duration / dt` rounded, at least 1.
@@ -454,6 +458,8 @@ fn check_hold(h: &HoldSpec, dt: f32) -> Check {
     positive("hold.duration", h.duration)?;
     positive("hold.max_displacement", h.max_displacement)?;
     positive("hold.max_rotation", h.max_rotation)?;
+    non_negative("hold.squeeze", h.squeeze)?;
+    non_negative("hold.squeeze_time", h.squeeze_time)?;
     let per_run = hold_steps(h.duration, dt);
     let total = per_run.saturating_mul(u64::from(d) + 2);
     ensure(total <= MAX_HOLD_STEPS, "hold.duration", || {

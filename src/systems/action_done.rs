@@ -1,4 +1,4 @@
-//! Stage 6: envs whose action ended reach a decision point.
+//! Stage 7: envs whose action ended reach a decision point.
 
 use bevy_ecs::prelude::*;
 

@@ -1,4 +1,4 @@
-//! Stage 8: the force-closure test on each deciding env's contacts.
+//! Stage 9: the force-closure test on each deciding env's contacts.
 
 use bevy_ecs::prelude::*;
 

@@ -1,4 +1,4 @@
-//! Stage 7: robot–object contact points of the deciding envs into their contact slots.
+//! Stage 8: robot–object contact points of the deciding envs into their contact slots.
 
 use bevy_ecs::prelude::*;
 

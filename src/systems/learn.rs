@@ -1,4 +1,4 @@
-//! Stage 10: learner updates and next actions, in env order.
+//! Stage 11: learner updates and next actions, in env order.
 
 use bevy_ecs::prelude::*;
 

@@ -9,15 +9,16 @@
 //! [`StageClock`] after each stage's system, into [`crate::engine::StageTimes`]); the
 //! systems themselves do not time anything.
 //!
-//! Stages 2–6 touch only acting envs, stages 7–10 only deciding ones (stage 11 moves
-//! them on): an env still settling its action skips the decision stages and no env waits
-//! for another. Every system is a plain serial loop over its shard's tables: parallelism
+//! Stages 2–7 touch only stepped envs (acting, or a goal's grasp being judged), stages
+//! 8–11 only deciding ones (stage 12 moves them on): an env still settling its action
+//! skips the decision stages and no env waits for another. Every system is a plain serial loop over its shard's tables: parallelism
 //! is across shards.
 
 mod act;
 mod action_done;
 mod closure;
 mod collect_contacts;
+mod judge_grasp;
 mod learn;
 mod pd_control;
 mod physics_step;
@@ -30,6 +31,7 @@ pub use act::apply_actions;
 pub use action_done::finish_actions;
 pub use closure::check_force_closure;
 pub use collect_contacts::{collect_object_contacts, fill_contacts, robot_part};
+pub use judge_grasp::judge_grasps;
 pub use learn::update_learners;
 pub use pd_control::drive_joint_motors;
 pub use physics_step::step_physics_worlds;
@@ -99,19 +101,22 @@ stages! {
     /// 5. Joint angles and object pose back into components; arms touching and
     /// non-finite states detected at every step.
     Sync(sync) => sync_body_state;
-    /// 6. Envs whose joints are within tolerance, whose step cap ran out, or whose arms
+    /// 6. Goals being judged: the squeeze, then the hold test's disturbance runs, each
+    /// step measured; a finished test leaves its verdict for the reward stage.
+    JudgeGrasp(judge_grasp) => judge_grasps;
+    /// 7. Envs whose joints are within tolerance, whose step cap ran out, or whose arms
     /// touched, reach a decision point (`Phase::Deciding`).
     ActionDone(action_done) => finish_actions;
-    /// 7. Robot–object contact points (distance ≤ tolerance) into each deciding env's
+    /// 8. Robot–object contact points (distance ≤ tolerance) into each deciding env's
     /// contact slots.
     CollectContacts(collect_contacts) => collect_object_contacts;
-    /// 8. The force-closure test on those contacts.
+    /// 9. The force-closure test on those contacts.
     Closure(closure) => check_force_closure;
-    /// 9. Reward, terminal status and return.
+    /// 10. Reward, terminal status and return.
     Reward(reward) => score_transitions;
-    /// 10. SARSA(λ) updates and next actions, in env order.
+    /// 11. SARSA(λ) updates and next actions, in env order.
     Learn(learn) => update_learners;
-    /// 11. Finished episodes are logged and their envs respawn in place at their next
+    /// 12. Finished episodes are logged and their envs respawn in place at their next
     /// start (or retire); deciding envs move on to their next phase.
     Reset(reset) => reset_finished_envs;
 }
@@ -211,7 +216,7 @@ mod tests {
             );
             assert!(std::path::Path::new(&file).exists(), "{file}");
         }
-        assert_eq!(STAGE_COUNT, 11);
+        assert_eq!(STAGE_COUNT, 12);
     }
 
     #[test]

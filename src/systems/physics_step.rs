@@ -3,13 +3,14 @@
 use bevy_ecs::prelude::*;
 
 use super::table_ref;
-use crate::components::{EnvState, Phase};
+use crate::components::EnvState;
 use crate::engine::RunStats;
 use crate::shard::ShardPhysics;
 
-/// Steps the shard's world when at least one env is acting. When none is (all decided,
-/// ended or idle), the world is not stepped; in a packed shard with one acting env, its
-/// waiting neighbours are stepped too (their motors hold them).
+/// Steps the shard's world when at least one env is acting or having its grasp judged.
+/// When none is (all decided, ended or idle), the world is not stepped; in a packed
+/// shard with one stepped env, its waiting neighbours are stepped too (their motors hold
+/// them).
 pub fn step_physics_worlds(
     mut stats: ResMut<RunStats>,
     mut shard: ResMut<ShardPhysics>,
@@ -17,7 +18,7 @@ pub fn step_physics_worlds(
 ) {
     table_ref!(envs, envs);
     let shard = shard.bypass_change_detection();
-    let acting = envs.iter().filter(|e| e.phase == Phase::Acting).count() as u64;
+    let acting = envs.iter().filter(|e| e.phase.is_stepped()).count() as u64;
     shard.awake = acting > 0;
     if shard.awake {
         shard.step();

@@ -1,17 +1,17 @@
-//! Stage 11: finished episodes are logged; their envs respawn in place.
+//! Stage 12: finished episodes are logged; their envs respawn in place.
 
 use bevy_ecs::prelude::*;
 
 use super::{table_mut, table_ref};
 use crate::components::{Contact, EnvRng, EnvState, Link, Object, Outcome, Phase};
 use crate::engine::{start_state, EpisodeLog, EpisodeRecord, Live, RunStats, SimConfig, Starts};
-use crate::hold::GraspState;
+use crate::hold::{begin_squeeze, GraspCheck, GraspState};
 use crate::noise::{draw_episode, perturb_state};
 use crate::shard::ShardPhysics;
 use crate::step::TableFriction;
 
-/// Moves every deciding env on, in env order: an ended episode is logged and its env
-/// reset at its next start (batch API: parked in `Ended` until the next `step`), a
+/// Moves every deciding env on, in env order: a goal to be judged starts its squeeze
+/// ([`begin_squeeze`]); an ended episode is logged and its env reset at its next start (batch API: parked in `Ended` until the next `step`), a
 /// continuing one goes to its next decision (batch API: `Waiting`). Every env in
 /// `Reset` is reset in place — or, when its episodes are used up, retired: `Idle`, its
 /// bodies out of the simulation.
@@ -28,35 +28,48 @@ pub fn reset_finished_envs(
     mut objects: Query<&mut Object>,
     contacts: Query<&Contact>,
     mut rngs: Query<&mut EnvRng>,
+    mut checks: Query<&mut GraspCheck>,
 ) {
     table_mut!(envs, envs);
     table_mut!(links, links);
     table_mut!(objects, objects);
     table_ref!(contacts, contacts);
     table_mut!(rngs, rngs);
+    table_mut!(checks, checks);
     let shard = shard.bypass_change_detection();
     let sc = &cfg.scenario;
     let plan = &starts.0;
     let l = cfg.links_per_env;
-    for (slot, ((((env, links), obj), pool), rng)) in envs
+    for (slot, (((((env, links), obj), pool), rng), check)) in envs
         .iter_mut()
         .zip(links.chunks_mut(l))
         .zip(objects.iter_mut())
         .zip(contacts.chunks(cfg.contact_slots))
         .zip(rngs.iter_mut())
+        .zip(checks.iter_mut())
         .enumerate()
     {
+        if env.phase == Phase::Squeeze {
+            begin_squeeze(sc, check, links, obj.pose, obj.com);
+            env.phase = Phase::Judging { part: 0, step: 0 };
+            continue;
+        }
         if let Phase::Deciding { outcome } = env.phase {
             env.phase = match (outcome, cfg.batch) {
                 (Some(outcome), batch) => {
                     stats.count(outcome);
                     if log.enabled {
+                        // A judged goal's object has since been squeezed and shaken:
+                        // its record keeps the goal decision's pose.
+                        let judged = cfg.judge && outcome == Outcome::Goal;
+                        let (pose, com) = if judged {
+                            (check.goal_pose, check.goal_com)
+                        } else {
+                            (obj.pose, obj.com)
+                        };
                         if outcome == Outcome::Goal {
                             let record = log.records.len() as u32;
-                            let grasp = GraspState::capture(
-                                &*shard, slot, env.offset, links, obj, pool, record,
-                            );
-                            log.grasps.push(grasp);
+                            log.grasps.push(GraspState::capture(pool, com, record));
                         }
                         log.records.push(EpisodeRecord {
                             env: env.index,
@@ -65,10 +78,10 @@ pub fn reset_finished_envs(
                             outcome,
                             ret: env.ret,
                             steps: env.actions_taken,
-                            final_pose: obj.pose,
+                            final_pose: pose,
                             touchers: env.touchers,
                             epsilon: None,
-                            hold: None,
+                            hold: if judged { check.result } else { None },
                         });
                     }
                     env.episodes_done += 1;

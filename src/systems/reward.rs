@@ -1,4 +1,4 @@
-//! Stage 9: reward, terminal status and return of each deciding env.
+//! Stage 10: reward, terminal status and return of each deciding env.
 
 use bevy_ecs::prelude::*;
 
@@ -8,9 +8,11 @@ use crate::components::{
     Contact, EnvRng, EnvState, Link, Object, Outcome, Phase, StateVec, MAX_STATE,
 };
 use crate::engine::SimConfig;
+use crate::hold::GraspCheck;
 use crate::noise::perturb_state;
 use crate::scenario::{RewardSpec, Scenario, TimeoutMode};
 use crate::step::StepParams;
+use glam::Vec2;
 
 /// The state vector: active joint angles (right arm first), object x, y and θ wrapped
 /// into the orientation period (omitted when the period is `None`), then, with
@@ -90,7 +92,11 @@ pub fn classify(
 
 /// Scores every deciding env's transition: its reward, return and outcome (the reset
 /// stage moves it on). With `rewards.quality_bonus` k ≠ 0 a goal earns `goal + k·ε`,
-/// ε the Ferrari–Canny quality of its contacts ([`goal_quality`]).
+/// ε the Ferrari–Canny quality of its contacts ([`goal_quality`]). When the engine
+/// judges grasps ([`SimConfig::judge`]), a goal is not scored at its decision: the env
+/// goes to [`Phase::Squeeze`], and is scored when the verdict comes back
+/// ([`Phase::Judged`], [`goal_reward`]).
+#[allow(clippy::too_many_arguments)] // one query per component table the stage reads
 pub fn score_transitions(
     cfg: Res<SimConfig>,
     step: Res<StepParams>,
@@ -99,53 +105,66 @@ pub fn score_transitions(
     objects: Query<&Object>,
     contacts: Query<&Contact>,
     mut rngs: Query<&mut EnvRng>,
+    checks: Query<&GraspCheck>,
 ) {
     table_mut!(envs, envs);
     table_ref!(links, links);
     table_ref!(objects, objects);
     table_ref!(contacts, contacts);
     table_mut!(rngs, rngs);
+    table_ref!(checks, checks);
     let sc = &cfg.scenario;
     let (reach, gamma) = (cfg.reach, cfg.gamma);
     let cap = step.action_cap;
     let truncate = sc.control.timeout == TimeoutMode::Truncate;
-    let bonus = sc.rewards.quality_bonus;
-    for ((((env, links), obj), pool), rng) in envs
+    for (((((env, links), obj), pool), rng), check) in envs
         .iter_mut()
         .zip(links.chunks(cfg.links_per_env))
         .zip(objects.iter())
         .zip(contacts.chunks(cfg.contact_slots))
         .zip(rngs.iter_mut())
+        .zip(checks.iter())
     {
-        if !matches!(env.phase, Phase::Deciding { .. }) {
-            continue;
-        }
-        env.prev_obs = env.obs;
-        env.actions_taken += 1;
-        env.obs = observe(sc, links, obj, env.actions_taken);
-        perturb_state(sc, &mut rng.0, &mut env.obs);
-        let (r, outcome) = classify(
-            &sc.rewards,
-            env.non_finite,
-            env.arms_touched,
-            env.closure,
-            obj.com.length() > reach,
-            env.actions_taken >= cap,
-            truncate,
-            env.contact_count,
-        );
-        let r = if outcome == Some(Outcome::Goal) && bonus != 0.0 {
-            r + bonus * goal_quality(&cfg, pool, obj)
-        } else {
-            r
+        let outcome = match env.phase {
+            Phase::Judged { held } => {
+                env.reward = goal_reward(&cfg, Some(held), pool, check.goal_com);
+                Some(Outcome::Goal)
+            }
+            Phase::Deciding { .. } => {
+                env.prev_obs = env.obs;
+                env.actions_taken += 1;
+                env.obs = observe(sc, links, obj, env.actions_taken);
+                perturb_state(sc, &mut rng.0, &mut env.obs);
+                let (r, outcome) = classify(
+                    &sc.rewards,
+                    env.non_finite,
+                    env.arms_touched,
+                    env.closure,
+                    obj.com.length() > reach,
+                    env.actions_taken >= cap,
+                    truncate,
+                    env.contact_count,
+                );
+                if outcome == Some(Outcome::Goal) {
+                    if cfg.judge {
+                        // Scored when the squeeze and the hold test have judged it.
+                        env.phase = Phase::Squeeze;
+                        continue;
+                    }
+                    env.reward = goal_reward(&cfg, None, pool, obj.com);
+                } else {
+                    env.reward = r;
+                }
+                outcome
+            }
+            _ => continue,
         };
-        env.reward = r;
         // The reported return scores a time-out as the failure it is, whatever the
         // learner was told: returns of policies trained either way compare.
         let scored = if outcome == Some(Outcome::Timeout) {
             sc.rewards.timeout
         } else {
-            r
+            env.reward
         };
         env.ret += env.discount * scored;
         env.discount *= gamma;
@@ -153,12 +172,26 @@ pub fn score_transitions(
     }
 }
 
-/// The Ferrari–Canny ε of an env's contacts `pool` (its active slots) holding `obj`
-/// (μ = `physics.mu_robot`, torques over the radius of gyration): what the shaped goal
+/// The reward of a goal whose contacts are the active slots of `pool` around an object
+/// whose centre of mass was at `com`, judged `held` (`None`: not judged): `rewards.goal`
+/// plus `quality_bonus × ε` ([`goal_quality`]) — or `rewards.dropped` for a grasp that
+/// failed the hold test, when the scenario sets it.
+pub fn goal_reward(cfg: &SimConfig, held: Option<bool>, pool: &[Contact], com: Vec2) -> f32 {
+    let r = &cfg.scenario.rewards;
+    match (held, r.dropped) {
+        (Some(false), Some(dropped)) => dropped,
+        _ if r.quality_bonus != 0.0 => r.goal + r.quality_bonus * goal_quality(cfg, pool, com),
+        _ => r.goal,
+    }
+}
+
+/// The Ferrari–Canny ε of an env's contacts `pool` (its active slots) holding an object
+/// whose centre of mass is at `com` (μ = `physics.mu_robot`, torques over the radius of
+/// gyration): what the shaped goal
 /// reward and the goal's record ([`crate::hold::GraspState::epsilon`]) both use, on the
 /// same contacts. The hull it builds allocates, so only goal decisions of a scenario
 /// with `rewards.quality_bonus` ≠ 0 call it in the tick (once per episode).
-pub fn goal_quality(cfg: &SimConfig, pool: &[Contact], obj: &Object) -> f32 {
+pub fn goal_quality(cfg: &SimConfig, pool: &[Contact], com: Vec2) -> f32 {
     let mut pts = [ContactPoint::default(); MAX_CLOSURE_CONTACTS];
     let mut n = 0;
     for c in pool.iter().filter(|c| c.active).take(MAX_CLOSURE_CONTACTS) {
@@ -167,7 +200,7 @@ pub fn goal_quality(cfg: &SimConfig, pool: &[Contact], obj: &Object) -> f32 {
     }
     crate::quality::ferrari_canny(
         &pts[..n],
-        obj.com,
+        com,
         cfg.scenario.physics.mu_robot,
         cfg.object.gyration_radius,
     )

@@ -10,7 +10,8 @@ use crate::shard::{ColliderTag, ShardPhysics};
 use crate::step::StepParams;
 use rapier2d::prelude::ColliderHandle;
 
-/// Copies the measured state of every acting env into its components.
+/// Copies the measured state of every stepped env (acting, or being judged) into its
+/// components; arms touching is watched while acting.
 #[allow(clippy::too_many_arguments)] // one query per component table the stage reads
 pub fn sync_body_state(
     cfg: Res<SimConfig>,
@@ -36,7 +37,7 @@ pub fn sync_body_state(
         .zip(objects.iter_mut())
         .enumerate()
     {
-        if env.phase != Phase::Acting {
+        if !env.phase.is_stepped() {
             continue;
         }
         let mut finite = true;
@@ -57,7 +58,7 @@ pub fn sync_body_state(
         let tunnelled = finite && tunnelled(&cfg, shard, links, obj.com, env.offset);
         stats.tunnelled += tunnelled as u64;
         env.non_finite |= !finite || tunnelled;
-        if !env.arms_touched {
+        if env.phase == Phase::Acting && !env.arms_touched {
             env.arms_touched = arms_touch(shard, slot as u32, links, tol);
         }
     }

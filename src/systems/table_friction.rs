@@ -4,13 +4,17 @@ use bevy_ecs::prelude::*;
 
 use super::table_ref;
 use crate::components::{EnvState, Object, Phase};
+use crate::engine::SimConfig;
 use crate::shard::ShardPhysics;
 
 /// Takes one step of table friction ([`crate::step::TableFriction::apply`]) off the
 /// object of every env the coming physics step integrates: when any env of the shard
-/// acts, every env that is not idle is stepped, so every such object slides on the
-/// table (with its episode's friction). Objects at rest are only read.
+/// is stepped, every env that is not idle is, so every such object slides on the table
+/// (with its episode's friction) — except an object under the hold test's disturbances,
+/// which is lifted off the table (unless `hold.table_friction`). Objects at rest are
+/// only read.
 pub fn apply_table_friction(
+    cfg: Res<SimConfig>,
     mut shard: ResMut<ShardPhysics>,
     envs: Query<&EnvState>,
     objects: Query<&Object>,
@@ -18,9 +22,11 @@ pub fn apply_table_friction(
     table_ref!(envs, envs);
     table_ref!(objects, objects);
     let shard = shard.bypass_change_detection();
-    if envs.iter().any(|e| e.phase == Phase::Acting) {
+    let lifted_keeps_table = cfg.scenario.hold.table_friction;
+    if envs.iter().any(|e| e.phase.is_stepped()) {
         for (env, obj) in envs.iter().zip(objects) {
-            if env.phase != Phase::Idle {
+            let lifted = matches!(env.phase, Phase::Judging { part, .. } if part > 0);
+            if env.phase != Phase::Idle && (!lifted || lifted_keeps_table) {
                 obj.table.apply(&mut shard.bodies, obj.body);
             }
         }

@@ -43,6 +43,7 @@ fn distinct_rewards() -> RewardSpec {
         no_contact: -2.0,
         timeout: -11.0,
         quality_bonus: 0.0,
+        dropped: None,
     }
 }
 
@@ -53,16 +54,17 @@ struct Harness {
 
 impl Harness {
     fn new(sc: &Scenario, start: [f32; 3]) -> Harness {
-        Harness {
-            e: engine(
-                sc,
-                PolicyKind::External,
-                StartPlan::each_once(vec![start]),
-                1,
-                1,
-                0,
-            ),
-        }
+        let mut e = engine(
+            sc,
+            PolicyKind::External,
+            StartPlan::each_once(vec![start]),
+            1,
+            1,
+            0,
+        );
+        // Goals end at their decision (the judgement that may follow is hold.rs's).
+        e.set_hold_test(false);
+        Harness { e }
     }
 
     fn with<R>(&mut self, f: impl FnOnce(&mut EnvState) -> R) -> R {
@@ -581,6 +583,9 @@ fn read_contacts_are_one_step_behind_the_poses_within_the_motion_bound() {
         let starts: Vec<_> = test_starts(&sc, 0.0).into_iter().step_by(7).collect();
         for policy in [PolicyKind::Base, PolicyKind::Random] {
             let mut e = engine(&sc, policy, StartPlan::each_once(starts.clone()), 1, 1, 5);
+            // The hold test puts bodies back at the squeezed grasp between its runs (a
+            // teleport, not a step): the bound is about the steps of the episode.
+            e.set_hold_test(false);
             while e.live() > 0 {
                 let before: Vec<_> = e
                     .shards

@@ -1,14 +1,13 @@
-//! Goal-state checks end to end: the grasp quality ε and the post-grasp hold test of
-//! every recorded goal, the shaped goal reward, and that neither changes a trajectory.
+//! Goal-state checks end to end: the grasp quality ε, the squeeze, the post-grasp hold
+//! test and the lift verdict of every recorded goal (run in the episode), the shaped
+//! and the held-grasp goal rewards, and that none changes a decision.
 
 use std::sync::OnceLock;
 
 use wholearm::components::{Outcome, Side, Toucher};
-use wholearm::engine::{Engine, EpisodeLog, EpisodeRecord, PolicyKind, StartPlan};
-use wholearm::eval::{evaluate, test_starts, Summary};
-use wholearm::hold::{hold_test, scratch_world, GraspState};
+use wholearm::engine::{EpisodeRecord, PolicyKind, StartPlan};
+use wholearm::eval::{evaluate, evaluate_from, test_starts, Summary};
 use wholearm::scenario::Scenario;
-use wholearm::step::StepParams;
 
 use crate::common::{engine, load, DUAL, SINGLE};
 
@@ -34,21 +33,9 @@ fn quarter_load() -> Scenario {
     sc
 }
 
-/// The grasp states of the goal episodes of the base policy from `starts`, captured by
-/// the reset stage (read before the records are taken), with the engine.
-fn grasps(sc: &Scenario, starts: Vec<[f32; 3]>) -> (Engine, Vec<GraspState>) {
-    let mut e = engine(sc, PolicyKind::Base, StartPlan::each_once(starts), 1, 1, 0);
-    e.run_until_idle(64, |_| {});
-    let mut out = Vec::new();
-    for s in &e.shards {
-        out.extend(s.world.resource::<EpisodeLog>().grasps.iter().cloned());
-    }
-    (e, out)
-}
-
-/// The first single-arm base goal that holds a quarter of its weight: the scenario,
-/// the engine that made the grasp, the grasp and the record.
-fn holding_single_grasp() -> (Scenario, Engine, GraspState, EpisodeRecord) {
+/// The first single-arm base goal that holds a quarter of its weight: the scenario and
+/// the record.
+fn holding_single_grasp() -> (Scenario, EpisodeRecord) {
     static R: OnceLock<Vec<EpisodeRecord>> = OnceLock::new();
     let sc = quarter_load();
     let recs = R.get_or_init(|| base_eval(&sc, 2));
@@ -57,9 +44,15 @@ fn holding_single_grasp() -> (Scenario, Engine, GraspState, EpisodeRecord) {
         .find(|r| r.hold.is_some_and(|h| h.holds))
         .expect("a single-arm base goal that holds a quarter of its weight")
         .clone();
-    let (e, mut g) = grasps(&sc, vec![r.start]);
-    assert_eq!(g.len(), 1, "one goal, one grasp");
-    (sc, e, g.remove(0), r)
+    (sc, r)
+}
+
+/// The base policy's episode from `r`'s start under `sc` (its random stream, K = 1).
+fn again(sc: &Scenario, r: &EpisodeRecord, k: usize, threads: usize) -> EpisodeRecord {
+    let mut starts = test_starts(sc, 0.0);
+    starts.truncate(r.env as usize + 1);
+    let (recs, _) = evaluate_from(sc, PolicyKind::Base, starts, 0, k, threads).unwrap();
+    recs[r.env as usize].clone()
 }
 
 #[test]
@@ -111,67 +104,53 @@ fn every_goal_gets_its_quality_and_hold_test_and_no_other_episode_does() {
 
 #[test]
 fn a_base_policy_single_arm_grasp_holds_and_the_test_repeats_exactly() {
-    let (sc, e, g, r) = holding_single_grasp();
+    let (sc, r) = holding_single_grasp();
     let h = r.hold.unwrap();
     assert!(
-        h.holds && h.displacement < 0.02 && h.rotation < 0.1,
+        h.holds && h.displacement < 0.02 && h.rotation < 0.1 && h.failed_run == 0,
         "{r:?}"
     );
-    // The test from the captured grasp state is the record's, and repeats bit for bit.
-    let step = *e.step_params();
-    let object = &e.config().object;
-    assert_eq!(hold_test(&sc, &step, object, &g), h);
-    assert_eq!(hold_test(&sc, &step, object, &g), h);
-    assert_eq!(g.epsilon(&sc, object), r.epsilon.unwrap());
-    // The grasp state: the object where the record leaves it, contacts on both sides.
-    assert!(g.contacts().len() >= 2);
-    let p = g.object.position;
-    assert!((p.x - r.final_pose[0]).abs() < 1e-4 && (p.y - r.final_pose[1]).abs() < 1e-4);
-    // The scratch world puts the object back where the grasp had it.
-    let w = scratch_world(&sc, &g);
-    let rb = &w.bodies[w.envs[0].object];
-    assert!((rb.translation() - p).length() < 1e-6);
+    // The same episode again, alone, at K = 4 and on one thread: the same verdict, bit
+    // for bit.
+    for (k, threads) in [(1, 1), (4, 1), (16, 2)] {
+        assert_eq!(again(&sc, &r, k, threads), r, "K = {k}, {threads} threads");
+    }
 }
 
 #[test]
 fn weak_grasps_do_not_hold() {
-    let (sc, e, g, r) = holding_single_grasp();
-    let step: StepParams = *e.step_params();
-    let object = e.config().object;
+    let (sc, r) = holding_single_grasp();
     let held = r.hold.unwrap();
-    // The full weight (the default), and ten times it: the squeeze gives way.
+    // The full weight (the default), and ten times it: the grasp gives way. The
+    // episode up to the goal is the same (the test follows the goal decision).
     let default = load(SINGLE);
-    let h = hold_test(&default, &step, &object, &g);
-    assert!(!h.holds && h.displacement > held.displacement, "{h:?}");
+    let full = again(&default, &r, 1, 1);
+    assert_eq!(
+        (full.outcome, full.steps, full.final_pose),
+        (r.outcome, r.steps, r.final_pose)
+    );
+    let h = full.hold.unwrap();
+    assert!(!h.holds && h.failed_run > 0, "{h:?}");
     assert_eq!(Some(h), single_base()[r.env as usize].hold);
     let mut strong = sc.clone();
     strong.hold.force_scale = 10.0;
-    let h = hold_test(&strong, &step, &object, &g);
-    assert!(!h.holds && h.displacement >= 0.02, "{h:?}");
-    assert!(h.displacement > held.displacement);
-    // No grasp at all: the object 2 m clear of the robot moves freely, ½ (g/4) t² ≈
-    // 0.31 m under a quarter of its weight.
-    let mut free = g.clone();
-    free.object.position.x += 2.0;
-    free.com.x += 2.0;
-    let h = hold_test(&sc, &step, &object, &free);
-    let free_fall = 0.5 * 0.25 * sc.physics.gravity * sc.hold.duration.powi(2);
+    let h = again(&strong, &r, 1, 1).hold.unwrap();
     assert!(
-        !h.holds && (h.displacement - free_fall).abs() < 0.01,
+        !h.holds && (h.displacement >= 0.02 || h.rotation >= 0.1) && h.failed_run == 1,
         "{h:?}"
     );
     // The same holding grasp judged by thresholds below what it moved: not held.
     let mut strict = sc.clone();
     strict.hold.max_displacement = held.displacement;
-    assert!(!hold_test(&strict, &step, &object, &g).holds);
+    assert!(!again(&strict, &r, 1, 1).hold.unwrap().holds);
     let mut strict = sc.clone();
     strict.hold.max_rotation = held.rotation;
-    assert!(!hold_test(&strict, &step, &object, &g).holds);
+    assert!(!again(&strict, &r, 1, 1).hold.unwrap().holds);
     // A smaller force moves it less (the same grasp, a tenth of the weight).
     let mut light = sc.clone();
     light.hold.force_scale = 0.1;
     light.hold.torque_scale = 0.1;
-    let h = hold_test(&light, &step, &object, &g);
+    let h = again(&light, &r, 1, 1).hold.unwrap();
     assert!(
         h.holds && h.displacement <= held.displacement,
         "{h:?} vs {held:?}"
@@ -180,16 +159,76 @@ fn weak_grasps_do_not_hold() {
 
 #[test]
 fn table_friction_in_the_test_only_helps() {
-    let (sc, e, g, r) = holding_single_grasp();
+    let (sc, r) = holding_single_grasp();
     let mut with = sc.clone();
     with.hold.table_friction = true;
-    let h = hold_test(&with, e.step_params(), &e.config().object, &g);
+    let h = again(&with, &r, 1, 1).hold.unwrap();
     let lifted = r.hold.unwrap();
     assert!(h.holds, "{h:?}");
     assert!(
         h.displacement <= lifted.displacement + 1e-4,
         "{h:?} vs {lifted:?}"
     );
+}
+
+#[test]
+fn the_squeeze_presses_the_grasp_and_the_lift_verdict_reads_it() {
+    // Without a squeeze the motors keep the last action's small lead; with one, every
+    // contact presses harder: the friction the contacts could carry (the lift ratio)
+    // grows on every goal, and the squeeze moves the object a little.
+    let plain = load(DUAL);
+    let mut squeezed = plain.clone();
+    squeezed.hold.squeeze = 0.3;
+    let a = base_eval(&plain, 2);
+    let b = base_eval(&squeezed, 2);
+    let mut goals = 0;
+    for (a, b) in a.iter().zip(&b) {
+        assert_eq!(
+            (a.outcome, a.steps, a.final_pose, a.ret),
+            (b.outcome, b.steps, b.final_pose, b.ret)
+        );
+        let (Some(ha), Some(hb)) = (a.hold, b.hold) else {
+            assert_eq!((a.hold, b.hold), (None, None));
+            continue;
+        };
+        goals += 1;
+        assert!(hb.lift > ha.lift, "{ha:?} {hb:?}");
+        assert!(ha.lift.is_finite() && ha.lift >= 0.0 && hb.squeeze_shift >= 0.0);
+        assert_eq!(
+            hb.lifts,
+            hb.lift >= 1.0 && hb.squeeze_shift < squeezed.hold.max_displacement
+        );
+    }
+    assert!(goals >= 10, "{goals} goals");
+}
+
+#[test]
+fn a_dropped_grasp_earns_the_dropped_reward() {
+    // The base policy ignores rewards, so the episodes are the same; a goal that does not
+    // hold earns `rewards.dropped` instead of `rewards.goal` (its return changes by
+    // γ^(actions − 1) · (dropped − goal)), every other return is unchanged.
+    let plain = load(SINGLE);
+    let mut judged = plain.clone();
+    judged.rewards.dropped = Some(-5.0);
+    let a = single_base();
+    let b = base_eval(&judged, 2);
+    let gamma = plain.learner.gamma;
+    let (mut dropped, mut held) = (0, 0);
+    for (a, b) in a.iter().zip(&b) {
+        assert_eq!((a.outcome, a.steps, a.hold), (b.outcome, b.steps, b.hold));
+        match a.hold {
+            Some(h) if !h.holds => {
+                dropped += 1;
+                let want = gamma.powi(a.steps as i32 - 1) * (-5.0 - plain.rewards.goal);
+                assert!(((b.ret - a.ret) - want).abs() < 1e-4, "{a:?}\n{b:?}");
+            }
+            _ => {
+                held += a.hold.is_some() as u32;
+                assert_eq!(a.ret, b.ret);
+            }
+        }
+    }
+    assert!(dropped > 0, "{dropped} dropped, {held} held");
 }
 
 /// Records with the goal-state fields cleared.
@@ -214,7 +253,8 @@ fn the_hold_test_changes_no_trajectory_and_repeats_at_any_thread_count() {
         let c = base_eval(&off, 2);
         assert!(c.iter().all(|r| r.hold.is_none()), "{file}");
         // Two-contact grasps (the dual-arm base policy closes on the two fingertips)
-        // let the object slip out under its weight.
+        // let the object slip out under its weight (the test stops at the first run
+        // that breaks a threshold).
         let tip = |side| Toucher::Link { side, index: 2 }.bit();
         let fingertips = tip(Side::Right) | tip(Side::Left);
         let pinched = a
@@ -223,7 +263,7 @@ fn the_hold_test_changes_no_trajectory_and_repeats_at_any_thread_count() {
         assert_eq!(pinched.clone().count() > 0, file == DUAL, "{file}");
         for r in pinched {
             let h = r.hold.unwrap();
-            assert!(!h.holds && h.displacement > 0.1, "{file}: {r:?}");
+            assert!(!h.holds && h.failed_run > 0, "{file}: {r:?}");
         }
         assert_eq!(strip(&a), c, "{file}: the hold test changed a record");
         let s = Summary::from_records(&off.name, "base", &c, 0.0, 0, 1);
@@ -254,7 +294,7 @@ fn draining_mid_run_leaves_the_checks_alone() {
 }
 
 #[test]
-fn training_episodes_get_their_quality_but_no_hold_test() {
+fn training_episodes_get_their_quality_and_a_hold_test_only_when_rewarded() {
     let sc = load(SINGLE);
     let l = wholearm::train::new_learner(&sc, &sc.learner).unwrap();
     let starts = vec![test_starts(&sc, 0.0)[..12].to_vec()];
@@ -262,6 +302,15 @@ fn training_episodes_get_their_quality_but_no_hold_test() {
     assert!(recs.iter().all(|r| r.hold.is_none()));
     for r in &recs {
         assert_eq!(r.epsilon.is_some(), r.outcome == Outcome::Goal, "{r:?}");
+    }
+    // When the reward depends on the verdict, training goals are judged.
+    let mut judged = sc.clone();
+    judged.rewards.dropped = Some(0.0);
+    let l = wholearm::train::new_learner(&judged, &judged.learner).unwrap();
+    let (_, recs) = wholearm::train::train_pass(&judged, vec![l], &starts, 1, 0, 1).unwrap();
+    assert!(recs.iter().any(|r| r.outcome == Outcome::Goal));
+    for r in &recs {
+        assert_eq!(r.hold.is_some(), r.outcome == Outcome::Goal, "{r:?}");
     }
 }
 

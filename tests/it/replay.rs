@@ -45,10 +45,17 @@ fn assert_same_episode(sc: &Scenario, r: &Replay, eval: &EpisodeRecord) {
         assert_eq!(d.action_number as usize, k + 1, "{what}");
     }
     let last = r.frames.last().unwrap();
-    assert!(last.decision, "{what}: the episode ends at a decision");
+    // The episode ends at a decision, or, for a judged goal, at the verdict of its
+    // hold test, after the frames of its squeeze and runs.
+    assert_eq!(last.decision, eval.hold.is_none(), "{what}");
+    assert_eq!(
+        last.judging.and_then(|j| j.held),
+        eval.hold.map(|h| h.holds),
+        "{what}"
+    );
     assert_eq!(last.outcome, Some(eval.outcome), "{what}");
     assert_eq!(last.ret, eval.ret, "{what}: return so far at the end");
-    assert_eq!(last.object, eval.final_pose, "{what}");
+    assert_eq!(decisions.last().unwrap().object, eval.final_pose, "{what}");
     // The captured contacts and closure verdict are what the decisions saw: the
     // reward of every non-final decision is the contact reward of the contacts
     // captured there, no such decision is in closure, and a goal ends in closure.
@@ -62,7 +69,11 @@ fn assert_same_episode(sc: &Scenario, r: &Replay, eval: &EpisodeRecord) {
         assert_eq!(d.reward, expect, "{what}: decision {}", d.action_number);
         assert!(!d.closure, "{what}: closure before the end");
     }
-    assert_eq!(last.closure, eval.outcome == Outcome::Goal, "{what}");
+    assert_eq!(
+        decisions.last().unwrap().closure,
+        eval.outcome == Outcome::Goal,
+        "{what}"
+    );
     // Between decisions the action and its number hold; frames carry every link.
     for f in &r.frames {
         assert_eq!(f.links.len(), 2 * sc.robot.links.len());

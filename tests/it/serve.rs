@@ -123,7 +123,9 @@ fn a_client_drives_evals_episodes_through_the_server() {
                 "{what}: return"
             );
             let pose: Vec<f32> = serde_json::from_value(last["state"]["object"].clone()).unwrap();
-            assert_eq!(pose, rec.final_pose.to_vec(), "{what}: final pose");
+            // Where the episode left the object: a goal's, after its hold test.
+            let end = replay.frames.last().unwrap().object;
+            assert_eq!(pose, end.to_vec(), "{what}: final pose");
             assert_eq!(last["verdict"]["outcome"], json!(rec.outcome.as_str()));
             let terminal = rec.outcome.is_terminal(sc.control.timeout);
             assert_eq!(last["verdict"]["terminal"], json!(terminal), "{what}");

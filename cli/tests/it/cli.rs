@@ -58,7 +58,7 @@ fn eval_writes_summary_json_and_episodes_csv() {
     let mut lines = csv.lines();
     assert_eq!(
         lines.next(),
-        Some("point,start_x,start_y,start_theta,outcome,return,steps,final_x,final_y,final_theta,touchers,epsilon,holds,hold_displacement,hold_rotation")
+        Some("point,start_x,start_y,start_theta,outcome,return,steps,final_x,final_y,final_theta,touchers,epsilon,holds,hold_displacement,hold_rotation,hold_failed_run,lifts,lift,squeeze_shift")
     );
     let rows: Vec<&str> = lines.collect();
     assert_eq!(rows.len(), 100);
@@ -66,7 +66,7 @@ fn eval_writes_summary_json_and_episodes_csv() {
     let mut steps_sum = 0.0;
     for (i, row) in rows.iter().enumerate() {
         let cols: Vec<&str> = row.split(',').collect();
-        assert_eq!(cols.len(), 15, "row {i}: {row}");
+        assert_eq!(cols.len(), 19, "row {i}: {row}");
         // Touchers: `torso`, `r0`…, `l0`… joined by `+`; a goal has contacts.
         assert!(
             cols[10].is_empty()
