@@ -155,6 +155,9 @@ pub struct EnvState {
     pub touchers: u16,
     /// Force closure at the last decision.
     pub closure: bool,
+    /// Decisions of this episode in force closure (with `hold.goal: Held`, a closure
+    /// that did not hold lets the episode go on).
+    pub closures: u32,
     /// Episodes finished by this env.
     pub episodes_done: u32,
     /// Start pose of the current episode (x, y, θ in the torso frame).

@@ -42,6 +42,15 @@ pub struct Summary {
     pub hold_rate: Option<f64>,
     /// Goal episodes whose grasp held (`None` when a goal was not hold-tested).
     pub holds: Option<u32>,
+    /// Fraction of episodes that reached force closure at some decision: the success
+    /// rate with `hold.goal: Closure`; with `Held`, closures that did not hold count too.
+    #[serde(default)]
+    pub closure_rate: f64,
+    /// Fraction of episodes that ended in a goal passing the lift verdict (the contacts'
+    /// friction carries the weight, [`crate::hold::HoldResult::lifts`]); `None` when a
+    /// goal was not judged.
+    #[serde(default)]
+    pub lift_rate: Option<f64>,
     /// Mean Ferrari–Canny ε over the goal episodes; `None` without a goal.
     pub mean_epsilon: Option<f64>,
     /// Number of episodes.
@@ -92,6 +101,10 @@ impl Summary {
         let holds = goals()
             .map(|r| r.hold.map(|h| h.holds as u32))
             .sum::<Option<u32>>();
+        let lifts = goals()
+            .map(|r| r.hold.map(|h| h.lifts as u32))
+            .sum::<Option<u32>>();
+        let closed = records.iter().filter(|r| r.closures > 0).count();
         let eps: Vec<f64> = goals().filter_map(|r| r.epsilon).map(f64::from).collect();
         Summary {
             scenario: scenario.to_string(),
@@ -99,6 +112,8 @@ impl Summary {
             success_rate: successes as f64 / n,
             hold_rate: holds.map(|h| h as f64 / n),
             holds,
+            closure_rate: closed as f64 / n,
+            lift_rate: lifts.map(|h| h as f64 / n),
             mean_epsilon: (!eps.is_empty()).then(|| eps.iter().sum::<f64>() / eps.len() as f64),
             episodes: records.len() as u32,
             successes,
@@ -118,7 +133,9 @@ impl Summary {
         format!(
             "scenario               {}\npolicy                 {}\nepisodes               {}\n\
              success rate           {:.1}% ({})\n\
-             hold rate              {}\n\
+             held-grasp rate        {}\n\
+             closure reached        {:.1}% of episodes\n\
+             lift verdict           {}\n\
              mean grasp quality ε   {}\n\
              failures               timeout {}, arms_touch {}, too_far {}{}\n\
              mean discounted return {:.3}\nmean actions           {:.2}\n",
@@ -134,6 +151,14 @@ impl Summary {
                     self.successes
                 ),
                 _ => "not tested (hold.enabled: false)".to_string(),
+            },
+            100.0 * self.closure_rate,
+            match self.lift_rate {
+                Some(rate) => format!(
+                    "{:.1}% of episodes end in a goal whose friction carries its weight",
+                    100.0 * rate
+                ),
+                None => "not tested".to_string(),
             },
             match self.mean_epsilon {
                 Some(e) => format!("{e:.4} (over {} goals)", self.successes),

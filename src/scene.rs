@@ -250,6 +250,11 @@ pub fn capture(world: &mut World, slot: usize, step: u32) -> SceneFrame {
         .nth(slot)
         .expect("object of the env")
         .clone();
+    let verdict_result = world
+        .query::<&crate::hold::GraspCheck>()
+        .iter(world)
+        .nth(slot)
+        .and_then(|c| c.result);
     let cfg = world.resource::<SimConfig>();
     let per_env = cfg.links_per_env;
     let mut q = world.query::<&Link>();
@@ -313,7 +318,16 @@ pub fn capture(world: &mut World, slot: usize, step: u32) -> SceneFrame {
         Phase::Judging { part, step } if (part, step) != (0, 0) => Some(part),
         _ => None,
     };
-    let decision = env.actions_taken > 0 && env.phase != Phase::Acting && judging.is_none();
+    // Right after a verdict that let the episode go on (`hold.goal: Held`) the env is at
+    // no decision: its last action's steps were cleared by the judgement.
+    let verdict = env.actions_taken > 0
+        && env.steps_in_action == 0
+        && !matches!(
+            env.phase,
+            Phase::Acting | Phase::Judging { .. } | Phase::Squeeze
+        );
+    let decision =
+        env.actions_taken > 0 && env.phase != Phase::Acting && judging.is_none() && !verdict;
     let judging = judging.map(|part| {
         let d = if part == 0 {
             crate::hold::Disturbance {
@@ -336,6 +350,16 @@ pub fn capture(world: &mut World, slot: usize, step: u32) -> SceneFrame {
             held: None,
         }
     });
+    let judging = if verdict {
+        verdict_result.map(|r| JudgeFrame {
+            part: r.failed_run,
+            force: [0.0, 0.0],
+            torque: 0.0,
+            held: Some(r.holds),
+        })
+    } else {
+        judging
+    };
     let action_number = if env.phase == Phase::Acting {
         env.actions_taken + 1
     } else {

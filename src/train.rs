@@ -105,17 +105,11 @@ fn training_batch(
         },
     )?;
     // Training episodes are judged only when the reward depends on the verdict.
-    engine.set_hold_test(judges_in_training(sc));
+    engine.set_hold_test(sc.judges(false));
     engine.run_until_idle(256, |_| {});
     let records = engine.drain_episodes();
     let times = engine.stage_times();
     Ok((engine.take_learners(), records, times))
-}
-
-/// Whether training episodes of `sc` judge their goals (squeeze and hold test): when
-/// the hold test is on and a goal that does not hold earns `rewards.dropped`.
-pub fn judges_in_training(sc: &Scenario) -> bool {
-    sc.hold.enabled && sc.rewards.dropped.is_some()
 }
 
 /// A start plan where env i cycles through its own list of starts.
@@ -201,7 +195,7 @@ pub fn evaluate_learners_from(
     threads: usize,
 ) -> anyhow::Result<(Vec<Vec<EpisodeRecord>>, usize)> {
     let seeds = vec![seed; learners.len()];
-    let hold = sc.hold.enabled;
+    let hold = sc.judges(true);
     evaluate_learners_seeded(sc, learners, &seeds, starts, envs_per_world, threads, hold)
 }
 
@@ -457,8 +451,9 @@ pub fn train_seeds(
             let frozen: Vec<Arc<Sarsa>> = learners.into_iter().map(Arc::new).collect();
             let k = opts.envs_per_world;
             // The hold test only where the records are reported: the last evaluation
-            // (and its rotations), not the learning curve's.
-            let hold = is_last && sc.hold.enabled;
+            // (and its rotations), not the learning curve's — unless the episodes
+            // depend on it ([`Scenario::judges`]).
+            let hold = sc.judges(is_last);
             let (recs, _) = evaluate_learners_seeded(
                 sc,
                 &frozen,

@@ -38,6 +38,14 @@ pub struct SeedRow {
     pub seed: u64,
     /// Greedy success rate over the test points.
     pub success: f64,
+    /// Held-grasp rate: the share of the test points whose episode ends in a goal that
+    /// passes the hold test (`None` with the hold test off).
+    pub held: Option<f64>,
+    /// Share of the test points whose episode reached force closure at some decision.
+    pub closure: f64,
+    /// Share of the test points whose episode ends in a goal that passes the lift
+    /// verdict (`None` with the hold test off).
+    pub lifted: Option<f64>,
     /// Greedy mean return (time-outs scored as failures).
     pub mean_return: f64,
     /// Failures by mode.
@@ -78,8 +86,16 @@ pub struct SweepSummary {
     pub base_success: f64,
     /// Base policy mean return.
     pub base_return: f64,
+    /// Base policy held-grasp rate (`None` with the hold test off).
+    pub base_held: Option<f64>,
     /// Learned success over the seeds.
     pub success: Estimate,
+    /// Learned held-grasp rate over the seeds (`None` with the hold test off).
+    pub held: Option<Estimate>,
+    /// Learned closure rate over the seeds.
+    pub closure: Estimate,
+    /// Learned lift-verdict rate over the seeds (`None` with the hold test off).
+    pub lifted: Option<Estimate>,
     /// Learned mean return over the seeds.
     pub mean_return: Estimate,
     /// Seeds whose success is above the base policy's.
@@ -123,6 +139,9 @@ impl Sweep {
             .map(|r| SeedRow {
                 seed: r.seed,
                 success: r.summary.success_rate,
+                held: r.summary.hold_rate,
+                closure: r.summary.closure_rate,
+                lifted: r.summary.lift_rate,
                 mean_return: r.summary.mean_return,
                 timeout: r.summary.failures.timeout,
                 arms_touch: r.summary.failures.arms_touch,
@@ -131,6 +150,9 @@ impl Sweep {
             })
             .collect();
         let success: Vec<f64> = per_seed.iter().map(|r| r.success).collect();
+        let held: Option<Vec<f64>> = per_seed.iter().map(|r| r.held).collect();
+        let lifted: Option<Vec<f64>> = per_seed.iter().map(|r| r.lifted).collect();
+        let closure: Vec<f64> = per_seed.iter().map(|r| r.closure).collect();
         let ret: Vec<f64> = per_seed.iter().map(|r| r.mean_return).collect();
         let n = per_seed.len();
         let base_s = vec![self.base.success_rate; n];
@@ -161,7 +183,11 @@ impl Sweep {
             seeds: self.runs.iter().map(|r| r.seed).collect(),
             base_success: self.base.success_rate,
             base_return: self.base.mean_return,
+            base_held: self.base.hold_rate,
             success: Estimate::of(&success),
+            held: held.map(|h| Estimate::of(&h)),
+            closure: Estimate::of(&closure),
+            lifted: lifted.map(|h| Estimate::of(&h)),
             mean_return: Estimate::of(&ret),
             seeds_above_base_success: success
                 .iter()
@@ -193,12 +219,13 @@ impl Sweep {
             }
         }
         let s = self.summary();
+        let opt = |v: Option<f64>| v.map_or(String::new(), |v| v.to_string());
         let mut csv = String::from(
-            "seed,success,mean_return,timeout,arms_touch,too_far,mean_steps,base_success,base_return\n",
+            "seed,success,mean_return,timeout,arms_touch,too_far,mean_steps,base_success,base_return,held,closure,lifted,base_held\n",
         );
         for r in &s.per_seed {
             csv.push_str(&format!(
-                "{},{},{},{},{},{},{},{},{}\n",
+                "{},{},{},{},{},{},{},{},{},{},{},{},{}\n",
                 r.seed,
                 r.success,
                 r.mean_return,
@@ -207,7 +234,11 @@ impl Sweep {
                 r.too_far,
                 r.mean_steps,
                 s.base_success,
-                s.base_return
+                s.base_return,
+                opt(r.held),
+                r.closure,
+                opt(r.lifted),
+                opt(s.base_held),
             ));
         }
         write_atomic(&dir.join("sweep.csv"), csv.as_bytes())?;
@@ -286,7 +317,7 @@ impl SweepSummary {
     /// A readable table: one line per seed, then the aggregate beside the base policy.
     pub fn table(&self) -> String {
         let mut t = format!(
-            "scenario {} · case {} · {} passes · time-out {} · {} seeds\n  seed  success  return    timeout arms_touch too_far\n",
+            "scenario {} · case {} · {} passes · time-out {} · {} seeds\n  seed  success     held  closure  return    timeout arms_touch too_far\n",
             self.scenario,
             self.case,
             self.passes,
@@ -295,9 +326,12 @@ impl SweepSummary {
         );
         for r in &self.per_seed {
             t.push_str(&format!(
-                "  {:>4}  {:>6.1}%  {:>8.2}  {:>7} {:>10} {:>7}\n",
+                "  {:>4}  {:>6.1}%  {:>7}  {:>6.1}%  {:>8.2}  {:>7} {:>10} {:>7}\n",
                 r.seed,
                 100.0 * r.success,
+                r.held
+                    .map_or("-".to_string(), |h| format!("{:.1}%", 100.0 * h)),
+                100.0 * r.closure,
                 r.mean_return,
                 r.timeout,
                 r.arms_touch,
@@ -315,6 +349,26 @@ impl SweepSummary {
             self.seeds.len(),
             self.sign_success.p_value
         ));
+        if let Some(h) = &self.held {
+            t.push_str(&format!(
+                "  learned held    {:.1}% ± {:.1} (95% CI; min {:.1}%, max {:.1}%)  base {}  (goals whose grasp passes the hold test, of all episodes)\n",
+                100.0 * h.mean,
+                100.0 * h.ci95,
+                100.0 * h.min,
+                100.0 * h.max,
+                self.base_held.map_or("-".to_string(), |b| format!("{:.1}%", 100.0 * b)),
+            ));
+        }
+        if let Some(l) = &self.lifted {
+            t.push_str(&format!(
+                "  learned lift    {:.1}% ± {:.1} (95% CI; min {:.1}%)  closure reached {:.1}% ± {:.1}\n",
+                100.0 * l.mean,
+                100.0 * l.ci95,
+                100.0 * l.min,
+                100.0 * self.closure.mean,
+                100.0 * self.closure.ci95,
+            ));
+        }
         t.push_str(&format!(
             "  learned return  {:.2} ± {:.2} (95% CI; min {:.2})  base {:.2}  above base on {}/{} seeds (sign test p = {:.3})\n",
             self.mean_return.mean,

@@ -256,6 +256,25 @@ fn columns<'py>(py: Python<'py>, records: &[EpisodeRecord]) -> PyResult<Bound<'p
         "hold_rotation",
         PyArray1::from_vec(py, col(&|r| r.hold.map_or(f32::NAN, |h| h.rotation))),
     )?;
+    let int = |f: &dyn Fn(&wholearm::hold::HoldResult) -> i8| -> Vec<i8> {
+        records
+            .iter()
+            .map(|r| r.hold.as_ref().map_or(-1, f))
+            .collect()
+    };
+    d.set_item(
+        "hold_failed_run",
+        PyArray1::from_vec(py, int(&|h| h.failed_run as i8)),
+    )?;
+    d.set_item("lifts", PyArray1::from_vec(py, int(&|h| h.lifts as i8)))?;
+    d.set_item(
+        "lift",
+        PyArray1::from_vec(py, col(&|r| r.hold.map_or(f32::NAN, |h| h.lift))),
+    )?;
+    d.set_item(
+        "squeeze_shift",
+        PyArray1::from_vec(py, col(&|r| r.hold.map_or(f32::NAN, |h| h.squeeze_shift))),
+    )?;
     Ok(d)
 }
 

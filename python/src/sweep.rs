@@ -210,8 +210,11 @@ impl PyTrainer {
         let mut one_pass = sc.clone();
         one_pass.learner.episodes = 1;
         // Each pass's evaluation is a point of the learning curve, which `train` does
-        // not hold-test (only its last evaluation): the same here.
-        one_pass.hold.enabled = false;
+        // not hold-test (only its last evaluation) unless its episodes depend on the
+        // verdict (`hold.goal: Held`, `rewards.dropped`): the same here.
+        if !sc.judges(false) {
+            one_pass.hold.enabled = false;
+        }
         Ok(PyTrainer {
             scenario: sc,
             one_pass,

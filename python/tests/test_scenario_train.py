@@ -83,19 +83,20 @@ def test_evaluate_base_policy():
 
 
 def test_short_training_beats_the_base_policy(tmp_path):
-    # Five passes of the default region case (36 starts each) on the dual-arm box: the
-    # greedy policy's mean return is far above the base policy's (-12 against -58).
-    run = wholearm.train(LARGE_BOX, episodes=5, eval_every=2, out=tmp_path / "run")
+    # Fifteen passes of the default region case (36 starts each) on the dual-arm box,
+    # whose goal is a grasp that holds (`hold.goal: Held`): the greedy policy's mean
+    # return is far above the base policy's, which presses on until its arms touch.
+    run = wholearm.train(LARGE_BOX, episodes=15, eval_every=5, out=tmp_path / "run")
     assert run.summary["mean_return"] > run.base["mean_return"] + 10
     assert run.summary["success_rate"] > run.base["success_rate"]
     assert run.base["policy"] == "base" and run.summary["policy"] == "sarsa-region"
-    assert [p["pass"] for p in run.curve] == [1, 2, 3, 4, 5]
-    assert [p["greedy"] is not None for p in run.curve] == [False, True, False, True, True]
+    assert [p["pass"] for p in run.curve] == list(range(1, 16))
+    assert [p["greedy"] is not None for p in run.curve] == [p % 5 == 0 for p in range(1, 16)]
     assert run.curve[-1]["greedy"] == run.summary
     region = wholearm.load_scenario(LARGE_BOX)["training"]["region"]
-    assert len(run.train_episodes) == 5 * region
+    assert len(run.train_episodes) == 15 * region
     assert list(run.train_episodes["pass"]) == sorted(run.train_episodes["pass"])
-    assert "episodes: 5" in run.config
+    assert "episodes: 15" in run.config
 
     # The returned policy is the one evaluated: evaluating it again gives the summary.
     again = wholearm.evaluate(LARGE_BOX, run.policy)

@@ -27,7 +27,7 @@ def test_pass_by_pass_equals_one_run():
     # The Trainer's evaluations are learning-curve points: no hold test (a `train` run
     # hold-tests its last evaluation only).
     def unheld(summary):
-        return {k: v for k, v in summary.items() if k not in ("hold_rate", "holds")}
+        return {k: v for k, v in summary.items() if k not in ("hold_rate", "holds", "lift_rate")}
 
     for mine, theirs in zip(reports, run.curve):
         assert mine["pass"] == theirs["pass"]

@@ -117,6 +117,11 @@ _EPISODE_FIELDS = [
     ("holds", np.int8),
     ("hold_displacement", np.float32),
     ("hold_rotation", np.float32),
+    # The hold test's failing run (0: held) and the lift verdict (-1 / NaN where none).
+    ("hold_failed_run", np.int8),
+    ("lifts", np.int8),
+    ("lift", np.float32),
+    ("squeeze_shift", np.float32),
 ]
 
 

@@ -287,6 +287,7 @@ impl Engine {
                     contact_count: 0,
                     touchers: 0,
                     closure: false,
+                    closures: 0,
                     episodes_done: 0,
                     start,
                     start_cursor: 1,
@@ -422,9 +423,12 @@ impl Engine {
     /// are scored ([`crate::hold`]) — on by default when the scenario's `hold.enabled`.
     /// Training passes turn it off unless the reward depends on the verdict
     /// (`rewards.dropped`), and the learning curve's evaluations turn it off: their
-    /// episodes are not reported one by one. Set it before the first tick. The grasp
-    /// quality ε is always computed.
+    /// episodes are not reported one by one. It stays on whenever the scenario's
+    /// episodes depend on the verdict ([`Scenario::judges`]). Set it before the first
+    /// tick. The grasp quality ε is always computed.
     pub fn set_hold_test(&mut self, on: bool) {
+        // With `hold.goal: Held` the episode itself depends on the verdict.
+        let on = on || self.sim.scenario.judges(false);
         self.sim.judge = on;
         for s in &mut self.shards {
             s.world.resource_mut::<SimConfig>().judge = on;

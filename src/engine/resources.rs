@@ -91,6 +91,11 @@ pub struct EpisodeRecord {
     /// judges grasps (`hold.enabled`; in training only with `rewards.dropped`, and not
     /// for the learning curve's evaluations); `None` otherwise.
     pub hold: Option<HoldResult>,
+    /// Decisions of the episode in force closure: 1 for a goal with `hold.goal:
+    /// Closure`, possibly more with `Held` (closures that did not hold, then the goal),
+    /// 0 for an episode that never closed.
+    #[serde(default)]
+    pub closures: u32,
 }
 
 /// Finished episodes, in (tick, env) order; the capacity is reserved up front and the

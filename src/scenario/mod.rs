@@ -337,6 +337,34 @@ pub struct HoldSpec {
     /// How long the squeeze lasts before the test, s (rounded to whole physics steps, at
     /// least one). Default 0.25.
     pub squeeze_time: f32,
+    /// What ends an episode as a goal. `Closure` (the default, the thesis's MDP): the
+    /// first decision in force closure, its grasp then judged. `Held`: a decision in
+    /// force closure whose grasp passes the hold test; a closure that does not hold is
+    /// an ordinary step (rewarded `rewards.dropped`, or the contact reward without it)
+    /// and the episode goes on from the squeezed grasp.
+    pub goal: GoalCondition,
+}
+
+/// What ends an episode as a goal (`hold.goal`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+pub enum GoalCondition {
+    /// The first decision in force closure.
+    #[default]
+    Closure,
+    /// A decision in force closure whose grasp holds.
+    Held,
+}
+
+impl Scenario {
+    /// Whether goals are judged (squeezed and hold-tested in the episode) in a run whose
+    /// episodes are `reported` one by one (an evaluation's records) or not (training
+    /// passes, the learning curve's evaluations): always with `hold.enabled` when the
+    /// reward or the episode depends on the verdict (`rewards.dropped`, `hold.goal:
+    /// Held`), else only when reported.
+    pub fn judges(&self, reported: bool) -> bool {
+        self.hold.enabled
+            && (reported || self.rewards.dropped.is_some() || self.hold.goal == GoalCondition::Held)
+    }
 }
 
 impl Default for HoldSpec {
@@ -352,6 +380,7 @@ impl Default for HoldSpec {
             table_friction: false,
             squeeze: 0.0,
             squeeze_time: 0.25,
+            goal: GoalCondition::Closure,
         }
     }
 }

@@ -7,6 +7,7 @@ use crate::components::{EnvState, Link, Object, Phase};
 use crate::engine::SimConfig;
 use crate::hold::{begin_run, disturbance, end_runs, run_count, snapshot, wrap_angle};
 use crate::hold::{GraspCheck, HoldResult};
+use crate::scenario::GoalCondition;
 use crate::shard::ShardPhysics;
 use crate::step::StepParams;
 
@@ -16,15 +17,16 @@ use crate::step::StepParams;
 /// disturbance run (part k ≥ 1) measures how far the object moved from the squeezed
 /// grasp and ends the test at the first step beyond a threshold, or moves on to the next
 /// run (bodies back at the snapshot) when its time is up. A finished test leaves the env
-/// [`Phase::Judged`] for the reward stage.
+/// [`Phase::Judged`] for the reward stage. With `hold.goal: Held` a grasp that did not
+/// hold is put back at its squeezed state, from which the episode goes on.
 #[allow(clippy::too_many_arguments)] // one query per component table the stage reads
 pub fn judge_grasps(
     cfg: Res<SimConfig>,
     step: Res<StepParams>,
     mut shard: ResMut<ShardPhysics>,
     mut envs: Query<&mut EnvState>,
-    links: Query<&Link>,
-    objects: Query<&Object>,
+    mut links: Query<&mut Link>,
+    mut objects: Query<&mut Object>,
     mut checks: Query<&mut GraspCheck>,
 ) {
     table_mut!(envs, envs);
@@ -35,16 +37,16 @@ pub fn judge_grasps(
     {
         return;
     }
-    super::table_ref!(links, links);
-    super::table_ref!(objects, objects);
+    table_mut!(links, links);
+    table_mut!(objects, objects);
     let shard = shard.bypass_change_detection();
     let spec = &cfg.scenario.hold;
     let runs = run_count(spec);
     let gravity = cfg.scenario.physics.gravity;
     for (slot, (((env, links), obj), check)) in envs
         .iter_mut()
-        .zip(links.chunks(cfg.links_per_env))
-        .zip(objects.iter())
+        .zip(links.chunks_mut(cfg.links_per_env))
+        .zip(objects.iter_mut())
         .zip(checks.iter_mut())
         .enumerate()
     {
@@ -81,6 +83,8 @@ pub fn judge_grasps(
                 if let Some(r) = check.result.as_mut() {
                     r.failed_run = 1;
                 }
+                // A broken squeeze: no state to go on from.
+                env.non_finite = true;
                 finish(shard, obj, env, check, f32::INFINITY, f32::INFINITY, false);
                 continue;
             }
@@ -111,6 +115,11 @@ pub fn judge_grasps(
         if worst_d >= spec.max_displacement || worst_r >= spec.max_rotation {
             result.failed_run = part;
             finish(shard, obj, env, check, worst_d, worst_r, false);
+            if spec.goal == GoalCondition::Held {
+                resume_from_squeeze(shard, env, links, obj, check);
+                // What the load did (a tunnelled object) is undone with it.
+                env.non_finite = false;
+            }
         } else if u64::from(n) < cfg.run_steps {
             env.phase = Phase::Judging { part, step: n };
         } else if u32::from(part) < runs {
@@ -132,6 +141,34 @@ pub fn judge_grasps(
     }
 }
 
+/// After a grasp that did not hold (`hold.goal: Held`): the env's bodies back at the
+/// squeezed grasp, at its velocities, with no load, and the components that mirror them
+/// (joint angles and velocities, object pose) read again, so that the episode goes on
+/// from there.
+fn resume_from_squeeze(
+    shard: &mut ShardPhysics,
+    env: &EnvState,
+    links: &mut [Link],
+    obj: &mut Object,
+    check: &GraspCheck,
+) {
+    let none = crate::hold::Disturbance {
+        force: glam::Vec2::ZERO,
+        torque: 0.0,
+    };
+    begin_run(shard, env.offset, links, obj.body, check, none);
+    for link in links.iter_mut() {
+        if let Some((angle, velocity)) = shard.joint_angle(link.joint) {
+            link.angle = link.side.sign() * angle;
+            link.velocity = link.side.sign() * velocity;
+        }
+    }
+    let o = &check.object;
+    obj.pose = [o.position.x, o.position.y, o.angle];
+    obj.com = check.com;
+    obj.speed = o.linvel.length();
+}
+
 /// Ends an env's test with the verdict `held` (worst displacement `d`, turn `r`).
 fn finish(
     shard: &mut ShardPhysics,
@@ -143,11 +180,13 @@ fn finish(
     held: bool,
 ) {
     end_runs(shard, obj.body);
+    // (A frame with no step into its action after the first is a verdict, not a
+    // decision: `scene::capture`.)
+    env.steps_in_action = 0;
     if let Some(result) = check.result.as_mut() {
         result.holds = held;
         result.displacement = d;
         result.rotation = r;
     }
-    env.non_finite = false;
     env.phase = Phase::Judged { held };
 }

@@ -82,6 +82,7 @@ pub fn reset_finished_envs(
                             touchers: env.touchers,
                             epsilon: None,
                             hold: if judged { check.result } else { None },
+                            closures: env.closures,
                         });
                     }
                     env.episodes_done += 1;
@@ -156,4 +157,5 @@ pub fn begin_episode(
     env.contact_count = 0;
     env.touchers = 0;
     env.closure = false;
+    env.closures = 0;
 }

@@ -10,7 +10,7 @@ use crate::components::{
 use crate::engine::SimConfig;
 use crate::hold::GraspCheck;
 use crate::noise::perturb_state;
-use crate::scenario::{RewardSpec, Scenario, TimeoutMode};
+use crate::scenario::{GoalCondition, RewardSpec, Scenario, TimeoutMode};
 use crate::step::StepParams;
 use glam::Vec2;
 
@@ -126,6 +126,25 @@ pub fn score_transitions(
         .zip(checks.iter())
     {
         let outcome = match env.phase {
+            Phase::Judged { held: false } if sc.hold.goal == GoalCondition::Held => {
+                // Not a goal: the decision is scored as if out of closure, and the
+                // episode goes on from the squeezed grasp (or ends for another reason).
+                let (r, outcome) = classify(
+                    &sc.rewards,
+                    env.non_finite,
+                    false,
+                    false,
+                    check.goal_com.length() > reach,
+                    env.actions_taken >= cap,
+                    truncate,
+                    env.contact_count,
+                );
+                env.reward = match (outcome, sc.rewards.dropped) {
+                    (None, Some(dropped)) => dropped,
+                    _ => r,
+                };
+                outcome
+            }
             Phase::Judged { held } => {
                 env.reward = goal_reward(&cfg, Some(held), pool, check.goal_com);
                 Some(Outcome::Goal)
@@ -146,6 +165,7 @@ pub fn score_transitions(
                     env.contact_count,
                 );
                 if outcome == Some(Outcome::Goal) {
+                    env.closures += 1;
                     if cfg.judge {
                         // Scored when the squeeze and the hold test have judged it.
                         env.phase = Phase::Squeeze;

@@ -54,15 +54,17 @@ struct Harness {
 
 impl Harness {
     fn new(sc: &Scenario, start: [f32; 3]) -> Harness {
+        // Goals end at their decision (the judgement that may follow is hold.rs's).
+        let mut sc = sc.clone();
+        sc.hold.enabled = false;
         let mut e = engine(
-            sc,
+            &sc,
             PolicyKind::External,
             StartPlan::each_once(vec![start]),
             1,
             1,
             0,
         );
-        // Goals end at their decision (the judgement that may follow is hold.rs's).
         e.set_hold_test(false);
         Harness { e }
     }
@@ -582,10 +584,11 @@ fn read_contacts_are_one_step_behind_the_poses_within_the_motion_bound() {
         let sc = load(file);
         let starts: Vec<_> = test_starts(&sc, 0.0).into_iter().step_by(7).collect();
         for policy in [PolicyKind::Base, PolicyKind::Random] {
-            let mut e = engine(&sc, policy, StartPlan::each_once(starts.clone()), 1, 1, 5);
             // The hold test puts bodies back at the squeezed grasp between its runs (a
             // teleport, not a step): the bound is about the steps of the episode.
-            e.set_hold_test(false);
+            let mut sc = sc.clone();
+            sc.hold.enabled = false;
+            let mut e = engine(&sc, policy, StartPlan::each_once(starts.clone()), 1, 1, 5);
             while e.live() > 0 {
                 let before: Vec<_> = e
                     .shards

@@ -9,7 +9,16 @@ use wholearm::engine::{EpisodeRecord, PolicyKind, StartPlan};
 use wholearm::eval::{evaluate, evaluate_from, test_starts, Summary};
 use wholearm::scenario::Scenario;
 
-use crate::common::{engine, load, DUAL, SINGLE};
+use crate::common::{engine, DUAL, SINGLE};
+
+/// A bundled scenario with the thesis's goal (the first closure ends the episode) and no
+/// squeeze: the mechanism these tests check, setting by setting.
+fn load(file: &str) -> Scenario {
+    let mut sc = crate::common::load(file);
+    sc.hold.goal = wholearm::scenario::GoalCondition::Closure;
+    sc.hold.squeeze = 0.0;
+    sc
+}
 
 /// The base policy's evaluation of `sc` (one episode per test point, K = 1).
 fn base_eval(sc: &Scenario, threads: usize) -> Vec<EpisodeRecord> {
@@ -92,7 +101,7 @@ fn every_goal_gets_its_quality_and_hold_test_and_no_other_episode_does() {
     assert!((s.mean_epsilon.unwrap() - mean).abs() < 1e-12);
     let table = s.table();
     assert!(
-        table.contains("hold rate") && table.contains(&format!("{held} of")),
+        table.contains("held-grasp rate") && table.contains(&format!("{held} of")),
         "{table}"
     );
     println!(
@@ -380,4 +389,52 @@ fn a_training_run_hold_tests_its_last_evaluation_only() {
     assert!(goals
         .clone()
         .all(|r| r.hold.is_some() && r.epsilon.is_some()));
+}
+
+#[test]
+fn with_held_as_the_goal_a_closure_that_drops_is_a_step_and_the_episode_goes_on() {
+    // The base policy under `hold.goal: Held`: every goal holds; a closure that does not
+    // hold no longer ends the episode, so some episodes close more than once, and the
+    // share of episodes ending in a held grasp is at least what `Closure` gives.
+    let closure = load(DUAL);
+    let mut held = closure.clone();
+    held.hold.goal = wholearm::scenario::GoalCondition::Held;
+    held.hold.squeeze = 0.2;
+    let a = base_eval(&closure, 2);
+    let b = base_eval(&held, 2);
+    assert_eq!(base_eval(&held, 1), b, "Held depends on the threads");
+    let mut goals = 0;
+    for (a, b) in a.iter().zip(&b) {
+        assert_eq!(a.closures, (a.outcome == Outcome::Goal) as u32, "{a:?}");
+        if b.outcome == Outcome::Goal {
+            goals += 1;
+            assert!(b.hold.unwrap().holds, "{b:?}");
+            assert!(b.closures >= 1);
+        } else {
+            assert_eq!(b.hold, None, "{b:?}");
+        }
+        // The same start: up to the first closure the episodes are the same.
+        if a.outcome != Outcome::Goal {
+            assert_eq!(
+                (a.outcome, a.steps, a.ret),
+                (b.outcome, b.steps, b.ret),
+                "{a:?}\n{b:?}"
+            );
+        }
+    }
+    assert!(
+        b.iter().any(|r| r.closures > 1),
+        "no episode went on past a dropped closure"
+    );
+    let (sa, sb) = (
+        Summary::from_records(&closure.name, "base", &a, 0.0, 0, 1),
+        Summary::from_records(&held.name, "base", &b, 0.0, 0, 1),
+    );
+    assert_eq!(sb.hold_rate, Some(sb.success_rate));
+    assert!(sb.closure_rate >= sb.success_rate);
+    assert_eq!(sa.closure_rate, sa.success_rate);
+    assert!(goals > 0);
+    // Packed K = 16 runs every env as alone, the judgement included.
+    let (c, _) = evaluate_from(&held, PolicyKind::Base, test_starts(&held, 0.0), 0, 16, 2).unwrap();
+    assert_eq!(c, b);
 }

@@ -60,7 +60,13 @@ fn assert_same_episode(sc: &Scenario, r: &Replay, eval: &EpisodeRecord) {
     // reward of every non-final decision is the contact reward of the contacts
     // captured there, no such decision is in closure, and a goal ends in closure.
     let rw = &sc.rewards;
-    for d in &decisions[..decisions.len() - 1] {
+    // (With `hold.goal: Held` a closure that did not hold is a decision too, scored at
+    // its verdict: only the thesis's goal makes every earlier decision unclosed.)
+    let closure_ends = sc.hold.goal == wholearm::scenario::GoalCondition::Closure;
+    for d in decisions[..decisions.len() - 1]
+        .iter()
+        .filter(|_| closure_ends)
+    {
         let expect = match d.contacts.len() {
             0 => rw.no_contact,
             1 => rw.one_contact,
@@ -69,11 +75,13 @@ fn assert_same_episode(sc: &Scenario, r: &Replay, eval: &EpisodeRecord) {
         assert_eq!(d.reward, expect, "{what}: decision {}", d.action_number);
         assert!(!d.closure, "{what}: closure before the end");
     }
-    assert_eq!(
-        decisions.last().unwrap().closure,
-        eval.outcome == Outcome::Goal,
-        "{what}"
-    );
+    if closure_ends || eval.outcome == Outcome::Goal {
+        assert_eq!(
+            decisions.last().unwrap().closure,
+            eval.outcome == Outcome::Goal,
+            "{what}"
+        );
+    }
     // Between decisions the action and its number hold; frames carry every link.
     for f in &r.frames {
         assert_eq!(f.links.len(), 2 * sc.robot.links.len());

@@ -678,13 +678,13 @@ fn overrides_are_checked_like_the_file_and_leave_the_scenario_unchanged_on_error
     assert!(parse_epsilon("linear:0.5").is_err());
 }
 
-/// A bundled file with a `hold` section of `fields` added before `learner`.
+/// A bundled file with its `hold` section replaced by one of `fields`.
 fn with_hold(fields: &str) -> Result<Scenario, ScenarioError> {
-    parse_edited(
-        "single_arm_small_box.ron",
-        "    learner: (",
-        &format!("    hold: ({fields}),\n    learner: ("),
-    )
+    let file = "single_arm_small_box.ron";
+    let text = std::fs::read_to_string(crate::common::scenarios_dir().join(file)).unwrap();
+    let start = text.find("\n    hold: (").expect("a hold section") + 1;
+    let end = start + text[start..].find("\n    ),").expect("its end") + "\n    ),".len();
+    parse_edited(file, &text[start..end], &format!("    hold: ({fields}),"))
 }
 
 #[test]

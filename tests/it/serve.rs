@@ -134,7 +134,9 @@ fn a_client_drives_evals_episodes_through_the_server() {
                 Value::Null,
                 "no action once the episode ended"
             );
-            if rec.outcome == Outcome::Goal {
+            // (A judged goal's last state is where its hold test left the object: the
+            // verdict of that state need not be in closure.)
+            if rec.outcome == Outcome::Goal && rec.hold.is_none() {
                 assert_eq!(last["verdict"]["closure"], json!(true));
                 assert!(last["verdict"]["epsilon"].as_f64().unwrap() > 0.0);
             }

@@ -109,9 +109,14 @@ pub fn train(a: TrainArgs) -> anyhow::Result<()> {
 fn side_by_side(l: &Summary, b: &Summary) -> String {
     let f = |s: &Summary| {
         format!(
-            "{:.1}% ({})|{}/{}/{}|{:.3}|{:.2}",
+            "{:.1}% ({})|{}|{:.1}%|{}|{}/{}/{}|{:.3}|{:.2}",
             100.0 * s.success_rate,
             s.successes,
+            s.hold_rate
+                .map_or("not tested".to_string(), |h| format!("{:.1}%", 100.0 * h)),
+            100.0 * s.closure_rate,
+            s.lift_rate
+                .map_or("not tested".to_string(), |h| format!("{:.1}%", 100.0 * h)),
             s.failures.timeout,
             s.failures.arms_touch,
             s.failures.too_far,
@@ -122,6 +127,9 @@ fn side_by_side(l: &Summary, b: &Summary) -> String {
     let (lv, bv) = (f(l), f(b));
     let rows = [
         "success rate",
+        "held-grasp rate",
+        "closure reached",
+        "lift verdict",
         "timeout/arms/far",
         "mean discounted return",
         "mean actions",
