@@ -315,7 +315,8 @@ pub fn static_items(g: &SceneGeometry) -> Vec<Item> {
 /// What moves: the object (green while in force closure) and its centre of mass, the
 /// links coloured per arm (paler where the policy does not drive them) with their
 /// joints, the contact points with their friction cones (half-angle atan μ, pointing
-/// into the object) and a bar along the bottom for the actions used.
+/// into the object), a hold-test run's force on the object as an arrow, and a bar along
+/// the bottom for the actions used.
 pub fn frame_items(g: &SceneGeometry, f: &SceneFrame, view: &View) -> Vec<Item> {
     let mut items = Vec::new();
     let (s, c) = f.object[2].sin_cos();
@@ -391,6 +392,36 @@ pub fn frame_items(g: &SceneGeometry, f: &SceneFrame, view: &View) -> Vec<Item> 
             radius_px: 2.5,
             fill: colour::CONTACT,
         });
+    }
+    // A hold-test run's force: an arrow from the centre of mass, 2 cm per newton, at
+    // most 20 cm.
+    if let Some(j) = &f.judging {
+        let (fx, fy) = (j.force[0], j.force[1]);
+        let len = (fx * fx + fy * fy).sqrt();
+        if len > 0.0 {
+            let scale = (0.02 * len).min(0.2) / len;
+            let tip = [f.com[0] + scale * fx, f.com[1] + scale * fy];
+            let (ux, uy) = (fx / len, fy / len);
+            let head = 0.02;
+            items.push(Item::Polyline {
+                points: vec![f.com, tip],
+                pen: Pen::solid(colour::CONTACT, 2.0),
+            });
+            items.push(Item::Polyline {
+                points: vec![
+                    [
+                        tip[0] - head * (ux - 0.5 * uy),
+                        tip[1] - head * (uy + 0.5 * ux),
+                    ],
+                    tip,
+                    [
+                        tip[0] - head * (ux + 0.5 * uy),
+                        tip[1] - head * (uy - 0.5 * ux),
+                    ],
+                ],
+                pen: Pen::solid(colour::CONTACT, 2.0),
+            });
+        }
     }
     // Actions used, along the bottom edge of the view.
     let share = f.action_number as f32 / g.action_cap.max(1) as f32;

@@ -49,6 +49,8 @@ struct FrameData {
     reward: f64,
     ret: f64,
     outcome: Option<&'static str>,
+    /// The goal's judgement under way, as text (empty outside it).
+    judging: String,
     svg: String,
 }
 
@@ -96,6 +98,7 @@ fn frame_data(r: &Replay, f: &SceneFrame, view: &View) -> FrameData {
         reward: r4(f.reward),
         ret: r4(f.ret),
         outcome: f.outcome.map(|o| o.as_str()),
+        judging: judging_text(f.judging.as_ref()),
         svg,
     }
 }
@@ -201,6 +204,9 @@ svg {{ border: 1px solid #d6c6a6; background: {paper}; }}
     var done = f.decision ? f.action_number : f.action_number - 1;
     h += row("reward", done < 1 ? "\u2014" : num(f.reward, 3) + (f.decision ? "" : " (of action #" + done + ")"));
     h += row("return so far", num(f.ret, 3));
+    if (f.judging !== "") {{
+      h += row("grasp test", f.judging);
+    }}
     if (f.outcome !== null) {{
       h += row("outcome", "<span class=\"end\">" + f.outcome + "</span> after " + D.actions + " actions, return " + num(D.ret, 3));
     }}
@@ -263,4 +269,27 @@ svg {{ border: 1px solid #d6c6a6; background: {paper}; }}
 
 fn hex(c: crate::draw::Rgba) -> String {
     format!("#{:02x}{:02x}{:02x}", c.0, c.1, c.2)
+}
+
+/// A frame's judgement as one line: the squeeze, a hold-test run and its load, or the
+/// verdict (empty outside a goal's judgement).
+fn judging_text(j: Option<&wholearm::scene::JudgeFrame>) -> String {
+    let Some(j) = j else {
+        return String::new();
+    };
+    match (j.held, j.part) {
+        (Some(true), _) => "the grasp holds: every run within the thresholds".to_string(),
+        (Some(false), k) => format!("the grasp does not hold: run {k} moved the object too far"),
+        (None, 0) => "squeeze: the motors press on past contact".to_string(),
+        (None, k) if j.torque != 0.0 => {
+            format!(
+                "hold test, run {k}: torque {:.2} N·m on the object",
+                j.torque
+            )
+        }
+        (None, k) => format!(
+            "hold test, run {k}: force ({:.2}, {:.2}) N on the object's centre of mass",
+            j.force[0], j.force[1]
+        ),
+    }
 }
