@@ -336,7 +336,10 @@ fn hold_test(c: &mut Criterion) {
         .warm_up_time(Duration::from_millis(500))
         .measurement_time(Duration::from_secs(3));
     for name in [SINGLE, DUAL] {
-        let sc = scenario(name);
+        // The thesis's goal (the first closure ends the episode), so that the episodes
+        // are the same judged or not (with `hold.goal: Held` they are always judged).
+        let mut sc = scenario(name);
+        sc.hold.goal = wholearm::scenario::GoalCondition::Closure;
         for judge in [false, true] {
             let label = format!("{}/{}", sc.name, if judge { "judged" } else { "unjudged" });
             g.bench_function(BenchmarkId::from_parameter(label), |b| {
