@@ -461,6 +461,14 @@ fn check_hold(h: &HoldSpec, dt: f32) -> Check {
     non_negative("hold.squeeze", h.squeeze)?;
     non_negative("hold.squeeze_time", h.squeeze_time)?;
     let per_run = hold_steps(h.duration, dt);
+    let squeeze = hold_steps(h.squeeze_time, dt);
+    ensure(squeeze <= MAX_HOLD_STEPS, "hold.squeeze_time", || {
+        format!(
+            "{} s is {squeeze} physics steps of {dt} s per goal state: at most {MAX_HOLD_STEPS} \
+             (MAX_HOLD_STEPS)",
+            h.squeeze_time
+        )
+    })?;
     let total = per_run.saturating_mul(u64::from(d) + 2);
     ensure(total <= MAX_HOLD_STEPS, "hold.duration", || {
         format!(

@@ -736,4 +736,21 @@ fn bad_hold_values_are_refused_with_their_field() {
         "timeout: -100.0, quality_bonus: NaN, // 35",
     );
     expect_invalid(r, "rewards.quality_bonus");
+    // The squeeze and the goal condition.
+    expect_invalid(with_hold("squeeze: -0.1"), "hold.squeeze");
+    expect_invalid(with_hold("squeeze_time: NaN"), "hold.squeeze_time");
+    let m = expect_invalid(with_hold("squeeze_time: 1000.0"), "hold.squeeze_time");
+    assert!(m.contains("MAX_HOLD_STEPS"), "{m}");
+    let sc = with_hold("squeeze: 0.3, squeeze_time: 0.1, goal: Held").expect("valid");
+    assert_eq!(sc.hold.goal, wholearm::scenario::GoalCondition::Held);
+    assert!(matches!(
+        with_hold("goal: Lifted"),
+        Err(ScenarioError::Syntax { .. })
+    ));
+    let r = parse_edited(
+        "single_arm_small_box.ron",
+        "timeout: -100.0,            // 35",
+        "timeout: -100.0, dropped: Some(inf), // 35",
+    );
+    expect_invalid(r, "rewards.dropped");
 }
