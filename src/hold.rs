@@ -272,17 +272,15 @@ pub fn begin_squeeze(
     }
 }
 
-/// Copies the squeezed grasp of env `slot` of `shard` (cell at `offset`, links `links`,
-/// object body `object`) into `check` and returns the sum of the normal impulses of the
-/// object's contacts with the robot over the last step, N·s.
+/// Copies the squeezed grasp of the env whose cell is at `offset` in `shard` (links
+/// `links`, object body `object`) into `check`.
 pub fn snapshot(
     shard: &ShardPhysics,
-    slot: usize,
     offset: Vec2,
     links: &[Link],
     object: RigidBodyHandle,
     check: &mut GraspCheck,
-) -> f32 {
+) {
     for (state, link) in check.links.iter_mut().zip(links) {
         *state = LinkState {
             body: BodyState::read(shard, link.body, offset),
@@ -294,23 +292,6 @@ pub fn snapshot(
     }
     check.object = BodyState::read(shard, object, offset);
     check.com = shard.bodies[object].center_of_mass() - offset;
-    let mut impulse = 0.0;
-    for &c in &shard.envs[slot].object_colliders {
-        for pair in shard.narrow.contact_pairs_with(c) {
-            let other = if pair.collider1 == c {
-                pair.collider2
-            } else {
-                pair.collider1
-            };
-            if crate::systems::robot_part(shard, other).is_none() {
-                continue;
-            }
-            for m in pair.manifolds() {
-                impulse += m.points.iter().map(|p| p.data.impulse.abs()).sum::<f32>();
-            }
-        }
-    }
-    impulse
 }
 
 /// Puts env `slot`'s bodies back at the squeezed grasp of `check` (velocities and joint
@@ -335,6 +316,14 @@ pub fn begin_run(
     rb.reset_torques(true);
     rb.add_force(Vector::new(d.force.x, d.force.y), true);
     rb.add_torque(d.torque, true);
+}
+
+impl Disturbance {
+    /// No load.
+    pub const NONE: Disturbance = Disturbance {
+        force: Vec2::ZERO,
+        torque: 0.0,
+    };
 }
 
 /// Takes the disturbance off the object (the end of the test).

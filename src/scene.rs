@@ -330,10 +330,7 @@ pub fn capture(world: &mut World, slot: usize, step: u32) -> SceneFrame {
         env.actions_taken > 0 && env.phase != Phase::Acting && judging.is_none() && !verdict;
     let judging = judging.map(|part| {
         let d = if part == 0 {
-            crate::hold::Disturbance {
-                force: glam::Vec2::ZERO,
-                torque: 0.0,
-            }
+            crate::hold::Disturbance::NONE
         } else {
             crate::hold::disturbance(
                 &cfg.scenario.hold,

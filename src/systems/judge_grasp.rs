@@ -61,8 +61,8 @@ pub fn judge_grasps(
                 env.phase = Phase::Judging { part, step: n };
                 continue;
             }
-            let impulse = snapshot(shard, slot, env.offset, links, obj.body, check);
-            let normal = impulse / step.dt;
+            snapshot(shard, env.offset, links, obj.body, check);
+            let normal = normal_impulse(shard, slot) / step.dt;
             let lift = obj.physics.mu_robot * normal / (mass * gravity).max(1e-12);
             let shift = (check.com - check.goal_com).length();
             let shift = if shift.is_finite() {
@@ -152,11 +152,14 @@ fn resume_from_squeeze(
     obj: &mut Object,
     check: &GraspCheck,
 ) {
-    let none = crate::hold::Disturbance {
-        force: glam::Vec2::ZERO,
-        torque: 0.0,
-    };
-    begin_run(shard, env.offset, links, obj.body, check, none);
+    begin_run(
+        shard,
+        env.offset,
+        links,
+        obj.body,
+        check,
+        crate::hold::Disturbance::NONE,
+    );
     for link in links.iter_mut() {
         if let Some((angle, velocity)) = shard.joint_angle(link.joint) {
             link.angle = link.side.sign() * angle;
@@ -189,4 +192,25 @@ fn finish(
         result.rotation = r;
     }
     env.phase = Phase::Judged { held };
+}
+
+/// The sum of the normal impulses of env `slot`'s object contacts with the robot over
+/// the last step, N·s (the lift verdict's Σ Nᵢ·dt).
+fn normal_impulse(shard: &ShardPhysics, slot: usize) -> f32 {
+    let mut impulse = 0.0;
+    for &c in &shard.envs[slot].object_colliders {
+        for pair in shard.narrow.contact_pairs_with(c) {
+            let other = if pair.collider1 == c {
+                pair.collider2
+            } else {
+                pair.collider1
+            };
+            if super::robot_part(shard, other).is_some() {
+                for m in pair.manifolds() {
+                    impulse += m.points.iter().map(|p| p.data.impulse.abs()).sum::<f32>();
+                }
+            }
+        }
+    }
+    impulse
 }
