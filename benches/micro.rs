@@ -12,8 +12,9 @@
 //! * `contact_collection`: reading every env's object contacts out of a K = 64 world, as
 //!   `systems/collect_contacts.rs` does (the loop is copied: `fill_contacts` is private).
 //! * `force_closure`: `closure::is_force_closure` on 4, 8 and 16 contacts, closing and not.
-//! * `grasp_quality`: `quality::ferrari_canny` (the Ferrari–Canny ε, a 3-D hull of the
-//!   edge wrenches) on 4 and 16 contacts, closing and not.
+//! * `grasp_quality`: `quality::ferrari_canny_in` (the Ferrari–Canny ε, a 3-D hull of
+//!   the edge wrenches, in a scratch reserved once as the tick calls it) and the
+//!   allocating `ferrari_canny` on 4 and 16 contacts, closing and not.
 //! * `hold_test`: the base policy's evaluation of each reference scenario with goals
 //!   judged (squeeze, 8 force directions and 2 torques of 30 steps each, in the episode)
 //!   and not: what the judgement costs.
@@ -39,7 +40,7 @@ use wholearm::components::Side;
 use wholearm::engine::{Engine, EngineConfig, PolicyKind, StartPlan};
 use wholearm::eval::test_starts;
 use wholearm::learner::{FeatureMap, Phi, Sarsa, SarsaConfig, Traces};
-use wholearm::quality::ferrari_canny;
+use wholearm::quality::{ferrari_canny, ferrari_canny_in, QualityScratch};
 use wholearm::scenario::Scenario;
 use wholearm::shard::{Layout, ShardPhysics};
 
@@ -319,9 +320,19 @@ fn grasp_quality(c: &mut Criterion) {
             let eps = ferrari_canny(&pts, centre, 0.3, 0.1).expect("finite grasp");
             assert_eq!(eps > 0.0, expect, "{name} {m}: ε {eps}");
             assert_eq!(is_force_closure(&pts, centre, 0.3, 0.1), expect);
+            // In a scratch reserved once, as the tick's shaped goal reward calls it, and
+            // allocating its buffers per call.
+            let mut scratch = QualityScratch::default();
             g.bench_with_input(BenchmarkId::new(name, m), &pts, |b, pts| {
-                b.iter(|| ferrari_canny(std::hint::black_box(pts), centre, 0.3, 0.1))
+                b.iter(|| {
+                    ferrari_canny_in(&mut scratch, std::hint::black_box(pts), centre, 0.3, 0.1)
+                })
             });
+            g.bench_with_input(
+                BenchmarkId::new(format!("{name}_allocating"), m),
+                &pts,
+                |b, pts| b.iter(|| ferrari_canny(std::hint::black_box(pts), centre, 0.3, 0.1)),
+            );
         }
     }
     g.finish();

@@ -295,14 +295,17 @@ fn engine_ticks_allocate_only_inside_rapier_and_rayon() {
     let _one = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
     init_tracing();
     let mut failures = Vec::new();
-    // The six reference cases at K = 4, and one world of 12 envs: beyond the nine
-    // collision-group colours, where the contact filter runs.
+    // The six reference cases at K = 4, one world of 12 envs (beyond the nine
+    // collision-group colours, where the contact filter runs), and goals rewarded by
+    // their ε (computed in the tick) on both arms' scenarios.
     let cases = SCENARIOS
         .iter()
-        .flat_map(|&name| POLICIES.iter().map(move |&p| (name, p, 4, ENVS)))
-        .chain([(SCENARIOS[1], PolicyKind::Base, 12, 12)]);
-    for (name, policy, k, envs) in cases {
-        let sc = scenario(name);
+        .flat_map(|&name| POLICIES.iter().map(move |&p| (name, p, 4, ENVS, 0.0)))
+        .chain([(SCENARIOS[1], PolicyKind::Base, 12, 12, 0.0)])
+        .chain(SCENARIOS.map(|name| (name, PolicyKind::Learner { train: true }, 4, ENVS, 50.0)));
+    for (name, policy, k, envs, bonus) in cases {
+        let mut sc = scenario(name);
+        sc.rewards.quality_bonus = bonus;
         {
             let mut engine = warm_engine_k(&sc, policy, k, envs);
             let before = engine.stats();

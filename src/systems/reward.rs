@@ -10,6 +10,7 @@ use crate::components::{
 use crate::engine::SimConfig;
 use crate::hold::GraspCheck;
 use crate::noise::perturb_state;
+use crate::quality::QualityScratch;
 use crate::scenario::{GoalCondition, RewardSpec, Scenario, TimeoutMode};
 use crate::step::StepParams;
 use glam::Vec2;
@@ -106,6 +107,7 @@ pub fn score_transitions(
     contacts: Query<&Contact>,
     mut rngs: Query<&mut EnvRng>,
     checks: Query<&GraspCheck>,
+    mut scratch: Local<QualityScratch>,
 ) {
     table_mut!(envs, envs);
     table_ref!(links, links);
@@ -146,7 +148,7 @@ pub fn score_transitions(
                 outcome
             }
             Phase::Judged { held } => {
-                env.reward = goal_reward(&cfg, Some(held), pool, check.goal_com);
+                env.reward = goal_reward(&cfg, Some(held), pool, check.goal_com, &mut scratch);
                 Some(Outcome::Goal)
             }
             Phase::Deciding { .. } => {
@@ -171,7 +173,7 @@ pub fn score_transitions(
                         env.phase = Phase::Squeeze;
                         continue;
                     }
-                    env.reward = goal_reward(&cfg, None, pool, obj.com);
+                    env.reward = goal_reward(&cfg, None, pool, obj.com, &mut scratch);
                 } else {
                     env.reward = r;
                 }
@@ -195,12 +197,21 @@ pub fn score_transitions(
 /// The reward of a goal whose contacts are the active slots of `pool` around an object
 /// whose centre of mass was at `com`, judged `held` (`None`: not judged): `rewards.goal`
 /// plus `quality_bonus × ε` ([`goal_quality`]) — or `rewards.dropped` for a grasp that
-/// failed the hold test, when the scenario sets it.
-pub fn goal_reward(cfg: &SimConfig, held: Option<bool>, pool: &[Contact], com: Vec2) -> f32 {
+/// failed the hold test, when the scenario sets it. ε is computed in `scratch`,
+/// without allocating.
+pub fn goal_reward(
+    cfg: &SimConfig,
+    held: Option<bool>,
+    pool: &[Contact],
+    com: Vec2,
+    scratch: &mut QualityScratch,
+) -> f32 {
     let r = &cfg.scenario.rewards;
     match (held, r.dropped) {
         (Some(false), Some(dropped)) => dropped,
-        _ if r.quality_bonus != 0.0 => r.goal + r.quality_bonus * goal_quality(cfg, pool, com),
+        _ if r.quality_bonus != 0.0 => {
+            r.goal + r.quality_bonus * goal_quality(cfg, pool, com, scratch)
+        }
         _ => r.goal,
     }
 }
@@ -209,16 +220,22 @@ pub fn goal_reward(cfg: &SimConfig, held: Option<bool>, pool: &[Contact], com: V
 /// whose centre of mass is at `com` (μ = `physics.mu_robot`, torques over the radius of
 /// gyration): what the shaped goal
 /// reward and the goal's record ([`crate::hold::GraspState::epsilon`]) both use, on the
-/// same contacts. The hull it builds allocates, so only goal decisions of a scenario
-/// with `rewards.quality_bonus` ≠ 0 call it in the tick (once per episode).
-pub fn goal_quality(cfg: &SimConfig, pool: &[Contact], com: Vec2) -> f32 {
+/// same contacts, bit for bit. It works in `scratch` ([`QualityScratch::default`] holds
+/// every contact slot's wrenches), so the tick calls it without allocating.
+pub fn goal_quality(
+    cfg: &SimConfig,
+    pool: &[Contact],
+    com: Vec2,
+    scratch: &mut QualityScratch,
+) -> f32 {
     let mut pts = [ContactPoint::default(); MAX_CLOSURE_CONTACTS];
     let mut n = 0;
     for c in pool.iter().filter(|c| c.active).take(MAX_CLOSURE_CONTACTS) {
         pts[n] = c.point;
         n += 1;
     }
-    crate::quality::ferrari_canny(
+    crate::quality::ferrari_canny_in(
+        scratch,
         &pts[..n],
         com,
         cfg.scenario.physics.mu_robot,
