@@ -67,47 +67,116 @@ pub fn train_pass_timed(
     seed: u64,
     threads: usize,
 ) -> anyhow::Result<(Vec<Sarsa>, Vec<EpisodeRecord>, StageTimes)> {
-    let streams = (0..learners.len() as u64).map(|i| (seed, i)).collect();
-    let k = crate::engine::EXACT_ENVS_PER_WORLD;
-    training_batch(sc, learners, starts, passes, streams, k, threads)
+    train_pass_shared(sc, learners, starts, passes, seed, 1, threads)
 }
 
-/// One batch of training episodes: env i trains learner i over `passes` passes of
-/// `starts[i]`, with the random stream `streams[i]`, `k` envs per world.
-fn training_batch(
+/// [`train_pass_timed`] with `envs` envs per learner ([`training_batch`]): learner i's
+/// env j draws from the stream `(seed, i·N′ + j)`, N′ = its envs.
+pub fn train_pass_shared(
     sc: &Scenario,
     learners: Vec<Sarsa>,
     starts: &[Vec<[f32; 3]>],
     passes: u32,
-    streams: Vec<(u64, u64)>,
-    k: usize,
+    seed: u64,
+    envs: usize,
     threads: usize,
 ) -> anyhow::Result<(Vec<Sarsa>, Vec<EpisodeRecord>, StageTimes)> {
+    let streams = (0..learners.len() as u64).map(|i| (seed, i)).collect();
+    let k = crate::engine::EXACT_ENVS_PER_WORLD;
+    let batch = Batch {
+        passes,
+        streams,
+        envs,
+        k,
+        threads,
+    };
+    training_batch(sc, learners, starts, &batch)
+}
+
+/// How one batch of training episodes runs ([`training_batch`]).
+struct Batch {
+    /// Passes over each learner's start list.
+    passes: u32,
+    /// Per learner, its random stream `(seed, s)`; its env j draws from
+    /// `(seed, s·N′ + j)`.
+    streams: Vec<(u64, u64)>,
+    /// Envs per learner (N; at most the learner's episodes are used, N′).
+    envs: usize,
+    /// Envs per world.
+    k: usize,
+    /// Worker threads.
+    threads: usize,
+}
+
+/// One batch of training episodes: learner i runs `passes` passes of `starts[i]`, its
+/// episodes dealt out among N′ = min(N, episodes) envs of its own — env j runs the
+/// learner's episodes j, j + N′, j + 2N′, …, from their starts, with its own traces
+/// and random stream — `k` envs per world. With one env per learner, env i owns learner
+/// i ([`LearnerPlan::Owned`]: sequential SARSA(λ)); with more, the envs share it
+/// ([`LearnerPlan::Shared`]: every tick, the updates of every env that decided, in env
+/// order). The records come back in (learner, episode) order, `env` the learner and
+/// `episode` the learner's episode index.
+fn training_batch(
+    sc: &Scenario,
+    learners: Vec<Sarsa>,
+    starts: &[Vec<[f32; 3]>],
+    batch: &Batch,
+) -> anyhow::Result<(Vec<Sarsa>, Vec<EpisodeRecord>, StageTimes)> {
     ensure!(learners.len() == starts.len(), "one start list per learner");
+    ensure!(
+        batch.streams.len() == learners.len(),
+        "one random stream per learner"
+    );
     let len = starts.first().map_or(0, |s| s.len());
     ensure!(
         len > 0 && starts.iter().all(|s| s.len() == len),
         "every learner of a batch needs the same, non-zero number of starts"
     );
-    let per_env = len as u32 * passes;
-    let mut plan = PerEnvPlan::new(starts, per_env).0;
-    plan.streams = streams;
+    ensure!(batch.envs > 0, "a learner needs at least one env");
+    let episodes = len * batch.passes as usize;
+    let n = batch.envs.min(episodes.max(1));
+    let (plan, learners) = if n == 1 {
+        let mut plan = PerEnvPlan::new(starts, episodes as u32).0;
+        plan.streams = batch.streams.clone();
+        (plan, LearnerPlan::Owned(learners))
+    } else {
+        let mut lists = Vec::with_capacity(learners.len() * n);
+        let mut streams = Vec::with_capacity(learners.len() * n);
+        for (list, &(seed, stream)) in starts.iter().zip(&batch.streams) {
+            for j in 0..n {
+                lists.push((j..episodes).step_by(n).map(|e| list[e % len]).collect());
+                streams.push((seed, stream * n as u64 + j as u64));
+            }
+        }
+        let mut plan = PerEnvPlan::dealt(&lists).0;
+        plan.streams = streams;
+        let of_env = (0..learners.len() * n).map(|e| (e / n) as u32).collect();
+        (plan, LearnerPlan::Shared { learners, of_env })
+    };
     let mut engine = Engine::new(
         sc,
         EngineConfig {
-            envs_per_world: k,
+            envs_per_world: batch.k,
             seed: 0,
-            threads,
+            threads: batch.threads,
             policy: PolicyKind::Learner { train: true },
             plan,
             record_episodes: true,
-            learners: LearnerPlan::Owned(learners),
+            learners,
         },
     )?;
     // Training episodes are judged only when the reward depends on the verdict.
     engine.set_hold_test(sc.judges(false));
     engine.run_until_idle(256, |_| {});
-    let records = engine.drain_episodes();
+    let mut records = engine.drain_episodes();
+    if n > 1 {
+        for r in &mut records {
+            let (learner, j) = (r.env as usize / n, r.env as usize % n);
+            r.env = learner as u32;
+            r.episode = (j + r.episode as usize * n) as u32;
+        }
+        records.sort_by_key(|r| (r.env, r.episode));
+    }
     let times = engine.stage_times();
     Ok((engine.take_learners(), records, times))
 }
@@ -131,6 +200,24 @@ impl PerEnvPlan {
             starts: table,
             first,
             episodes_per_env: Some(episodes),
+            episodes_of_env: Vec::new(),
+            streams: Vec::new(),
+        })
+    }
+
+    /// Env i runs the starts of `lists[i]`, in order, one episode each.
+    fn dealt(lists: &[Vec<[f32; 3]>]) -> PerEnvPlan {
+        let mut table = Vec::with_capacity(lists.iter().map(Vec::len).sum());
+        let mut first = Vec::with_capacity(lists.len());
+        for l in lists {
+            first.push(table.len() as u32);
+            table.extend_from_slice(l);
+        }
+        PerEnvPlan(StartPlan {
+            starts: table,
+            first,
+            episodes_per_env: None,
+            episodes_of_env: lists.iter().map(|l| l.len() as u32).collect(),
             streams: Vec::new(),
         })
     }
@@ -410,7 +497,8 @@ pub fn train_seeds(
     // Training worlds small enough that every thread gets one.
     let workers = crate::engine::resolve_threads(threads);
     ensure!(opts.envs_per_world > 0, "envs per world must be at least 1");
-    let k_train = opts.envs_per_world.min(n.div_ceil(workers)).max(1);
+    let envs = n * sc.learner.envs.max(1);
+    let k_train = opts.envs_per_world.min(envs.div_ceil(workers)).max(1);
     let case = sc.learner.case;
     let fresh = match &opts.init {
         Some(l) => l.clone(),
@@ -436,8 +524,14 @@ pub fn train_seeds(
             .map(|&seed| (pass_seed(seed, numbered), 0))
             .collect();
         let t0 = std::time::Instant::now();
-        let (trained, records, _) =
-            training_batch(sc, learners, &starts, 1, streams, k_train, threads)?;
+        let batch = Batch {
+            passes: 1,
+            streams,
+            envs: sc.learner.envs,
+            k: k_train,
+            threads,
+        };
+        let (trained, records, _) = training_batch(sc, learners, &starts, &batch)?;
         train_secs += t0.elapsed().as_secs_f64() / n as f64;
         learners = trained;
         let mut per_run: Vec<Vec<EpisodeRecord>> = vec![Vec::new(); n];

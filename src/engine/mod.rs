@@ -30,7 +30,7 @@ use crate::noise::{draw_episode, perturb_state, EpisodePhysics};
 use crate::scenario::{ActiveArms, Scenario};
 use crate::shard::{object_props, Layout, ShardPhysics};
 use crate::step::{StepParams, TableFriction};
-use crate::systems::{build_schedule, StageClock};
+use crate::systems::{build_collect_schedule, build_learn_schedule, build_schedule, StageClock};
 
 mod plan;
 mod resources;
@@ -50,9 +50,28 @@ pub struct ShardWorld {
     /// The shard's ECS world (its rapier world is the [`ShardPhysics`] resource).
     pub world: World,
     schedule: Schedule,
+    /// With shared learners ([`LearnerPlan::Shared`]): `schedule` is the tick up to the
+    /// reward stage and this the rest, run with the learners moved in.
+    learn: Option<Schedule>,
 }
 
 impl ShardWorld {
+    /// The learner part of a tick ([`crate::systems::build_learn_schedule`]) with the
+    /// engine's shared learners `shared` moved into the shard's [`Learners`] for it.
+    fn learn_with(&mut self, shared: &mut Vec<LearnerSlot>) {
+        let Some(learn) = self.learn.as_mut() else {
+            return;
+        };
+        if self.world.resource::<Live>().0 == 0 {
+            return;
+        }
+        let mut slots = self.world.resource_mut::<Learners>();
+        std::mem::swap(&mut slots.bypass_change_detection().0, shared);
+        learn.run(&mut self.world);
+        let mut slots = self.world.resource_mut::<Learners>();
+        std::mem::swap(&mut slots.bypass_change_detection().0, shared);
+    }
+
     /// Runs `n` ticks, stopping early once every env of the shard is idle.
     pub fn run(&mut self, n: u64) {
         for _ in 0..n {
@@ -74,6 +93,9 @@ pub struct Engine {
     sim: SimConfig,
     step: StepParams,
     pool: rayon::ThreadPool,
+    /// The learners of a [`LearnerPlan::Shared`] plan, between their visits to the
+    /// shards (empty otherwise).
+    shared: Vec<LearnerSlot>,
 }
 
 /// The worker threads a `threads` setting means: itself, or for 0 the default of a rayon
@@ -120,6 +142,11 @@ impl Engine {
         anyhow::ensure!(envs > 0, "no environments to run");
         anyhow::ensure!(!cfg.plan.starts.is_empty(), "no start states");
         anyhow::ensure!(
+            cfg.plan.episodes_of_env.is_empty() || cfg.plan.episodes_of_env.len() == envs,
+            "episode counts for {} of {envs} envs",
+            cfg.plan.episodes_of_env.len()
+        );
+        anyhow::ensure!(
             cfg.plan.streams.is_empty() || cfg.plan.streams.len() == envs,
             "{} random streams for {envs} envs",
             cfg.plan.streams.len()
@@ -134,9 +161,13 @@ impl Engine {
             (LearnerPlan::None, PolicyKind::Learner { .. }) => {
                 anyhow::bail!("a learner policy needs learners")
             }
-            (LearnerPlan::Owned(_) | LearnerPlan::PerShard(_) | LearnerPlan::Frozen { .. }, p)
-                if !matches!(p, PolicyKind::Learner { .. }) =>
-            {
+            (
+                LearnerPlan::Owned(_)
+                | LearnerPlan::PerShard(_)
+                | LearnerPlan::Shared { .. }
+                | LearnerPlan::Frozen { .. },
+                p,
+            ) if !matches!(p, PolicyKind::Learner { .. }) => {
                 anyhow::bail!("learners given with the {p:?} policy: use PolicyKind::Learner")
             }
             (LearnerPlan::Owned(l), _) => anyhow::ensure!(
@@ -154,18 +185,41 @@ impl Engine {
                 of_env.len() == envs && of_env.iter().all(|&i| (i as usize) < learners.len()),
                 "frozen learner plan does not cover the {envs} envs"
             ),
+            (LearnerPlan::Shared { learners, of_env }, _) => anyhow::ensure!(
+                of_env.len() == envs
+                    && of_env.iter().all(|&i| (i as usize) < learners.len())
+                    && learners.len() <= usize::from(u16::MAX),
+                "shared learner plan does not cover the {envs} envs"
+            ),
             _ => {}
         }
         if let PolicyKind::Learner { train: true } = cfg.policy {
             anyhow::ensure!(
-                matches!(learners, LearnerPlan::Owned(_) | LearnerPlan::PerShard(_)),
-                "training needs owned or per-shard learners"
+                matches!(
+                    learners,
+                    LearnerPlan::Owned(_) | LearnerPlan::PerShard(_) | LearnerPlan::Shared { .. }
+                ),
+                "training needs owned, per-shard or shared learners"
             );
         }
         // Per env: its learner, moved (owned) or shared (frozen).
         let mut per_shard: Vec<Option<Sarsa>> = Vec::new();
+        let mut shared: Vec<LearnerSlot> = Vec::new();
+        let mut shared_of_env: Vec<u32> = Vec::new();
         let mut per_env: Vec<Option<LearnerRef>> = match learners {
             LearnerPlan::None => (0..envs).map(|_| None).collect(),
+            LearnerPlan::Shared { learners, of_env } => {
+                shared = learners
+                    .into_iter()
+                    .map(|l| LearnerSlot {
+                        phi: l.new_phi(),
+                        phi_next: l.new_phi(),
+                        learner: LearnerRef::Owned(l),
+                    })
+                    .collect();
+                shared_of_env = of_env;
+                (0..envs).map(|_| None).collect()
+            }
             LearnerPlan::PerShard(v) => {
                 per_shard = v.into_iter().map(Some).collect();
                 (0..envs).map(|_| None).collect()
@@ -246,8 +300,7 @@ impl Engine {
             let mut world = World::new();
             let mut env_entities = Vec::with_capacity(count);
             let mut slots = Vec::new();
-            let shared = per_shard.get_mut(sh).and_then(Option::take);
-            if let Some(l) = shared {
+            if let Some(l) = per_shard.get_mut(sh).and_then(Option::take) {
                 slots.push(LearnerSlot {
                     phi: l.new_phi(),
                     phi_next: l.new_phi(),
@@ -257,6 +310,11 @@ impl Engine {
             for (slot, e) in (first..first + count).enumerate() {
                 let start = starts[slot];
                 let (learner, traces) = match per_env[e].take() {
+                    None if !shared.is_empty() => {
+                        let i = shared_of_env[e];
+                        let traces = shared[i as usize].learner.get().new_traces();
+                        (Some(i as u16), Some(traces))
+                    }
                     Some(l) => {
                         let traces = l.get().new_traces();
                         slots.push(LearnerSlot {
@@ -293,7 +351,7 @@ impl Engine {
                     start_cursor: 1,
                     episodes_left: cfg
                         .plan
-                        .episodes_per_env
+                        .episodes(e)
                         .map_or(u32::MAX, |n| n.saturating_sub(1)),
                     obs: first_obs[slot],
                     prev_obs: first_obs[slot],
@@ -311,6 +369,11 @@ impl Engine {
             // grows the log; unbounded runs are drained by their driver.
             let log_capacity = match (cfg.record_episodes, cfg.plan.episodes_per_env) {
                 (false, _) => 0,
+                _ if !cfg.plan.episodes_of_env.is_empty() => cfg.plan.episodes_of_env
+                    [first..first + count]
+                    .iter()
+                    .map(|&n| n as usize)
+                    .sum(),
                 (true, Some(e)) => count * e as usize,
                 (true, None) => count.max(64),
             };
@@ -334,18 +397,35 @@ impl Engine {
                 first_env: first as u32,
                 len: count as u32,
             });
-            let mut schedule = build_schedule();
-            if let Err(e) = schedule.initialize(&mut world) {
-                anyhow::bail!("schedule: {}", e.to_string(schedule.graph(), &world));
+            let (mut schedule, mut learn) = if shared.is_empty() {
+                (build_schedule(), None)
+            } else {
+                (build_collect_schedule(), Some(build_learn_schedule()))
+            };
+            for s in std::iter::once(&mut schedule).chain(learn.as_mut()) {
+                if let Err(e) = s.initialize(&mut world) {
+                    anyhow::bail!("schedule: {}", e.to_string(s.graph(), &world));
+                }
             }
-            shards.push(ShardWorld { world, schedule });
+            shards.push(ShardWorld {
+                world,
+                schedule,
+                learn,
+            });
         }
-        Ok(Engine {
+        let mut engine = Engine {
             shards,
             sim,
             step,
             pool,
-        })
+            shared,
+        };
+        // Shared learners choose every env's first action before the first tick (the
+        // learn part of a tick does it for the episodes that start later).
+        for s in &mut engine.shards {
+            s.learn_with(&mut engine.shared);
+        }
+        Ok(engine)
     }
 
     /// Runs one tick in every shard.
@@ -358,8 +438,23 @@ impl Engine {
     pub fn run_ticks(&mut self, n: u64) {
         use rayon::prelude::*;
         let shards = &mut self.shards;
-        self.pool
-            .install(|| shards.par_iter_mut().for_each(|s| s.run(n)));
+        if self.shared.is_empty() {
+            self.pool
+                .install(|| shards.par_iter_mut().for_each(|s| s.run(n)));
+            return;
+        }
+        // Shared learners: every tick, the shards collect in parallel, then learn one
+        // after another in env order.
+        for _ in 0..n {
+            if shards.iter().all(|s| s.world.resource::<Live>().0 == 0) {
+                return;
+            }
+            self.pool
+                .install(|| shards.par_iter_mut().for_each(|s| s.run(1)));
+            for s in shards.iter_mut() {
+                s.learn_with(&mut self.shared);
+            }
+        }
     }
 
     /// Ticks until every env is idle, `every` ticks per shard visit; `progress` is
@@ -472,7 +567,13 @@ impl Engine {
 
     /// Takes the owned (or per-shard) learners back, in env (shard) order; empty without.
     pub fn take_learners(&mut self) -> Vec<Sarsa> {
-        let mut out = Vec::new();
+        let mut out: Vec<Sarsa> = std::mem::take(&mut self.shared)
+            .into_iter()
+            .filter_map(|slot| match slot.learner {
+                LearnerRef::Owned(l) => Some(l),
+                LearnerRef::Frozen(_) => None,
+            })
+            .collect();
         for s in &mut self.shards {
             let slots = std::mem::take(&mut s.world.resource_mut::<Learners>().0);
             out.extend(slots.into_iter().filter_map(|slot| match slot.learner {

@@ -43,6 +43,9 @@ pub struct StartPlan {
     pub first: Vec<u32>,
     /// Episodes each env runs before going idle (`None`: unbounded).
     pub episodes_per_env: Option<u32>,
+    /// Per env, the episodes it runs before going idle, overriding `episodes_per_env`
+    /// when not empty (then one entry per env).
+    pub episodes_of_env: Vec<u32>,
     /// Per env, the (seed, stream) of its random stream ([`super::env_rng`]); empty: the
     /// engine's seed and the env's index. Lets one engine run envs exactly as they run in
     /// engines of their own (several training runs in one batch).
@@ -57,6 +60,7 @@ impl StartPlan {
             starts,
             first,
             episodes_per_env: Some(1),
+            episodes_of_env: Vec::new(),
             streams: Vec::new(),
         }
     }
@@ -68,7 +72,16 @@ impl StartPlan {
             starts,
             first: (0..envs as u32).map(|i| i % n).collect(),
             episodes_per_env: None,
+            episodes_of_env: Vec::new(),
             streams: Vec::new(),
+        }
+    }
+
+    /// Episodes env `env` runs before going idle (`None`: unbounded).
+    pub fn episodes(&self, env: usize) -> Option<u32> {
+        match self.episodes_of_env.get(env) {
+            Some(&n) => Some(n),
+            None => self.episodes_per_env,
         }
     }
 
@@ -91,6 +104,18 @@ pub enum LearnerPlan {
     /// Shard s's envs share learner s, updated online in env order (parallel data
     /// collection inside a shard). `len()` must equal the number of shards.
     PerShard(Vec<Sarsa>),
+    /// Learners each shared by many envs, wherever they are packed: env i trains
+    /// `learners[of_env[i]]` with traces of its own. Every tick, the shards collect in
+    /// parallel up to the reward stage; then, one shard after another in env order, the
+    /// learners are moved into the shard, which runs its learn and reset stages and its
+    /// new episodes' first actions. So the updates of one learner come in env order
+    /// within a tick and in tick order across ticks, whatever K and the thread count.
+    Shared {
+        /// The learners.
+        learners: Vec<Sarsa>,
+        /// Learner index of every env.
+        of_env: Vec<u32>,
+    },
     /// Frozen learners read by many envs (greedy evaluation): env i uses
     /// `learners[of_env[i]]`.
     Frozen {

@@ -31,6 +31,9 @@ pub struct LearnerSpec {
     pub episodes: usize,
     /// Default training case. Default `Region`.
     pub case: TrainingCase,
+    /// Envs that train one learner side by side, each with its own traces and random
+    /// stream, every update to the one weight vector (`train --envs`). Default 1.
+    pub envs: usize,
     /// γ, λ, α, the adaptive bound, traces, ε, the prior and trace pruning, with the
     /// [`SarsaConfig`] defaults except `default_prior`: 5 here, so the learner keeps the
     /// base policy where it has not found better (0: plain SARSA(λ), the thesis).
@@ -48,6 +51,7 @@ impl Default for LearnerSpec {
             hash_size: None,
             episodes: 50,
             case: TrainingCase::Region,
+            envs: 1,
             sarsa: SarsaConfig::default().with_default_prior(5.0),
         }
     }
@@ -90,15 +94,16 @@ impl LearnerSpec {
 }
 
 /// The section's own fields, then the [`SarsaConfig`] ones.
-const OWN_FIELDS: [&str; 6] = [
+const OWN_FIELDS: [&str; 7] = [
     "features",
     "tiles",
     "tilings",
     "hash_size",
     "episodes",
     "case",
+    "envs",
 ];
-const FIELDS: [&str; 14] = concat(OWN_FIELDS, SarsaConfig::FIELDS);
+const FIELDS: [&str; 15] = concat(OWN_FIELDS, SarsaConfig::FIELDS);
 
 const fn concat<const A: usize, const B: usize, const C: usize>(
     a: [&'static str; A],
@@ -129,6 +134,7 @@ impl Serialize for LearnerSpec {
         self.sarsa.serialize_fields(&mut s)?;
         s.serialize_field("episodes", &self.episodes)?;
         s.serialize_field("case", &self.case)?;
+        s.serialize_field("envs", &self.envs)?;
         s.end()
     }
 }
@@ -168,6 +174,7 @@ impl<'de> Visitor<'de> for SpecVisitor {
                 "hash_size" => spec.hash_size = map.next_value()?,
                 "episodes" => spec.episodes = map.next_value()?,
                 "case" => spec.case = map.next_value()?,
+                "envs" => spec.envs = map.next_value()?,
                 other => {
                     let known = spec.sarsa.deserialize_field(other, &mut map)?;
                     debug_assert!(known, "FIELDS lists `{other}`");

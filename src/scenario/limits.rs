@@ -40,6 +40,10 @@ pub const MAX_REGION_STARTS: usize = 100_000;
 /// Most training passes (`learner.episodes`, `--episodes` of `train` and `sweep`).
 pub const MAX_PASSES: usize = 100_000;
 
+/// Most envs that train one learner together (`learner.envs`): each holds its own
+/// traces and a physics world's share, so this bounds a training batch's memory.
+pub const MAX_LEARNER_ENVS: usize = 4096;
+
 /// Most training episodes of one run (passes × episodes per pass): every one is kept as
 /// a record (about 100 bytes) and written to `train_episodes.csv` (about as much again).
 pub const MAX_TRAINING_EPISODES: u64 = 10_000_000;

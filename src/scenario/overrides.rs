@@ -17,6 +17,8 @@ pub struct LearnerOverrides {
     pub region_starts: Option<usize>,
     /// Training passes (`learner.episodes`).
     pub episodes: Option<usize>,
+    /// Envs per learner (`learner.envs`).
+    pub envs: Option<usize>,
     /// Feature kind (`learner.features`).
     pub features: Option<FeatureKind>,
     /// Grid divisions per state dimension (`learner.tiles`).
@@ -62,6 +64,7 @@ impl LearnerSpec {
         let mut spec = self.clone();
         set(&mut spec.case, &o.case);
         set(&mut spec.episodes, &o.episodes);
+        set(&mut spec.envs, &o.envs);
         set(&mut spec.features, &o.features);
         set(&mut spec.tiles, &o.tiles);
         set(&mut spec.tilings, &o.tilings);

@@ -13,9 +13,9 @@ use parry2d::query;
 use parry2d::shape::{Capsule, Cuboid, Shape as ParryShape};
 
 use super::limits::{
-    learner_size, shorten, MAX_DT, MAX_HOLD_DIRECTIONS, MAX_HOLD_STEPS, MAX_NAME_CHARS,
-    MAX_OBJECT_PARTS, MAX_PASSES, MAX_REGION_STARTS, MAX_SOLVER_ITERATIONS, MAX_TEST_GRID,
-    MAX_TILINGS, MAX_TRAINING_EPISODES, MIN_DT,
+    learner_size, shorten, MAX_DT, MAX_HOLD_DIRECTIONS, MAX_HOLD_STEPS, MAX_LEARNER_ENVS,
+    MAX_NAME_CHARS, MAX_OBJECT_PARTS, MAX_PASSES, MAX_REGION_STARTS, MAX_SOLVER_ITERATIONS,
+    MAX_TEST_GRID, MAX_TILINGS, MAX_TRAINING_EPISODES, MIN_DT,
 };
 use super::{
     ControlSpec, ConvexPart, Epsilon, FeatureSpec, HoldSpec, LearnerSpec, LinkSpec, NoiseSpec,
@@ -544,6 +544,11 @@ pub(super) fn check_learner(l: &LearnerSpec) -> Check {
     non_negative("learner.trace_prune", l.trace_prune)?;
     check_epsilon(&l.epsilon)?;
     at_least("learner.episodes", l.episodes as u64, 1)?;
+    at_least("learner.envs", l.envs as u64, 1)?;
+    let envs = l.envs;
+    ensure(envs <= MAX_LEARNER_ENVS, "learner.envs", || {
+        format!("{envs} envs per learner: at most {MAX_LEARNER_ENVS} (MAX_LEARNER_ENVS)")
+    })?;
     let passes = l.episodes;
     ensure(passes <= MAX_PASSES, "learner.episodes", || {
         format!("{passes} passes: at most {MAX_PASSES} (MAX_PASSES)")

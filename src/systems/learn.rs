@@ -67,6 +67,34 @@ pub fn update_learners(
     }
 }
 
+/// The system form of [`choose_first_actions`], for the part of a tick that shared
+/// learners run in ([`super::build_learn_schedule`]): the envs whose episode the reset
+/// stage just began get their first action now, so the next tick's act stage applies it
+/// without reading a learner.
+pub fn choose_pending_first_actions(
+    cfg: Res<SimConfig>,
+    mut learners: ResMut<Learners>,
+    mut envs: Query<&mut EnvState>,
+    mut rngs: Query<&mut EnvRng>,
+    mut traces: Query<&mut Eligibility>,
+) {
+    if learners.0.is_empty() {
+        return;
+    }
+    table_mut!(envs, envs);
+    table_mut!(rngs, rngs);
+    table_mut!(traces, traces);
+    let train = matches!(cfg.policy, PolicyKind::Learner { train: true });
+    choose_first_actions(
+        train,
+        cfg.state_dim,
+        learners.bypass_change_detection(),
+        envs,
+        rngs,
+        traces,
+    );
+}
+
 /// Chooses the first action of every learner-driven env that starts an episode (in
 /// [`Phase::Decide`] with no action chosen yet), in env order, and
 /// clears its traces.

@@ -78,11 +78,17 @@ macro_rules! stages {
             }
         }
 
-        /// Adds every stage to `s`: its system, then the lap that times it, the stages
-        /// chained in run order.
-        fn add_stages(s: &mut Schedule) {
+        /// Adds the stages `keep` selects to `s`: each its system, then the lap that
+        /// times it, the stages chained in run order.
+        fn add_stages(s: &mut Schedule, keep: fn(Stage) -> bool) {
             s.configure_sets(($(Stage::$variant,)+).chain());
-            $( s.add_systems(($system, lap(Stage::$variant)).chain().in_set(Stage::$variant)); )+
+            $(
+                if keep(Stage::$variant) {
+                    s.add_systems(
+                        ($system, lap(Stage::$variant)).chain().in_set(Stage::$variant),
+                    );
+                }
+            )+
         }
     };
 }
@@ -148,6 +154,32 @@ fn lap(stage: Stage) -> impl FnMut(ResMut<StageTimes>, ResMut<StageClock>) {
 /// Builds the tick schedule: single-threaded executor (rayon is the one pool), the
 /// stages chained in run order, each timed by its lap, ambiguities an error.
 pub fn build_schedule() -> Schedule {
+    tick_schedule(|_| true)
+}
+
+/// The tick's stages before [`Stage::Learn`]: what a shard runs in parallel with the
+/// others when its envs share learners with envs of other shards
+/// ([`crate::engine::LearnerPlan::Shared`]); [`build_learn_schedule`] runs the rest, one
+/// shard after another in env order.
+pub fn build_collect_schedule() -> Schedule {
+    tick_schedule(|st| (st as usize) < Stage::Learn as usize)
+}
+
+/// The tick's [`Stage::Learn`] and [`Stage::Reset`], then the first action of every
+/// learner-driven env that starts an episode (charged to [`Stage::Act`], whose work it
+/// does ahead of the next tick): the part of a tick that reads and updates shared
+/// learners, run shard by shard in env order with the learners moved in.
+pub fn build_learn_schedule() -> Schedule {
+    let mut s = tick_schedule(|st| (st as usize) >= Stage::Learn as usize);
+    s.add_systems(
+        (learn::choose_pending_first_actions, lap(Stage::Act))
+            .chain()
+            .after(Stage::Reset),
+    );
+    s
+}
+
+fn tick_schedule(keep: fn(Stage) -> bool) -> Schedule {
     let mut s = Schedule::new(Tick);
     s.set_executor(SingleThreadedExecutor::new());
     s.set_build_settings(ScheduleBuildSettings {
@@ -155,7 +187,7 @@ pub fn build_schedule() -> Schedule {
         ..Default::default()
     });
     s.add_systems(start_clock.before(Stage::Act));
-    add_stages(&mut s);
+    add_stages(&mut s, keep);
     s
 }
 

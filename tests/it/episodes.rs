@@ -519,6 +519,7 @@ fn reset_env_is_clean_episodes_do_not_depend_on_the_previous_one() {
             starts: vec![a, b],
             first: vec![0, 1],
             episodes_per_env: Some(2),
+            episodes_of_env: Vec::new(),
             streams: Vec::new(),
         };
         let mut e = engine(&sc, PolicyKind::Base, plan, 1, 1, 0);

@@ -16,5 +16,6 @@ mod replay;
 mod scenario_validation;
 mod scenarios_run;
 mod serve;
+mod shared;
 mod training;
 mod trials;

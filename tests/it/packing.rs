@@ -268,6 +268,7 @@ fn every_bundled_scenario_runs_exactly_as_alone_at_the_default_k() {
             starts: points,
             first: (0..24).map(|i| (7 * i) % n).collect(),
             episodes_per_env: Some(3),
+            episodes_of_env: Vec::new(),
             streams: Vec::new(),
         };
         for policy in [PolicyKind::Random, PolicyKind::Base] {

@@ -21,6 +21,11 @@ pub struct Overrides {
     /// Passes over the training starts (default: the scenario's `learner.episodes`).
     #[arg(long)]
     pub episodes: Option<usize>,
+    /// Envs that train the one learner side by side, each with its own traces and
+    /// random stream, a pass's episodes dealt out among them (default: the scenario's
+    /// `learner.envs`).
+    #[arg(long)]
+    pub envs: Option<usize>,
     /// Grid divisions per state dimension (default: the scenario's `learner.tiles`).
     #[arg(long)]
     pub tiles: Option<usize>,
@@ -103,6 +108,7 @@ impl Overrides {
             case,
             region_starts: self.region_starts,
             episodes: self.episodes,
+            envs: self.envs,
             features: self.features.as_deref().map(|f| match f {
                 "rbf" => FeatureKind::Rbf,
                 _ => FeatureKind::Tiles,
