@@ -158,6 +158,8 @@ pub struct EnvState {
     /// Decisions of this episode in force closure (with `hold.goal: Held`, a closure
     /// that did not hold lets the episode go on).
     pub closures: u32,
+    /// Physics steps this env took in this episode (its squeeze and hold test too).
+    pub env_steps: u32,
     /// Episodes finished by this env.
     pub episodes_done: u32,
     /// Start pose of the current episode (x, y, θ in the torso frame).

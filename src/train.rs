@@ -409,6 +409,9 @@ pub struct PassReport {
     pub train_return: f64,
     /// Training wall time so far (evaluations excluded), s.
     pub train_secs: f64,
+    /// Env-steps of this pass's training episodes (their physics steps).
+    #[serde(default)]
+    pub env_steps: u64,
     /// The greedy policy over the test points after this pass, when evaluated.
     pub greedy: Option<Summary>,
 }
@@ -489,7 +492,7 @@ pub fn train_seeds(
     sc: &Scenario,
     seeds: &[u64],
     opts: &TrainOptions,
-    on_pass: &(dyn Fn() + Sync),
+    on_pass: &(dyn Fn(&PassReport) + Sync),
 ) -> anyhow::Result<Vec<TrainRun>> {
     ensure!(!seeds.is_empty(), "no seeds to train");
     let n = seeds.len();
@@ -609,6 +612,7 @@ pub fn train_seeds(
                 .count() as f64
                 / m;
             let train_return = records.iter().map(|r| r.ret as f64).sum::<f64>() / m;
+            let env_steps = records.iter().map(|r| u64::from(r.env_steps)).sum::<u64>();
             episodes[i].extend(records.into_iter().map(|mut r| {
                 r.env = 0;
                 (opts.first_pass + pass, r)
@@ -619,9 +623,10 @@ pub fn train_seeds(
                 train_success,
                 train_return,
                 train_secs,
+                env_steps,
                 greedy: greedy[i].take(),
             });
-            on_pass();
+            on_pass(&reports[i][reports[i].len() - 1]);
         }
     }
     let mut runs = Vec::with_capacity(n);

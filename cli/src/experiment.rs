@@ -262,7 +262,7 @@ fn train_groups(
     sc: &Scenario,
     grids: &[usize],
     cfg: &ThesisConfig,
-    on_pass: &(dyn Fn() + Sync),
+    on_pass: &(dyn Fn(&wholearm::train::PassReport) + Sync),
 ) -> anyhow::Result<Vec<Group>> {
     let seeds: Vec<u64> = (0..cfg.seeds).collect();
     let map_n = map_grid(sc, grids);
@@ -297,7 +297,7 @@ fn train_groups(
 fn train_wholearm(
     sc: &Scenario,
     cfg: &ThesisConfig,
-    on_pass: &(dyn Fn() + Sync),
+    on_pass: &(dyn Fn(&wholearm::train::PassReport) + Sync),
 ) -> anyhow::Result<Group> {
     let seeds: Vec<u64> = (0..cfg.seeds).collect();
     let mut s = sc.clone();
@@ -319,7 +319,10 @@ fn train_wholearm(
 }
 
 /// Runs the whole experiment and writes its files; returns the report's path.
-pub fn run_thesis(cfg: &ThesisConfig, on_pass: &(dyn Fn() + Sync)) -> anyhow::Result<PathBuf> {
+pub fn run_thesis(
+    cfg: &ThesisConfig,
+    on_pass: &(dyn Fn(&wholearm::train::PassReport) + Sync),
+) -> anyhow::Result<PathBuf> {
     anyhow::ensure!(
         cfg.seeds >= 2,
         "--seeds: at least 2 (confidence intervals need two)"

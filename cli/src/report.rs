@@ -64,15 +64,17 @@ pub fn write_results(
 }
 
 /// Writes a run's per-pass curve (`curve.csv`: training episodes' success and return,
-/// and the greedy evaluation where one was made) and its training episodes
+/// training time and env-steps so far, and the greedy evaluation where one was made) and its training episodes
 /// (`train_episodes.csv`) into `dir`.
 pub fn write_curve(dir: &Path, run: &TrainRun) -> anyhow::Result<()> {
     let mut csv = String::from(
-        "pass,episodes,train_success,train_return,train_secs,greedy_success,greedy_return,greedy_timeout,greedy_arms_touch,greedy_too_far\n",
+        "pass,episodes,train_success,train_return,train_secs,env_steps,greedy_success,greedy_return,greedy_timeout,greedy_arms_touch,greedy_too_far\n",
     );
+    let mut env_steps = 0;
     for p in &run.passes {
+        env_steps += p.env_steps;
         csv.push_str(&format!(
-            "{},{},{},{},{}",
+            "{},{},{},{},{},{env_steps}",
             p.pass, p.episodes, p.train_success, p.train_return, p.train_secs
         ));
         match &p.greedy {
@@ -88,16 +90,18 @@ pub fn write_curve(dir: &Path, run: &TrainRun) -> anyhow::Result<()> {
         }
     }
     write_atomic(&dir.join("curve.csv"), csv.as_bytes())?;
-    let mut eps = String::from("episode,pass,start_x,start_y,start_theta,outcome,return,steps\n");
+    let mut eps =
+        String::from("episode,pass,start_x,start_y,start_theta,outcome,return,steps,env_steps\n");
     for (i, (pass, r)) in run.episodes.iter().enumerate() {
         eps.push_str(&format!(
-            "{i},{pass},{},{},{},{},{},{}\n",
+            "{i},{pass},{},{},{},{},{},{},{}\n",
             r.start[0],
             r.start[1],
             r.start[2],
             r.outcome.as_str(),
             r.ret,
-            r.steps
+            r.steps,
+            r.env_steps
         ));
     }
     write_atomic(&dir.join("train_episodes.csv"), eps.as_bytes())

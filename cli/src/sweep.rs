@@ -117,7 +117,7 @@ pub fn run_sweep(
     scenario: &Scenario,
     seeds: &[u64],
     opts: &TrainOptions,
-    on_pass: &(dyn Fn() + Sync),
+    on_pass: &(dyn Fn(&wholearm::train::PassReport) + Sync),
 ) -> anyhow::Result<Sweep> {
     let (base_records, base) =
         evaluate_base(scenario, scenario.test_region.rotation, opts.threads)?;

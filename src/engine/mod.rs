@@ -346,6 +346,7 @@ impl Engine {
                     touchers: 0,
                     closure: false,
                     closures: 0,
+                    env_steps: 0,
                     episodes_done: 0,
                     start,
                     start_cursor: 1,
@@ -444,17 +445,21 @@ impl Engine {
             return;
         }
         // Shared learners: every tick, the shards collect in parallel, then learn one
-        // after another in env order.
-        for _ in 0..n {
-            if shards.iter().all(|s| s.world.resource::<Live>().0 == 0) {
-                return;
+        // after another in env order. The whole loop runs inside the pool, so the
+        // serial part runs on a worker and the others stay awake for the next tick
+        // (a pool entered from outside once per tick costs a thread wake-up each).
+        let shared = &mut self.shared;
+        self.pool.install(|| {
+            for _ in 0..n {
+                if shards.iter().all(|s| s.world.resource::<Live>().0 == 0) {
+                    return;
+                }
+                shards.par_iter_mut().for_each(|s| s.run(1));
+                for s in shards.iter_mut() {
+                    s.learn_with(shared);
+                }
             }
-            self.pool
-                .install(|| shards.par_iter_mut().for_each(|s| s.run(1)));
-            for s in shards.iter_mut() {
-                s.learn_with(&mut self.shared);
-            }
-        }
+        });
     }
 
     /// Ticks until every env is idle, `every` ticks per shard visit; `progress` is

@@ -96,6 +96,10 @@ pub struct EpisodeRecord {
     /// 0 for an episode that never closed.
     #[serde(default)]
     pub closures: u32,
+    /// Physics steps of the episode (env-steps: every tick its world stepped while the
+    /// env acted or had its grasp judged).
+    #[serde(default)]
+    pub env_steps: u32,
 }
 
 /// Finished episodes, in (tick, env) order; the capacity is reserved up front and the

@@ -2,7 +2,7 @@
 
 use bevy_ecs::prelude::*;
 
-use super::table_ref;
+use super::table_mut;
 use crate::components::EnvState;
 use crate::engine::RunStats;
 use crate::shard::ShardPhysics;
@@ -14,11 +14,15 @@ use crate::shard::ShardPhysics;
 pub fn step_physics_worlds(
     mut stats: ResMut<RunStats>,
     mut shard: ResMut<ShardPhysics>,
-    envs: Query<&EnvState>,
+    mut envs: Query<&mut EnvState>,
 ) {
-    table_ref!(envs, envs);
+    table_mut!(envs, envs);
     let shard = shard.bypass_change_detection();
-    let acting = envs.iter().filter(|e| e.phase.is_stepped()).count() as u64;
+    let mut acting = 0;
+    for env in envs.iter_mut().filter(|e| e.phase.is_stepped()) {
+        env.env_steps += 1;
+        acting += 1;
+    }
     shard.awake = acting > 0;
     if shard.awake {
         shard.step();

@@ -83,6 +83,7 @@ pub fn reset_finished_envs(
                             epsilon: None,
                             hold: if judged { check.result } else { None },
                             closures: env.closures,
+                            env_steps: env.env_steps,
                         });
                     }
                     env.episodes_done += 1;
@@ -158,4 +159,5 @@ pub fn begin_episode(
     env.touchers = 0;
     env.closure = false;
     env.closures = 0;
+    env.env_steps = 0;
 }

@@ -240,11 +240,13 @@ fn a_dropped_grasp_earns_the_dropped_reward() {
     assert!(dropped > 0, "{dropped} dropped, {held} held");
 }
 
-/// Records with the goal-state fields cleared.
+/// Records with the goal-state fields (and the physics steps the hold test adds)
+/// cleared.
 fn strip(recs: &[EpisodeRecord]) -> Vec<EpisodeRecord> {
     recs.iter()
         .map(|r| EpisodeRecord {
             hold: None,
+            env_steps: 0,
             ..r.clone()
         })
         .collect()
@@ -274,7 +276,16 @@ fn the_hold_test_changes_no_trajectory_and_repeats_at_any_thread_count() {
             let h = r.hold.unwrap();
             assert!(!h.holds && h.failed_run > 0, "{file}: {r:?}");
         }
-        assert_eq!(strip(&a), c, "{file}: the hold test changed a record");
+        assert_eq!(
+            strip(&a),
+            strip(&c),
+            "{file}: the hold test changed a record"
+        );
+        // ... only the physics steps it took: a judged goal's squeeze and test runs.
+        for (x, y) in a.iter().zip(&c) {
+            let judged = x.hold.is_some();
+            assert_eq!(x.env_steps > y.env_steps, judged, "{file}: {x:?} / {y:?}");
+        }
         let s = Summary::from_records(&off.name, "base", &c, 0.0, 0, 1);
         assert_eq!((s.hold_rate, s.holds), (None, None), "{file}");
         assert!(s.table().contains("not tested"));
@@ -371,7 +382,7 @@ fn a_training_run_hold_tests_its_last_evaluation_only() {
     sc.training.region = 4;
     sc.learner.episodes = 3;
     let opts = wholearm::train::TrainOptions::new(1, 1);
-    let run = wholearm::train::train_seeds(&sc, &[0], &opts, &|| {})
+    let run = wholearm::train::train_seeds(&sc, &[0], &opts, &|_| {})
         .unwrap()
         .remove(0);
     let greedy: Vec<&Summary> = run

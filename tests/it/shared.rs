@@ -140,7 +140,7 @@ fn train_with_many_envs_is_identical_at_any_thread_count_and_packing() {
     let at = |threads: usize, k: usize| {
         let mut opts = TrainOptions::new(0, threads);
         opts.envs_per_world = k;
-        train_seeds(&sc, &seeds, &opts, &|| {}).unwrap()
+        train_seeds(&sc, &seeds, &opts, &|_| {}).unwrap()
     };
     let a = at(1, 1);
     for (threads, k) in [(2, 4), (2, 16)] {

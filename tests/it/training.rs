@@ -49,7 +49,7 @@ fn default_training_beats_the_base_policy() {
     // The scenario's own `train` defaults (region case, 50 passes, prior), seed 0.
     let sc = scenario("single_arm_small_box.ron");
     let base = evaluate(&sc, PolicyKind::Base, 0.0, 0, 1, 0).unwrap();
-    let run = train_seeds(&sc, &[0], &TrainOptions::new(0, 0), &|| {})
+    let run = train_seeds(&sc, &[0], &TrainOptions::new(0, 0), &|_| {})
         .unwrap()
         .remove(0);
     assert_eq!(run.records.len(), 100);

@@ -9,7 +9,8 @@ use wholearm::learner::FeatureKind;
 use wholearm::scenario::limits::{learner_size, MAX_PASSES, MAX_TEST_GRID};
 
 use super::{
-    check_envs_per_world, check_seed_count, check_threads, load, outln, prepare_out_dir, progress,
+    check_envs_per_world, check_seed_count, check_threads, load, outln, prepare_out_dir,
+    PassProgress,
 };
 
 /// `experiment` arguments.
@@ -117,10 +118,10 @@ pub fn experiment(a: ExperimentArgs) -> anyhow::Result<()> {
     };
     let planned = wholearm_cli::experiment::planned_passes(&cfg)?;
     prepare_out_dir(&cfg.out)?;
-    let bar = progress(planned, "passes")?;
+    let bar = PassProgress::new(planned)?;
     let t0 = Instant::now();
-    let report = wholearm_cli::experiment::run_thesis(&cfg, &|| bar.inc(1))?;
-    bar.finish_and_clear();
+    let report = wholearm_cli::experiment::run_thesis(&cfg, &|r| bar.pass(r))?;
+    bar.finish();
     outln!(
         "wrote {} in {:.1} s",
         report.display(),

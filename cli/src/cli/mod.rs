@@ -218,11 +218,47 @@ fn progress(len: u64, unit: &str) -> anyhow::Result<ProgressBar> {
     if std::io::stderr().is_terminal() {
         let b = ProgressBar::new(len);
         b.set_style(
-            ProgressStyle::with_template(&format!("{{bar:40}} {{pos}}/{{len}} {unit} eta {{eta}}"))
-                .context("progress template")?,
+            ProgressStyle::with_template(&format!(
+                "{{bar:40}} {{pos}}/{{len}} {unit} eta {{eta}} {{msg}}"
+            ))
+            .context("progress template")?,
         );
         Ok(b)
     } else {
         Ok(ProgressBar::hidden())
+    }
+}
+
+/// Progress over training passes: one step per run's pass, and the training env-steps
+/// per second so far as the bar's message.
+struct PassProgress {
+    bar: ProgressBar,
+    t0: std::time::Instant,
+    env_steps: std::sync::atomic::AtomicU64,
+}
+
+impl PassProgress {
+    /// A bar of `len` passes (runs × passes).
+    fn new(len: u64) -> anyhow::Result<PassProgress> {
+        Ok(PassProgress {
+            bar: progress(len, "passes")?,
+            t0: std::time::Instant::now(),
+            env_steps: 0.into(),
+        })
+    }
+
+    /// Counts one run's finished pass.
+    fn pass(&self, report: &wholearm::train::PassReport) {
+        use std::sync::atomic::Ordering::Relaxed;
+        let total = self.env_steps.fetch_add(report.env_steps, Relaxed) + report.env_steps;
+        let secs = self.t0.elapsed().as_secs_f64().max(1e-9);
+        self.bar
+            .set_message(format!("{:.0} k env-steps/s", total as f64 / secs / 1e3));
+        self.bar.inc(1);
+    }
+
+    /// Removes the bar.
+    fn finish(&self) {
+        self.bar.finish_and_clear();
     }
 }

@@ -10,7 +10,7 @@ use wholearm::scenario::{scenario_stem, TimeoutMode};
 use wholearm::train::TrainOptions;
 
 use super::{
-    check_envs_per_world, check_threads, load, out, outln, prepare_out_dir, progress, Overrides,
+    check_envs_per_world, check_threads, load, out, outln, prepare_out_dir, Overrides, PassProgress,
 };
 
 /// `sweep` arguments.
@@ -119,7 +119,7 @@ pub fn sweep(a: SweepArgs) -> anyhow::Result<()> {
         vec![(None, sc.control.timeout)]
     };
     let total = (modes.len() * seeds.len() * sc.learner.episodes) as u64;
-    let bar = progress(total, "passes")?;
+    let bar = PassProgress::new(total)?;
     let t0 = Instant::now();
     let opts = TrainOptions {
         envs_per_world: a.envs_per_world,
@@ -128,12 +128,12 @@ pub fn sweep(a: SweepArgs) -> anyhow::Result<()> {
     let mut summaries = Vec::new();
     for (sub, mode) in &modes {
         sc.control.timeout = *mode;
-        let result = wholearm_cli::sweep::run_sweep(&sc, &seeds, &opts, &|| bar.inc(1))?;
+        let result = wholearm_cli::sweep::run_sweep(&sc, &seeds, &opts, &|r| bar.pass(r))?;
         let dir = sub.map_or_else(|| out.clone(), |s| out.join(s));
         // Written before the next sweep starts: a later failure keeps it.
         summaries.push(result.write(&dir)?);
     }
-    bar.finish_and_clear();
+    bar.finish();
     let secs = t0.elapsed().as_secs_f64();
     for s in &summaries {
         out!("{}", s.table())?;

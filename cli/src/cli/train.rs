@@ -13,8 +13,8 @@ use wholearm_cli::plot::{line_chart, Series};
 use wholearm_cli::report::{write_curve, write_results};
 
 use super::{
-    check_envs_per_world, check_threads, load, out, outln, parse_seed, prepare_out_dir, progress,
-    Overrides,
+    check_envs_per_world, check_threads, load, out, outln, parse_seed, prepare_out_dir, Overrides,
+    PassProgress,
 };
 
 /// `train` arguments.
@@ -76,7 +76,7 @@ pub fn train(a: TrainArgs) -> anyhow::Result<()> {
     let rotation = sc.test_region.rotation;
     let (_, base) = wholearm::eval::evaluate_base(&sc, rotation, a.threads)?;
     let passes = sc.learner.episodes;
-    let bar = progress(passes as u64, "passes")?;
+    let bar = PassProgress::new(passes as u64)?;
     let opts = TrainOptions {
         init,
         first_pass: a.first_pass,
@@ -84,8 +84,8 @@ pub fn train(a: TrainArgs) -> anyhow::Result<()> {
         ..TrainOptions::new(a.eval_every, a.threads)
     };
     let t0 = Instant::now();
-    let run = train_seeds(&sc, &[a.seed], &opts, &|| bar.inc(1))?.remove(0);
-    bar.finish_and_clear();
+    let run = train_seeds(&sc, &[a.seed], &opts, &|r| bar.pass(r))?.remove(0);
+    bar.finish();
     let wall = t0.elapsed().as_secs_f64();
     write_curve(&out, &run)?;
     let learner = run.learner.as_ref().context("train keeps its learner")?;
@@ -94,10 +94,14 @@ pub fn train(a: TrainArgs) -> anyhow::Result<()> {
     write_results(&out, &run.summary, &run.records)?;
     write_train_plot(&out, &run, &base)?;
     let train_secs = run.passes.last().map_or(0.0, |p| p.train_secs);
+    let env_steps: u64 = run.passes.iter().map(|p| p.env_steps).sum();
     outln!(
-        "trained {passes} passes ({} episodes, case {}) in {train_secs:.2} s ({wall:.2} s with evaluations)",
+        "trained {passes} passes ({} episodes, {env_steps} env-steps, {} env{}, case {}) in {train_secs:.2} s, {:.0} k env-steps/s ({wall:.2} s with evaluations)",
         run.episodes.len(),
-        case.name()
+        sc.learner.envs,
+        if sc.learner.envs == 1 { "" } else { "s" },
+        case.name(),
+        env_steps as f64 / train_secs.max(1e-9) / 1e3
     )?;
     out!("{}", side_by_side(&run.summary, &base))?;
     outln!("base policy            {BASE_POLICY}")?;

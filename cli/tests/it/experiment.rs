@@ -34,7 +34,7 @@ fn tiny_thesis_experiment_writes_a_consistent_report() {
         envs_per_world: wholearm::engine::EXACT_ENVS_PER_WORLD,
     };
     let passes = std::sync::atomic::AtomicU64::new(0);
-    let report = run_thesis(&cfg, &|| {
+    let report = run_thesis(&cfg, &|_| {
         passes.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
     })
     .unwrap();

@@ -31,7 +31,7 @@ fn json(path: &std::path::Path) -> serde_json::Value {
 fn aggregate_matches_the_per_seed_files() {
     let sc = short_scenario();
     let seeds = [3, 0, 7];
-    let sweep = run_sweep(&sc, &seeds, &opts(2), &|| {}).unwrap();
+    let sweep = run_sweep(&sc, &seeds, &opts(2), &|_| {}).unwrap();
     let dir = tempfile::tempdir().unwrap();
     let summary = sweep.write(dir.path()).unwrap();
     let agg = json(&dir.path().join("sweep.json"));
@@ -82,8 +82,8 @@ fn aggregate_matches_the_per_seed_files() {
 #[test]
 fn a_seed_in_a_sweep_runs_as_it_does_alone() {
     let sc = short_scenario();
-    let all = train_seeds(&sc, &[5, 6], &opts(2), &|| {}).unwrap();
-    let alone = train_seeds(&sc, &[6], &opts(1), &|| {}).unwrap();
+    let all = train_seeds(&sc, &[5, 6], &opts(2), &|_| {}).unwrap();
+    let alone = train_seeds(&sc, &[6], &opts(1), &|_| {}).unwrap();
     assert_eq!(all[1].records, alone[0].records);
     assert_eq!(
         all[1].learner.as_ref().unwrap().weights(),
@@ -163,9 +163,9 @@ fn sign_test_and_interval() {
 fn a_resumed_run_equals_the_uninterrupted_run() {
     let mut sc = short_scenario();
     sc.learner.episodes = 3;
-    let whole = train_seeds(&sc, &[4], &opts(1), &|| {}).unwrap().remove(0);
+    let whole = train_seeds(&sc, &[4], &opts(1), &|_| {}).unwrap().remove(0);
     sc.learner.episodes = 1;
-    let first = train_seeds(&sc, &[4], &opts(1), &|| {}).unwrap().remove(0);
+    let first = train_seeds(&sc, &[4], &opts(1), &|_| {}).unwrap().remove(0);
     // Through a policy file, as `train --init policy.bin --first-pass 1` does.
     let dir = tempfile::tempdir().unwrap();
     let file = dir.path().join("policy.bin");
@@ -175,7 +175,7 @@ fn a_resumed_run_equals_the_uninterrupted_run() {
     let mut o = opts(1);
     o.init = Some(saved);
     o.first_pass = 1;
-    let rest = train_seeds(&sc, &[4], &o, &|| {}).unwrap().remove(0);
+    let rest = train_seeds(&sc, &[4], &o, &|_| {}).unwrap().remove(0);
     assert_eq!(
         rest.learner.unwrap().weights(),
         whole.learner.unwrap().weights()
