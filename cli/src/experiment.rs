@@ -208,6 +208,8 @@ fn thesis_problem(mut sc: Scenario) -> Scenario {
     sc.learner.features = FeatureKind::Tiles;
     sc.learner.tilings = 1;
     sc.learner.hash_size = None;
+    // The thesis's learner is sequential: one env, its episodes one after another.
+    sc.learner.envs = 1;
     sc
 }
 

@@ -94,8 +94,59 @@ pub struct Engine {
     step: StepParams,
     pool: rayon::ThreadPool,
     /// The learners of a [`LearnerPlan::Shared`] plan, between their visits to the
-    /// shards (empty otherwise).
-    shared: Vec<LearnerSlot>,
+    /// shards, in groups of independent shards (empty otherwise).
+    shared: Vec<LearnerGroup>,
+}
+
+/// Shared learners ([`LearnerPlan::Shared`]) used by the envs of a run of consecutive
+/// shards and by no other shard: groups learn in parallel, the shards of a group one
+/// after another.
+struct LearnerGroup {
+    /// First shard of the run.
+    first_shard: usize,
+    /// The learners, between their visits to the shards; an env's
+    /// [`EnvState::learner`] indexes this list.
+    slots: Vec<LearnerSlot>,
+    /// Each slot's learner index in the plan.
+    global: Vec<u32>,
+}
+
+/// Groups the shards of `of_env` (learner index of every env, `k` envs per shard) into
+/// runs of consecutive shards that share no learner with any other run: (first shard of
+/// each run, the run of each learner).
+fn learner_runs(of_env: &[u32], learners: usize, k: usize) -> (Vec<usize>, Vec<usize>) {
+    let mut span = vec![(usize::MAX, 0usize); learners];
+    for (e, &l) in of_env.iter().enumerate() {
+        let s = &mut span[l as usize];
+        *s = (s.0.min(e / k), s.1.max(e / k));
+    }
+    // Merge the learners' shard intervals: a run ends where no learner spans on.
+    let shards = of_env.len().div_ceil(k);
+    let mut reach = vec![0usize; shards];
+    for &(lo, hi) in span.iter().filter(|s| s.0 != usize::MAX) {
+        reach[lo] = reach[lo].max(hi);
+    }
+    let mut firsts = Vec::new();
+    let mut run_of_shard = vec![0usize; shards];
+    let mut end = 0;
+    for (sh, &r) in reach.iter().enumerate() {
+        if sh > end || sh == 0 {
+            firsts.push(sh);
+        }
+        end = end.max(r).max(sh);
+        run_of_shard[sh] = firsts.len() - 1;
+    }
+    let run_of_learner = span
+        .iter()
+        .map(|&(lo, _)| {
+            if lo == usize::MAX {
+                0
+            } else {
+                run_of_shard[lo]
+            }
+        })
+        .collect();
+    (firsts, run_of_learner)
 }
 
 /// The worker threads a `threads` setting means: itself, or for 0 the default of a rayon
@@ -204,20 +255,36 @@ impl Engine {
         }
         // Per env: its learner, moved (owned) or shared (frozen).
         let mut per_shard: Vec<Option<Sarsa>> = Vec::new();
-        let mut shared: Vec<LearnerSlot> = Vec::new();
-        let mut shared_of_env: Vec<u32> = Vec::new();
+        let mut shared: Vec<LearnerGroup> = Vec::new();
+        // Per env: its group and its learner's index in the group.
+        let mut shared_of_env: Vec<(usize, u16)> = Vec::new();
         let mut per_env: Vec<Option<LearnerRef>> = match learners {
             LearnerPlan::None => (0..envs).map(|_| None).collect(),
             LearnerPlan::Shared { learners, of_env } => {
-                shared = learners
-                    .into_iter()
-                    .map(|l| LearnerSlot {
+                let (firsts, run_of) = learner_runs(&of_env, learners.len(), k);
+                shared = firsts
+                    .iter()
+                    .map(|&first_shard| LearnerGroup {
+                        first_shard,
+                        slots: Vec::new(),
+                        global: Vec::new(),
+                    })
+                    .collect();
+                let mut local = Vec::with_capacity(learners.len());
+                for (i, l) in learners.into_iter().enumerate() {
+                    let g = &mut shared[run_of[i]];
+                    local.push(g.slots.len() as u16);
+                    g.global.push(i as u32);
+                    g.slots.push(LearnerSlot {
                         phi: l.new_phi(),
                         phi_next: l.new_phi(),
                         learner: LearnerRef::Owned(l),
-                    })
+                    });
+                }
+                shared_of_env = of_env
+                    .iter()
+                    .map(|&l| (run_of[l as usize], local[l as usize]))
                     .collect();
-                shared_of_env = of_env;
                 (0..envs).map(|_| None).collect()
             }
             LearnerPlan::PerShard(v) => {
@@ -311,9 +378,9 @@ impl Engine {
                 let start = starts[slot];
                 let (learner, traces) = match per_env[e].take() {
                     None if !shared.is_empty() => {
-                        let i = shared_of_env[e];
-                        let traces = shared[i as usize].learner.get().new_traces();
-                        (Some(i as u16), Some(traces))
+                        let (g, i) = shared_of_env[e];
+                        let traces = shared[g].slots[i as usize].learner.get().new_traces();
+                        (Some(i), Some(traces))
                     }
                     Some(l) => {
                         let traces = l.get().new_traces();
@@ -423,9 +490,7 @@ impl Engine {
         };
         // Shared learners choose every env's first action before the first tick (the
         // learn part of a tick does it for the episodes that start later).
-        for s in &mut engine.shards {
-            s.learn_with(&mut engine.shared);
-        }
+        learn_groups(&mut engine.shards, &mut engine.shared);
         Ok(engine)
     }
 
@@ -437,29 +502,13 @@ impl Engine {
     /// Runs `n` ticks in every shard: shards in parallel, each shard's ticks in a row
     /// while its data is hot.
     pub fn run_ticks(&mut self, n: u64) {
-        use rayon::prelude::*;
-        let shards = &mut self.shards;
-        if self.shared.is_empty() {
-            self.pool
-                .install(|| shards.par_iter_mut().for_each(|s| s.run(n)));
-            return;
-        }
-        // Shared learners: every tick, the shards collect in parallel, then learn one
-        // after another in env order. The whole loop runs inside the pool, so the
-        // serial part runs on a worker and the others stay awake for the next tick
-        // (a pool entered from outside once per tick costs a thread wake-up each).
-        let shared = &mut self.shared;
-        self.pool.install(|| {
-            for _ in 0..n {
-                if shards.iter().all(|s| s.world.resource::<Live>().0 == 0) {
-                    return;
-                }
-                shards.par_iter_mut().for_each(|s| s.run(1));
-                for s in shards.iter_mut() {
-                    s.learn_with(shared);
-                }
-            }
-        });
+        run_ticks_in(&self.pool, &mut self.shards, &mut self.shared, n);
+    }
+
+    /// [`Engine::run_ticks`] on `pool` instead of the engine's own (a benchmark's
+    /// one-thread baseline); the results are the same on any pool.
+    pub fn run_ticks_on(&mut self, pool: &rayon::ThreadPool, n: u64) {
+        run_ticks_in(pool, &mut self.shards, &mut self.shared, n);
     }
 
     /// Ticks until every env is idle, `every` ticks per shard visit; `progress` is
@@ -572,13 +621,20 @@ impl Engine {
 
     /// Takes the owned (or per-shard) learners back, in env (shard) order; empty without.
     pub fn take_learners(&mut self) -> Vec<Sarsa> {
-        let mut out: Vec<Sarsa> = std::mem::take(&mut self.shared)
-            .into_iter()
-            .filter_map(|slot| match slot.learner {
-                LearnerRef::Owned(l) => Some(l),
-                LearnerRef::Frozen(_) => None,
-            })
-            .collect();
+        let groups = std::mem::take(&mut self.shared);
+        let mut shared: Vec<Option<Sarsa>> = Vec::new();
+        for g in groups {
+            for (slot, i) in g.slots.into_iter().zip(g.global) {
+                let i = i as usize;
+                if shared.len() <= i {
+                    shared.resize_with(i + 1, || None);
+                }
+                if let LearnerRef::Owned(l) = slot.learner {
+                    shared[i] = Some(l);
+                }
+            }
+        }
+        let mut out: Vec<Sarsa> = shared.into_iter().flatten().collect();
         for s in &mut self.shards {
             let slots = std::mem::take(&mut s.world.resource_mut::<Learners>().0);
             out.extend(slots.into_iter().filter_map(|slot| match slot.learner {
@@ -662,5 +718,77 @@ fn spawn_members(
         for _ in 0..sim.contact_slots {
             world.spawn(Contact::default());
         }
+    }
+}
+
+/// The learn part of a tick ([`ShardWorld::learn_with`]) in every shard of `shards`,
+/// which begin with `groups[0]`'s first shard: the groups in parallel, the shards of a
+/// group one after another in order.
+fn learn_groups(shards: &mut [ShardWorld], groups: &mut [LearnerGroup]) {
+    match groups {
+        [] => {}
+        [g] => {
+            for s in shards.iter_mut() {
+                s.learn_with(&mut g.slots);
+            }
+        }
+        _ => {
+            let (a, b) = groups.split_at_mut(groups.len() / 2);
+            let (sa, sb) = shards.split_at_mut(b[0].first_shard - a[0].first_shard);
+            rayon::join(|| learn_groups(sa, a), || learn_groups(sb, b));
+        }
+    }
+}
+
+/// `n` ticks of `shards` on `pool` ([`Engine::run_ticks`]); `shared` holds the shared
+/// learners between their visits to the shards (empty: every learner lives in its shard).
+fn run_ticks_in(
+    pool: &rayon::ThreadPool,
+    shards: &mut [ShardWorld],
+    shared: &mut [LearnerGroup],
+    n: u64,
+) {
+    use rayon::prelude::*;
+    if shared.is_empty() {
+        pool.install(|| shards.par_iter_mut().for_each(|s| s.run(n)));
+        return;
+    }
+    // Shared learners: every tick, the shards collect in parallel, then learn one
+    // after another in env order. The whole loop runs inside the pool, so the
+    // serial part runs on a worker and the others stay awake for the next tick
+    // (a pool entered from outside once per tick costs a thread wake-up each).
+    pool.install(|| {
+        for _ in 0..n {
+            if shards.iter().all(|s| s.world.resource::<Live>().0 == 0) {
+                return;
+            }
+            shards.par_iter_mut().for_each(|s| s.run(1));
+            learn_groups(shards, shared);
+        }
+    });
+}
+
+#[cfg(test)]
+mod tests {
+    use super::learner_runs;
+
+    #[test]
+    fn shards_group_into_runs_that_share_no_learner() {
+        // Two learners, four envs each, two envs per shard: two runs of two shards.
+        let of_env = [0, 0, 0, 0, 1, 1, 1, 1];
+        assert_eq!(learner_runs(&of_env, 2, 2), (vec![0, 2], vec![0, 1]));
+        // Learner 1's envs straddle shards 1 and 2: they join one run.
+        let of_env = [0, 0, 1, 1, 1, 2, 3, 3];
+        assert_eq!(
+            learner_runs(&of_env, 4, 2),
+            (vec![0, 1, 3], vec![0, 1, 1, 2])
+        );
+        // Interleaved learners: one run.
+        assert_eq!(learner_runs(&[0, 1, 0, 1], 2, 1), (vec![0], vec![0, 0]));
+        // A learner spanning shards 0–3 swallows the runs inside it.
+        let of_env = [0, 1, 2, 0];
+        assert_eq!(learner_runs(&of_env, 3, 1), (vec![0], vec![0, 0, 0]));
+        // A learner without envs belongs to the first run.
+        assert_eq!(learner_runs(&[1, 2], 3, 1), (vec![0, 1], vec![0, 0, 1]));
     }
 }

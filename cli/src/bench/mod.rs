@@ -73,6 +73,10 @@ pub struct BenchConfig {
     /// chunks) instead of wholearm's ([`wholearm::step::PARALLEL_COLOUR_THRESHOLD`]), in
     /// the pipeline and the bare loop alike: what the setting gains. Default false.
     pub stock_colours: bool,
+    /// With the learner: one learner shared by every env ([`LearnerPlan::Shared`](
+    /// wholearm::engine::LearnerPlan::Shared), updated in env order every tick) instead of
+    /// one per world. Default false.
+    pub shared_learner: bool,
 }
 
 impl BenchConfig {
@@ -90,6 +94,7 @@ impl BenchConfig {
             chunk: 32,
             rounds: 4,
             stock_colours: false,
+            shared_learner: false,
         }
     }
 

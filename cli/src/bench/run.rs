@@ -3,8 +3,6 @@
 
 use std::time::{Duration, Instant};
 
-use rayon::prelude::*;
-
 use super::bare::BareLoop;
 use super::procfs::{
     cpu_model, cpu_seconds, git_commit, load_average, resident_bytes, resident_bytes_trimmed,
@@ -21,8 +19,15 @@ use wholearm::systems::{Stage, STAGE_COUNT};
 /// SARSA(λ) learner per shard (the scenario's learner settings, one tiling of its n,
 /// hashed into [`BENCH_HASH_SIZE`] weights per action so memory stays per-shard small,
 /// ε = 1 so the actions are uniformly random like the bare loop's), shared by the
-/// shard's envs and updated at every decision.
-fn bench_learners(sc: &Scenario, policy: PolicyKind, shards: usize) -> anyhow::Result<LearnerPlan> {
+/// shard's envs and updated at every decision — or, with `shared`, one such learner for
+/// all `envs` ([`LearnerPlan::Shared`]).
+fn bench_learners(
+    sc: &Scenario,
+    policy: PolicyKind,
+    shards: usize,
+    envs: usize,
+    shared: bool,
+) -> anyhow::Result<LearnerPlan> {
     if !matches!(policy, PolicyKind::Learner { .. }) {
         return Ok(LearnerPlan::None);
     }
@@ -33,7 +38,14 @@ fn bench_learners(sc: &Scenario, policy: PolicyKind, shards: usize) -> anyhow::R
     // Random actions, as in the bare loop, with every SARSA(λ) update still applied.
     spec.epsilon = wholearm::learner::Epsilon::Constant(1.0);
     let l = wholearm::train::new_learner(sc, &spec)?;
-    Ok(LearnerPlan::PerShard(vec![l; shards]))
+    Ok(if shared {
+        LearnerPlan::Shared {
+            learners: vec![l],
+            of_env: vec![0; envs],
+        }
+    } else {
+        LearnerPlan::PerShard(vec![l; shards])
+    })
 }
 
 /// Weights per action of each benchmark learner.
@@ -69,6 +81,8 @@ pub fn run_bench(cfg: &BenchConfig) -> anyhow::Result<BenchReport> {
                 sc,
                 cfg.policy,
                 cfg.envs.div_ceil(cfg.envs_per_world.min(cfg.envs)),
+                cfg.envs,
+                cfg.shared_learner,
             )?,
         },
     )?;
@@ -114,8 +128,7 @@ pub fn run_bench(cfg: &BenchConfig) -> anyhow::Result<BenchReport> {
         }
         measure_bare(&mut bare, &pool_n, chunk, seg, &mut bare_n);
         measure_engine(&mut engine, seg, &mut pipeline_1, |e| {
-            let shards = &mut e.shards;
-            pool_1.install(|| shards.par_iter_mut().for_each(|s| s.run(chunk)));
+            e.run_ticks_on(&pool_1, chunk)
         });
         measure_bare(&mut bare, &pool_1, chunk, seg, &mut bare_1);
     }
@@ -140,7 +153,11 @@ pub fn run_bench(cfg: &BenchConfig) -> anyhow::Result<BenchReport> {
         envs: cfg.envs,
         k,
         threads,
-        policy: cfg.policy.to_string(),
+        policy: match (cfg.policy, cfg.shared_learner) {
+            (PolicyKind::Learner { .. }, true) => format!("{}, one shared learner", cfg.policy),
+            (PolicyKind::Learner { .. }, false) => format!("{}, one per world", cfg.policy),
+            (p, _) => p.to_string(),
+        },
         exact: !cfg.stock_colours && k <= wholearm::engine::EXACT_ENVS_PER_WORLD,
         colours: if cfg.stock_colours {
             "stock (64 joints / 32 chunks)".into()

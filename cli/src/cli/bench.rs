@@ -13,9 +13,9 @@ use super::{check_envs, check_envs_per_world, check_out_file, check_threads, loa
 pub struct BenchArgs {
     /// Scenario files (default: both reference scenarios).
     pub scenarios: Vec<PathBuf>,
-    /// Number of environments.
-    #[arg(long, default_value_t = 4096)]
-    pub envs: usize,
+    /// Number of environments, one measurement per value (e.g. `256,1024,4096,16384`).
+    #[arg(long, value_delimiter = ',', default_values_t = [4096])]
+    pub envs: Vec<usize>,
     /// Environments per physics world (K), one measurement per value: by default 1 (one
     /// world per env), 16 (the exact default of every command) and 64.
     #[arg(long, value_delimiter = ',', default_values_t = [1, EXACT_ENVS_PER_WORLD, 64])]
@@ -33,6 +33,10 @@ pub struct BenchArgs {
     /// parallel): measures what the setting gains; envs packed at K > 1 are then not exact.
     #[arg(long)]
     pub stock_colours: bool,
+    /// One learner shared by every env (`train --envs N`'s update rule: every tick, the
+    /// updates of every env that decided, in env order) instead of one per world.
+    #[arg(long)]
+    pub shared_learner: bool,
     /// Write the figures as JSON (an array, one entry per scenario).
     #[arg(long)]
     pub json: Option<PathBuf>,
@@ -43,7 +47,10 @@ const MAX_SECONDS: f64 = 3600.0;
 
 /// `wholearm bench`.
 pub fn bench(a: BenchArgs) -> anyhow::Result<()> {
-    check_envs(a.envs)?;
+    anyhow::ensure!(!a.envs.is_empty(), "--envs: at least one count");
+    for &n in &a.envs {
+        check_envs(n)?;
+    }
     anyhow::ensure!(
         !a.envs_per_world.is_empty(),
         "--envs-per-world: at least one K"
@@ -76,9 +83,13 @@ pub fn bench(a: BenchArgs) -> anyhow::Result<()> {
     let mut json = Vec::new();
     for sc in loaded {
         let mut reports = Vec::new();
-        for &k in &a.envs_per_world {
+        let runs = a
+            .envs
+            .iter()
+            .flat_map(|&n| a.envs_per_world.iter().map(move |&k| (n, k)));
+        for (n, k) in runs {
             let mut cfg = wholearm_cli::bench::BenchConfig::new(sc.clone());
-            cfg.envs = a.envs;
+            cfg.envs = n;
             cfg.envs_per_world = k;
             cfg.threads = a.threads;
             cfg.seconds = a.seconds;
@@ -86,6 +97,7 @@ pub fn bench(a: BenchArgs) -> anyhow::Result<()> {
                 cfg.policy = PolicyKind::Random;
             }
             cfg.stock_colours = a.stock_colours;
+            cfg.shared_learner = a.shared_learner;
             let report = wholearm_cli::bench::run_bench(&cfg)?;
             out!("{}", report.table())?;
             outln!()?;
