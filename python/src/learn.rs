@@ -326,7 +326,7 @@ pub fn train<'py>(
     let (base, run) = py
         .detach(|| -> anyhow::Result<_> {
             let (_, base) = evaluate_base(&sc, rotation, threads)?;
-            let run = train_seeds(&sc, &[seed], &opts, &|| {})?.remove(0);
+            let run = train_seeds(&sc, &[seed], &opts, &|_| {})?.remove(0);
             Ok((base, run))
         })
         .map_err(value_error)?;

@@ -71,7 +71,7 @@ pub fn sweep_train<'py>(
     let (run, policy) = py
         .detach(|| -> anyhow::Result<_> {
             let opts = TrainOptions::new(eval_every, threads);
-            let mut run = train_seeds(&sc, &[seed], &opts, &|| {})?.remove(0);
+            let mut run = train_seeds(&sc, &[seed], &opts, &|_| {})?.remove(0);
             let learner = run
                 .learner
                 .take()
@@ -237,7 +237,7 @@ impl PyTrainer {
         };
         let (sc, seed) = (&self.one_pass, self.seed);
         let mut run = py
-            .detach(|| train_seeds(sc, &[seed], &opts, &|| {}))
+            .detach(|| train_seeds(sc, &[seed], &opts, &|_| {}))
             .map_err(value_error)?
             .remove(0);
         self.learner = run.learner.take();
