@@ -156,3 +156,17 @@ def test_overrides_take_the_cli_spellings():
     # Warm start: training on from the learned policy.
     more = wholearm.train(SMALL_BOX, episodes=1, case="single", init=run.policy, first_pass=1)
     assert more.curve[0]["pass"] == 2
+
+
+def test_many_envs_train_one_learner_the_same_at_any_thread_count(tmp_path):
+    # Six multiple-case starts dealt out among three envs that share the one learner.
+    args = dict(episodes=1, case="multiple", envs=3, eval_every=0, **{"control.action_cap": 12})
+    one = wholearm.train(SMALL_BOX, threads=1, **args)
+    two = wholearm.train(SMALL_BOX, threads=2, **args)
+    assert "envs: 3" in one.config
+    assert one.summary == two.summary
+    one.policy.save(tmp_path / "one.bin")
+    two.policy.save(tmp_path / "two.bin")
+    assert (tmp_path / "one.bin").read_bytes() == (tmp_path / "two.bin").read_bytes()
+    # The episodes in the run's order, whatever env ran them.
+    assert list(one.train_episodes["episode"]) == list(range(6))

@@ -515,9 +515,10 @@ def train(
     """Trains a SARSA(λ) policy on ``scenario``, exactly as ``wholearm train`` does.
 
     Keyword overrides change the scenario first (and are validated as the file is):
-    any field of the ``learner`` section by name (``episodes``, ``tiles``, ``tilings``,
-    ``hash_size``, ``gamma``, ``alpha``, ``adaptive_step``, ``traces``, ``epsilon``,
-    ``case``, ``default_prior``, ``features``), the ``train`` flags' names
+    any field of the ``learner`` section by name (``episodes``, ``envs``, ``tiles``,
+    ``tilings``, ``hash_size``, ``gamma``, ``alpha``, ``adaptive_step``, ``traces``,
+    ``epsilon``, ``case``, ``default_prior``, ``features``; ``envs=N``: N envs train the
+    one learner side by side), the ``train`` flags' names
     ``lambda_``, ``prior``, ``timeout``, ``time_left``, ``region_starts``, or any field
     by its dotted path as a string key (``**{"control.action_cap": 20}``). Enum values
     in snake case (``case="single"``, ``traces="replacing"``,
