@@ -50,7 +50,7 @@ fn aggregate_matches_the_per_seed_files() {
         let last = curve.lines().last().unwrap();
         let cols: Vec<&str> = last.split(',').collect();
         assert_eq!(cols[0], "2");
-        assert_eq!(cols[5].parse::<f64>().unwrap(), success[i]);
+        assert_eq!(cols[6].parse::<f64>().unwrap(), success[i]);
         assert!(d.join("policy.bin").is_file());
     }
     let e = Estimate::of(&success);
