@@ -221,11 +221,12 @@ const TICKS: u64 = 300;
 /// A warmed engine of 4 envs per world: every env has finished, and been reset after, an
 /// episode.
 fn warm_engine(sc: &Scenario, policy: PolicyKind) -> Engine {
-    warm_engine_k(sc, policy, 4, ENVS)
+    warm_engine_k(sc, policy, 4, ENVS, false)
 }
 
-/// A warmed engine of `envs` envs, `k` per world.
-fn warm_engine_k(sc: &Scenario, policy: PolicyKind, k: usize, envs: usize) -> Engine {
+/// A warmed engine of `envs` envs, `k` per world; with a learner, one per world or (with
+/// `shared`) one for every env.
+fn warm_engine_k(sc: &Scenario, policy: PolicyKind, k: usize, envs: usize, shared: bool) -> Engine {
     let plan = StartPlan::cycle(test_starts(sc, sc.test_region.rotation), envs);
     let mut engine = Engine::new(
         sc,
@@ -240,7 +241,14 @@ fn warm_engine_k(sc: &Scenario, policy: PolicyKind, k: usize, envs: usize) -> En
                 let mut spec = sc.learner.clone();
                 spec.hash_size = Some(4096);
                 let l = wholearm::train::new_learner(sc, &spec).unwrap();
-                wholearm::engine::LearnerPlan::PerShard(vec![l; envs.div_ceil(k)])
+                if shared {
+                    wholearm::engine::LearnerPlan::Shared {
+                        learners: vec![l],
+                        of_env: vec![0; envs],
+                    }
+                } else {
+                    wholearm::engine::LearnerPlan::PerShard(vec![l; envs.div_ceil(k)])
+                }
             } else {
                 wholearm::engine::LearnerPlan::None
             },
@@ -297,17 +305,24 @@ fn engine_ticks_allocate_only_inside_rapier_and_rayon() {
     let mut failures = Vec::new();
     // The six reference cases at K = 4, one world of 12 envs (beyond the nine
     // collision-group colours, where the contact filter runs), and goals rewarded by
-    // their ε (computed in the tick) on both arms' scenarios.
+    // their ε (computed in the tick) on both arms' scenarios, and a learner shared by
+    // every env (`train --envs`: learned shard by shard at every tick).
+    let train = PolicyKind::Learner { train: true };
     let cases = SCENARIOS
         .iter()
-        .flat_map(|&name| POLICIES.iter().map(move |&p| (name, p, 4, ENVS, 0.0)))
-        .chain([(SCENARIOS[1], PolicyKind::Base, 12, 12, 0.0)])
-        .chain(SCENARIOS.map(|name| (name, PolicyKind::Learner { train: true }, 4, ENVS, 50.0)));
-    for (name, policy, k, envs, bonus) in cases {
+        .flat_map(|&name| {
+            POLICIES
+                .iter()
+                .map(move |&p| (name, p, 4, ENVS, 0.0, false))
+        })
+        .chain([(SCENARIOS[1], PolicyKind::Base, 12, 12, 0.0, false)])
+        .chain(SCENARIOS.map(|name| (name, train, 4, ENVS, 50.0, false)))
+        .chain(SCENARIOS.map(|name| (name, train, 4, ENVS, 50.0, true)));
+    for (name, policy, k, envs, bonus, shared) in cases {
         let mut sc = scenario(name);
         sc.rewards.quality_bonus = bonus;
         {
-            let mut engine = warm_engine_k(&sc, policy, k, envs);
+            let mut engine = warm_engine_k(&sc, policy, k, envs, shared);
             let before = engine.stats();
             assert!(before.episodes > envs as u64, "{name} {policy:?}");
             let windows = count_ticks(&mut engine);
