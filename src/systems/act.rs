@@ -28,15 +28,7 @@ pub fn apply_actions(
     table_mut!(links, links);
     if !learners.0.is_empty() {
         table_mut!(traces, traces);
-        let train = matches!(cfg.policy, PolicyKind::Learner { train: true });
-        choose_first_actions(
-            train,
-            cfg.state_dim,
-            learners.bypass_change_detection(),
-            envs,
-            rngs,
-            traces,
-        );
+        choose_first_actions(&cfg, learners.bypass_change_detection(), envs, rngs, traces);
     }
     let actions = step.actions;
     for (slot, ((env, rng), links)) in envs

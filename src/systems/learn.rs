@@ -84,28 +84,21 @@ pub fn choose_pending_first_actions(
     table_mut!(envs, envs);
     table_mut!(rngs, rngs);
     table_mut!(traces, traces);
-    let train = matches!(cfg.policy, PolicyKind::Learner { train: true });
-    choose_first_actions(
-        train,
-        cfg.state_dim,
-        learners.bypass_change_detection(),
-        envs,
-        rngs,
-        traces,
-    );
+    choose_first_actions(&cfg, learners.bypass_change_detection(), envs, rngs, traces);
 }
 
 /// Chooses the first action of every learner-driven env that starts an episode (in
 /// [`Phase::Decide`] with no action chosen yet), in env order, and
 /// clears its traces.
 pub fn choose_first_actions(
-    train: bool,
-    d: usize,
+    cfg: &SimConfig,
     learners: &mut Learners,
     envs: &mut [EnvState],
     rngs: &mut [EnvRng],
     traces: &mut [Eligibility],
 ) {
+    let train = matches!(cfg.policy, PolicyKind::Learner { train: true });
+    let d = cfg.state_dim;
     for ((env, rng), tr) in envs.iter_mut().zip(rngs.iter_mut()).zip(traces.iter_mut()) {
         let Some(li) = env.learner else {
             continue;
