@@ -270,6 +270,17 @@ fn object_parts_or_dot(sc: &Scenario) -> Vec<ObjectPart> {
     })
 }
 
+/// A point inside each convex part of the object, in the object's frame: the part's
+/// centroid. A non-convex object's centre of mass may lie outside it (an L's lies in its
+/// notch, where a link wrapping the corner belongs), so "the object tunnelled into the
+/// robot" is judged on these points, which are inside the material whatever the shape.
+pub fn part_centres(scenario: &Scenario) -> Vec<Vec2> {
+    object_parts_or_dot(scenario)
+        .iter()
+        .map(|part| part.pose * part.shape.mass_properties(1.0).local_com)
+        .collect()
+}
+
 /// Computes the object's area-weighted properties by sampling its footprint.
 pub fn object_props(scenario: &Scenario) -> ObjectProps {
     let parts = object_parts_or_dot(scenario);

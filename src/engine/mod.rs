@@ -316,6 +316,7 @@ impl Engine {
             state_dim: scenario.state_dim(),
             reach: scenario.reach(),
             object: object_props(scenario),
+            part_centres: crate::shard::part_centres(scenario),
             gamma: scenario.learner.gamma,
             policy: cfg.policy,
             batch: cfg.policy == PolicyKind::External,

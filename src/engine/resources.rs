@@ -41,6 +41,9 @@ pub struct SimConfig {
     pub reach: f32,
     /// Object properties.
     pub object: ObjectProps,
+    /// A point inside each convex part of the object, object frame
+    /// ([`crate::shard::part_centres`]): what the tunnelling check tests.
+    pub part_centres: Vec<glam::Vec2>,
     /// Discount of the reported return.
     pub gamma: f32,
     /// Who chooses actions.

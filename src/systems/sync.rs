@@ -8,7 +8,7 @@ use crate::components::{EnvState, Link, Object, Phase, Side};
 use crate::engine::{RunStats, SimConfig};
 use crate::shard::{ColliderTag, ShardPhysics};
 use crate::step::StepParams;
-use rapier2d::prelude::ColliderHandle;
+use rapier2d::prelude::{ColliderHandle, RigidBodyHandle};
 
 /// Copies the measured state of every stepped env (acting, or being judged) into its
 /// components; arms touching is watched while acting.
@@ -55,7 +55,7 @@ pub fn sync_body_state(
         obj.com = rb.center_of_mass() - env.offset;
         obj.speed = rb.linvel().length();
         finite &= obj.pose.iter().all(|v| v.is_finite()) && obj.speed.is_finite();
-        let tunnelled = finite && tunnelled(&cfg, shard, links, obj.com, env.offset);
+        let tunnelled = finite && tunnelled(&cfg, shard, links, obj.body, env.offset);
         stats.tunnelled += tunnelled as u64;
         env.non_finite |= !finite || tunnelled;
         if env.phase == Phase::Acting && !env.arms_touched {
@@ -100,26 +100,31 @@ pub fn right_touches_left(
     })
 }
 
-/// True when the object's centre of mass (`com`, torso frame of the env at `offset`)
-/// lies inside the torso box or inside a link capsule: it has tunnelled into the robot.
+/// True when a point inside one of the object's convex parts (`cfg.part_centres`; env
+/// at `offset`) lies inside the torso box or inside a link capsule: the object has
+/// tunnelled into the robot. The centre of mass would not do: a non-convex object's may
+/// lie outside it, where a link may rightly be.
 fn tunnelled(
     cfg: &SimConfig,
     shard: &ShardPhysics,
     links: &[Link],
-    com: glam::Vec2,
+    object: RigidBodyHandle,
     offset: glam::Vec2,
 ) -> bool {
     let robot = &cfg.scenario.robot;
-    let d = (com - glam::Vec2::from(robot.torso_center)).abs();
-    if d.x < robot.torso_half_extents[0] && d.y < robot.torso_half_extents[1] {
-        return true;
-    }
-    let world = com + offset;
-    links.iter().any(|link| {
-        let rb = &shard.bodies[link.body];
-        let axis = *rb.rotation() * glam::Vec2::X * link.half_length;
-        let (a, ab) = (rb.translation() - axis, 2.0 * axis);
-        let t = ((world - a).dot(ab) / ab.length_squared().max(1e-12)).clamp(0.0, 1.0);
-        (a + ab * t - world).length() < link.radius
+    let pose = *shard.bodies[object].position();
+    cfg.part_centres.iter().any(|&centre| {
+        let world = pose * centre;
+        let d = (world - offset - glam::Vec2::from(robot.torso_center)).abs();
+        if d.x < robot.torso_half_extents[0] && d.y < robot.torso_half_extents[1] {
+            return true;
+        }
+        links.iter().any(|link| {
+            let rb = &shard.bodies[link.body];
+            let axis = *rb.rotation() * glam::Vec2::X * link.half_length;
+            let (a, ab) = (rb.translation() - axis, 2.0 * axis);
+            let t = ((world - a).dot(ab) / ab.length_squared().max(1e-12)).clamp(0.0, 1.0);
+            (a + ab * t - world).length() < link.radius
+        })
     })
 }

@@ -156,3 +156,42 @@ fn bad_noise_is_refused_naming_the_field() {
         .to_string();
     assert!(e.contains("bad.ron"), "{e}");
 }
+
+#[test]
+fn a_link_in_the_notch_of_a_non_convex_object_is_not_a_tunnelled_object() {
+    // The L's centre of mass lies in its notch, outside the material, where a link
+    // wrapping the inner corner rightly is. Judged on the centre of mass, 19 of these 100
+    // noisy base-policy episodes ended `non_finite` as if the object had tunnelled into
+    // the robot; judged on points inside the material, none does.
+    let sc = moderate(&load("dual_arm_l_shape.ron"));
+    let parts = wholearm::scenario::object_parts(&sc.object.shape).unwrap();
+    let inside = |p: glam::Vec2| {
+        parts
+            .iter()
+            .any(|part| part.shape.contains_local_point(part.pose.inverse() * p))
+    };
+    let com = wholearm::shard::part_centres(&sc);
+    assert_eq!(com.len(), 2);
+    assert!(com.iter().all(|&c| inside(c)), "{com:?}");
+    let (mass, moment) = parts.iter().fold((0.0, glam::Vec2::ZERO), |(m, s), part| {
+        let props = part.shape.mass_properties(1.0);
+        (
+            m + props.mass(),
+            s + (part.pose * props.local_com) * props.mass(),
+        )
+    });
+    let centre_of_mass = moment / mass;
+    assert!(
+        !inside(centre_of_mass),
+        "{centre_of_mass:?} is in the L's notch"
+    );
+    let recs = evaluate(&sc, PolicyKind::Base, sc.test_region.rotation, 0, 16, 0).unwrap();
+    let broken = recs
+        .iter()
+        .filter(|r| r.outcome == wholearm::components::Outcome::NonFinite)
+        .count();
+    assert_eq!(broken, 0);
+    assert!(recs
+        .iter()
+        .any(|r| r.outcome == wholearm::components::Outcome::Goal));
+}
