@@ -1,8 +1,12 @@
-//! `wholearm trials`: the thesis's robot trials (Tables 4.2, 4.3) in simulation.
+//! `wholearm trials`: the thesis's robot trials (Tables 4.2, 4.3) in simulation, for
+//! one policy or every seed's policy of a sweep.
+
+mod seeds;
 
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
+use anyhow::Context;
 use clap::Args;
 
 use wholearm::engine::EXACT_ENVS_PER_WORLD;
@@ -12,8 +16,8 @@ use wholearm::trials::{run_trials, TrialFile, TrialPolicy, TrialResult};
 
 use super::{
     apply_noise, check_envs_per_world, check_threads, load, outln, parse_seed, prepare_out_dir,
-    saved_policy,
 };
+use seeds::{folder_policies, FolderPolicies, SeedRun, SeedsSummary};
 
 /// `trials` arguments.
 #[derive(Args, Debug)]
@@ -22,12 +26,16 @@ use super::{
     simulator's verdict) and --repeats times with noise (success probability, hold rate, \
     mean ε), printed beside the thesis's columns: what its simulator said and whether the \
     PR2 lifted the object. The bundled trial files (scenarios/trials/) explain how the \
-    thesis's units were read."
+    thesis's units were read. With a sweep's folder as --policy, every seed's policy runs \
+    the trials on the same random streams (OUT/seed-N/trials.csv, trials.json) and \
+    trials_seeds.csv/.json give each trial's noiseless goals as k of n seeds and P(goal) \
+    and hold rate as mean ± 95 % CI over seeds."
 )]
 pub struct TrialsArgs {
     /// Scenario file (.ron).
     pub scenario: PathBuf,
-    /// Policy: `base` or a saved policy file (`policy.bin` of `train`).
+    /// Policy: `base`, a saved policy file (`policy.bin` of `train`), a folder holding
+    /// `policy.bin`, or a sweep's folder (every `seed-N/policy.bin`).
     #[arg(long, default_value = "base")]
     pub policy: String,
     /// Trial file (default: scenarios/trials/<scenario file name>).
@@ -47,7 +55,9 @@ pub struct TrialsArgs {
     /// Seed of the random streams (a non-negative integer).
     #[arg(long, default_value_t = 0, allow_negative_numbers = true, value_parser = parse_seed)]
     pub seed: u64,
-    /// Output folder for trials.csv and trials.json (default runs/<scenario>-trials/).
+    /// Output folder for trials.csv and trials.json, or with a sweep's policies
+    /// seed-N/trials.csv, trials.json and trials_seeds.csv, .json (default
+    /// runs/<scenario>-trials/).
     #[arg(long)]
     pub out: Option<PathBuf>,
     /// Environments per physics world.
@@ -83,20 +93,23 @@ pub fn trials(a: TrialsArgs) -> anyhow::Result<()> {
         None if !sc.noise.is_off() => sc.noise.clone(),
         None => apply_noise(&sc, "scenarios/noise/moderate.ron", &a.scenario)?.noise,
     };
-    let policy = if a.policy == "base" {
-        TrialPolicy::Base
-    } else {
-        TrialPolicy::Learner(Arc::new(saved_policy(&a.policy, &sc)?))
+    let (policy, name) = match resolve_policy(&a.policy)? {
+        Resolved::Base => (TrialPolicy::Base, a.policy.clone()),
+        Resolved::File(f) => (
+            TrialPolicy::Learner(Arc::new(wholearm::train::load_policy(&f, &sc)?)),
+            f.display().to_string(),
+        ),
+        Resolved::Seeds(files) => {
+            // Every file is read and checked against the scenario before any trial runs.
+            for (_, f) in &files {
+                wholearm::train::load_policy(f, &sc)?;
+            }
+            let out = out_dir(&a);
+            prepare_out_dir(&out)?;
+            return trials_seeds(&a, &sc, &noise, &file, &files, &out);
+        }
     };
-    let out = a.out.clone().unwrap_or_else(|| {
-        PathBuf::from("runs").join(format!(
-            "{}-trials",
-            a.scenario
-                .file_stem()
-                .map(|s| s.to_string_lossy())
-                .unwrap_or_default()
-        ))
-    });
+    let out = out_dir(&a);
     prepare_out_dir(&out)?;
     let results = run_trials(
         &sc,
@@ -118,12 +131,134 @@ pub fn trials(a: TrialsArgs) -> anyhow::Result<()> {
         "{}: {} trials, policy {}, {} noisy repeats each",
         file.task,
         results.len(),
-        a.policy,
+        name,
         a.repeats
     )?;
     outln!("{}", table(&results))?;
     outln!("wrote                  {}", out.display())?;
     Ok(())
+}
+
+/// The output folder: `--out` or runs/<scenario>-trials/.
+fn out_dir(a: &TrialsArgs) -> PathBuf {
+    a.out.clone().unwrap_or_else(|| {
+        PathBuf::from("runs").join(format!(
+            "{}-trials",
+            a.scenario
+                .file_stem()
+                .map(|s| s.to_string_lossy())
+                .unwrap_or_default()
+        ))
+    })
+}
+
+/// What `--policy` names.
+enum Resolved {
+    /// `base`.
+    Base,
+    /// One saved policy file.
+    File(PathBuf),
+    /// A sweep's policies, by seed.
+    Seeds(Vec<(u64, PathBuf)>),
+}
+
+/// Reads `--policy`: `base`, a file, a folder holding `policy.bin`, or a folder holding
+/// `seed-N/policy.bin`.
+fn resolve_policy(name: &str) -> anyhow::Result<Resolved> {
+    if name == "base" {
+        return Ok(Resolved::Base);
+    }
+    let path = Path::new(name);
+    anyhow::ensure!(
+        path.exists(),
+        "--policy {name}: no such file or folder (expected `base`, a saved policy file, or a \
+         folder holding policy.bin, as `train` writes, or seed-N/policy.bin, as `sweep` writes)"
+    );
+    if !path.is_dir() {
+        return Ok(Resolved::File(path.to_path_buf()));
+    }
+    Ok(match folder_policies(path)? {
+        FolderPolicies::One(f) => Resolved::File(f),
+        FolderPolicies::Seeds(files) => Resolved::Seeds(files),
+    })
+}
+
+/// `trials` over a sweep's policies: `run_trials` per seed on the same random streams,
+/// each seed's files in OUT/seed-N/, and the summary over seeds.
+fn trials_seeds(
+    a: &TrialsArgs,
+    sc: &wholearm::scenario::Scenario,
+    noise: &NoiseSpec,
+    file: &TrialFile,
+    files: &[(u64, PathBuf)],
+    out: &Path,
+) -> anyhow::Result<()> {
+    let mut runs = Vec::with_capacity(files.len());
+    for (seed, f) in files {
+        let policy = TrialPolicy::Learner(Arc::new(wholearm::train::load_policy(f, sc)?));
+        let results = run_trials(
+            sc,
+            noise,
+            &policy,
+            file,
+            a.repeats,
+            a.relative,
+            a.seed,
+            a.envs_per_world,
+            a.threads,
+        )?;
+        let dir = out.join(format!("seed-{seed}"));
+        std::fs::create_dir_all(&dir)
+            .with_context(|| format!("{}: cannot create the folder", dir.display()))?;
+        // Written as each seed ends: a later failure keeps them.
+        write_atomic(&dir.join("trials.csv"), trials_csv(&results).as_bytes())?;
+        write_atomic(
+            &dir.join("trials.json"),
+            serde_json::to_string_pretty(&results)?.as_bytes(),
+        )?;
+        runs.push(SeedRun {
+            seed: *seed,
+            results,
+        });
+    }
+    let summary = SeedsSummary::of(&file.task, &a.policy, a.repeats, a.seed, a.relative, &runs)?;
+    write_atomic(&out.join("trials_seeds.csv"), summary.csv().as_bytes())?;
+    write_atomic(
+        &out.join("trials_seeds.json"),
+        serde_json::to_string_pretty(&summary)?.as_bytes(),
+    )?;
+    outln!(
+        "{}: {} trials, the policies of {} seeds in {} ({}), {} noisy repeats each on the same random streams (--seed {})",
+        file.task,
+        summary.trials.len(),
+        files.len(),
+        a.policy,
+        seed_list(&summary.seeds),
+        a.repeats,
+        a.seed
+    )?;
+    outln!("{}", summary.table())?;
+    outln!("wrote                  {}", out.display())?;
+    Ok(())
+}
+
+/// `0, 1, 2` (the first and last few of a long list).
+fn seed_list(seeds: &[u64]) -> String {
+    let show = |s: &[u64]| {
+        s.iter()
+            .map(|s| s.to_string())
+            .collect::<Vec<_>>()
+            .join(", ")
+    };
+    if seeds.len() <= 8 {
+        format!("seeds {}", show(seeds))
+    } else {
+        format!(
+            "seeds {}, …, {}",
+            show(&seeds[..4]),
+            show(&seeds[seeds.len() - 2..])
+        )
+    }
 }
 
 fn yes(b: bool) -> &'static str {

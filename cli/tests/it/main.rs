@@ -11,3 +11,4 @@ mod plot;
 mod replay;
 mod serve;
 mod sweep;
+mod trials;
