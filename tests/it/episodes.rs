@@ -7,7 +7,7 @@ use crate::common;
 
 use std::sync::OnceLock;
 
-use common::{engine, load, run_once, with_single_start, DUAL, SINGLE};
+use common::{engine, load, load_thesis_rewards, run_once, with_single_start, DUAL, SINGLE};
 use wholearm::batch::BatchEnv;
 use wholearm::components::{EnvState, Outcome, Phase};
 use wholearm::engine::{
@@ -231,7 +231,7 @@ fn contact_count_rewards_follow_the_contact_tolerance() {
 fn single_arm_goal() -> &'static EpisodeRecord {
     static GOAL: OnceLock<EpisodeRecord> = OnceLock::new();
     GOAL.get_or_init(|| {
-        let sc = load(SINGLE);
+        let sc = load_thesis_rewards(SINGLE);
         let recs = evaluate(&sc, PolicyKind::Base, 0.0, 0, 1, 1).expect("evaluate");
         assert_eq!(recs.len(), 100);
         for r in recs.iter().filter(|r| r.outcome == Outcome::Timeout) {
@@ -467,7 +467,7 @@ fn time_left_feature_counts_down_the_action_budget() {
 
 #[test]
 fn single_arm_base_policy_reaches_goal_with_force_closure() {
-    let sc = load(SINGLE);
+    let sc = load_thesis_rewards(SINGLE);
     let goal = single_arm_goal();
     assert_eq!(goal.outcome, Outcome::Goal);
     let g = sc.learner.gamma;

@@ -9,7 +9,7 @@ use wholearm::engine::{EpisodeRecord, PolicyKind, StartPlan};
 use wholearm::eval::{evaluate, evaluate_from, test_starts, Summary};
 use wholearm::scenario::Scenario;
 
-use crate::common::{engine, DUAL, SINGLE};
+use crate::common::{engine, load_thesis_rewards, DUAL, SINGLE};
 
 /// A bundled scenario with the thesis's goal (the first closure ends the episode) and no
 /// squeeze: the mechanism these tests check, setting by setting.
@@ -216,10 +216,10 @@ fn a_dropped_grasp_earns_the_dropped_reward() {
     // The base policy ignores rewards, so the episodes are the same; a goal that does not
     // hold earns `rewards.dropped` instead of `rewards.goal` (its return changes by
     // γ^(actions − 1) · (dropped − goal)), every other return is unchanged.
-    let plain = load(SINGLE);
+    let plain = load_thesis_rewards(SINGLE);
     let mut judged = plain.clone();
     judged.rewards.dropped = Some(-5.0);
-    let a = single_base();
+    let a = base_eval(&plain, 2);
     let b = base_eval(&judged, 2);
     let gamma = plain.learner.gamma;
     let (mut dropped, mut held) = (0, 0);
@@ -338,12 +338,12 @@ fn training_episodes_get_their_quality_and_a_hold_test_only_when_rewarded() {
 fn the_quality_bonus_adds_k_epsilon_to_the_goal_reward() {
     // The base policy ignores rewards, so the episodes are the same; a goal's return
     // gains γ^(actions − 1) · k · ε, every other return is unchanged.
-    let plain = load(SINGLE);
+    let mut plain = load_thesis_rewards(SINGLE);
+    plain.hold.enabled = false;
     let mut shaped = plain.clone();
     let k = 4.0f32;
     shaped.rewards.quality_bonus = k;
-    shaped.hold.enabled = false;
-    let a = single_base();
+    let a = base_eval(&plain, 2);
     let b = base_eval(&shaped, 2);
     let gamma = plain.learner.gamma;
     let mut goals = 0;

@@ -707,7 +707,8 @@ fn hold_section_defaults_and_reads() {
     assert_eq!(wholearm::scenario::hold_steps(0.5, 1.0 / 60.0), 30);
     assert_eq!(wholearm::scenario::hold_steps(1e-6, 1.0 / 60.0), 1);
     let r = parse_edited(
-        "single_arm_small_box.ron",
+        // A file without the bonus (the reference boxes have one).
+        "single_arm_hexagon.ron",
         "timeout: -100.0,            // 35",
         "timeout: -100.0, quality_bonus: 2.5, // 35",
     )
@@ -731,7 +732,8 @@ fn bad_hold_values_are_refused_with_their_field() {
     let at_limit = limits::MAX_HOLD_STEPS / 10;
     with_hold(&format!("duration: {}", at_limit as f32 / 60.0)).expect("at the limit");
     let r = parse_edited(
-        "single_arm_small_box.ron",
+        // A file without the bonus (the reference boxes have one).
+        "single_arm_hexagon.ron",
         "timeout: -100.0,            // 35",
         "timeout: -100.0, quality_bonus: NaN, // 35",
     );

@@ -33,6 +33,20 @@ pub fn load(file: &str) -> Scenario {
     Scenario::load(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()))
 }
 
+/// A bundled scenario with the thesis's goal and reward table (§3.2, Eq. 3.1): the first
+/// force closure is the goal (after the squeeze and hold test, which still run), −0.25
+/// for two or more contacts, −0.5 for one, no ε bonus. The tests of the reward
+/// arithmetic and of the thesis's reference episodes use it whatever the bundled
+/// defaults are (docs/LEARNING.md "Holding").
+pub fn load_thesis_rewards(file: &str) -> Scenario {
+    let mut sc = load(file);
+    sc.hold.goal = wholearm::scenario::GoalCondition::Closure;
+    sc.rewards.multi_contact = -0.25;
+    sc.rewards.one_contact = -0.5;
+    sc.rewards.quality_bonus = 0.0;
+    sc
+}
+
 /// Every bundled scenario file, sorted.
 pub fn bundled_files() -> Vec<PathBuf> {
     let mut files: Vec<PathBuf> = std::fs::read_dir(scenarios_dir())
