@@ -119,9 +119,9 @@ pub struct BenchReport {
     pub stage_coverage: f64,
 }
 
-/// The measurements of one scenario at several K side by side: the pipeline and its bare
-/// twin at each K (`threads` and 1 thread, per CPU-second), the ratio, the speed against
-/// the first K, and whether envs at that K run bit for bit as alone.
+/// The measurements of one scenario side by side, one row per (envs, K): the pipeline and
+/// its bare twin (`threads` and 1 thread, per CPU-second), the ratio, the speed per
+/// CPU-second against the first row, and whether envs at that K run bit for bit as alone.
 pub fn k_table(reports: &[BenchReport]) -> String {
     use std::fmt::Write;
     let mut s = String::new();
@@ -131,12 +131,13 @@ pub fn k_table(reports: &[BenchReport]) -> String {
     let t = first.threads;
     let _ = writeln!(
         s,
-        "wholearm bench: {} by envs per world (env steps/s; {} envs, {t} thr)",
-        first.scenario, first.envs
+        "wholearm bench: {} side by side (env steps/s; {t} thr)",
+        first.scenario
     );
     let _ = writeln!(
         s,
-        "  {:>5} {:>6} {:>12} {:>12} {:>12} {:>12} {:>7} {:>9} {:>9}",
+        "  {:>6} {:>5} {:>6} {:>12} {:>12} {:>12} {:>12} {:>7} {:>9} {:>9}",
+        "envs",
         "K",
         "exact",
         format!("pipe {t} thr"),
@@ -145,13 +146,14 @@ pub fn k_table(reports: &[BenchReport]) -> String {
         "pipe /CPU-s",
         "ratio",
         "ratio CPU",
-        "× first K"
+        "× first"
     );
     let base = first.pipeline.env_steps_per_cpu_s.max(1e-12);
     for r in reports {
         let _ = writeln!(
             s,
-            "  {:>5} {:>6} {:>12.0} {:>12.0} {:>12.0} {:>12.0} {:>7.3} {:>9.3} {:>9.2}",
+            "  {:>6} {:>5} {:>6} {:>12.0} {:>12.0} {:>12.0} {:>12.0} {:>7.3} {:>9.3} {:>9.2}",
+            r.envs,
             r.k,
             if r.exact { "yes" } else { "no" },
             r.pipeline.env_steps_per_s,
