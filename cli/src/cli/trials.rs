@@ -122,11 +122,7 @@ pub fn trials(a: TrialsArgs) -> anyhow::Result<()> {
         a.envs_per_world,
         a.threads,
     )?;
-    write_atomic(&out.join("trials.csv"), trials_csv(&results).as_bytes())?;
-    write_atomic(
-        &out.join("trials.json"),
-        serde_json::to_string_pretty(&results)?.as_bytes(),
-    )?;
+    write_results(&out, &results)?;
     outln!(
         "{}: {} trials, policy {}, {} noisy repeats each",
         file.task,
@@ -211,11 +207,7 @@ fn trials_seeds(
         std::fs::create_dir_all(&dir)
             .with_context(|| format!("{}: cannot create the folder", dir.display()))?;
         // Written as each seed ends: a later failure keeps them.
-        write_atomic(&dir.join("trials.csv"), trials_csv(&results).as_bytes())?;
-        write_atomic(
-            &dir.join("trials.json"),
-            serde_json::to_string_pretty(&results)?.as_bytes(),
-        )?;
+        write_results(&dir, &results)?;
         runs.push(SeedRun {
             seed: *seed,
             results,
@@ -326,6 +318,16 @@ pub fn table(results: &[TrialResult]) -> String {
         agree[0], agree[1], agree[2], agree[3]
     ));
     s
+}
+
+/// `trials.csv` and `trials.json` of one policy's trials into `dir`.
+fn write_results(dir: &Path, results: &[TrialResult]) -> anyhow::Result<()> {
+    write_atomic(&dir.join("trials.csv"), trials_csv(results).as_bytes())?;
+    write_atomic(
+        &dir.join("trials.json"),
+        serde_json::to_string_pretty(results)?.as_bytes(),
+    )?;
+    Ok(())
 }
 
 /// `trials.csv`: one row per trial.

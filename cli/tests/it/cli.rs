@@ -3,7 +3,8 @@
 use std::path::Path;
 use std::process::{Command, Output};
 
-fn wholearm(args: &[&str], extra: &[&Path]) -> Output {
+/// Runs the `wholearm` binary from the repository root with `args`, then `extra` paths.
+pub fn wholearm(args: &[&str], extra: &[&Path]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_wholearm"))
         .current_dir(concat!(env!("CARGO_MANIFEST_DIR"), "/.."))
         .args(args)

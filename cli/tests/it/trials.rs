@@ -2,16 +2,9 @@
 //! streams, the per-seed files and the summary over seeds agreeing with them.
 
 use std::path::Path;
-use std::process::{Command, Output};
+use std::process::Output;
 
-fn wholearm(args: &[&str], extra: &[&Path]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_wholearm"))
-        .current_dir(concat!(env!("CARGO_MANIFEST_DIR"), "/.."))
-        .args(args)
-        .args(extra)
-        .output()
-        .expect("wholearm runs")
-}
+use crate::cli::wholearm;
 
 fn ok(o: &Output) -> String {
     let stderr = String::from_utf8_lossy(&o.stderr);
