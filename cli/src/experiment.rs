@@ -199,11 +199,13 @@ impl Group {
 
 /// The thesis's problem and learner (§3.2, Figure 2-4): its reward table (Eq. 3.1: no ε
 /// bonus, −0.25 and −0.5 for two and one contacts), a time-out is a −100 failure state,
-/// accumulating traces, ε = 1/t, no prior for the base action, whatever the scenario's
-/// `train` defaults are.
+/// accumulating traces, ε = 1/t, the Dabney–Barto step size from α = 1, no prior for the
+/// base action, whatever the scenario's `train` defaults are.
 fn thesis_problem(mut sc: Scenario) -> Scenario {
     sc.rewards = wholearm::scenario::RewardSpec::default();
     sc.control.timeout = TimeoutMode::Failure;
+    sc.learner.alpha = 1.0;
+    sc.learner.adaptive_step = true;
     sc.learner.traces = TraceKind::Accumulating;
     sc.learner.epsilon = Epsilon::InverseT;
     sc.learner.default_prior = 0.0;
