@@ -11,7 +11,7 @@ use clap::Args;
 
 use wholearm::engine::EXACT_ENVS_PER_WORLD;
 use wholearm::eval::write_atomic;
-use wholearm::scenario::NoiseSpec;
+use wholearm::scenario::{NoiseSpec, Scenario};
 use wholearm::trials::{run_trials, TrialFile, TrialPolicy, TrialResult};
 
 use super::{
@@ -111,17 +111,7 @@ pub fn trials(a: TrialsArgs) -> anyhow::Result<()> {
     };
     let out = out_dir(&a);
     prepare_out_dir(&out)?;
-    let results = run_trials(
-        &sc,
-        &noise,
-        &policy,
-        &file,
-        a.repeats,
-        a.relative,
-        a.seed,
-        a.envs_per_world,
-        a.threads,
-    )?;
+    let results = run_with(&a, &sc, &noise, &policy, &file)?;
     write_results(&out, &results)?;
     outln!(
         "{}: {} trials, policy {}, {} noisy repeats each",
@@ -192,17 +182,7 @@ fn trials_seeds(
     let mut runs = Vec::with_capacity(files.len());
     for (seed, f) in files {
         let policy = TrialPolicy::Learner(Arc::new(wholearm::train::load_policy(f, sc)?));
-        let results = run_trials(
-            sc,
-            noise,
-            &policy,
-            file,
-            a.repeats,
-            a.relative,
-            a.seed,
-            a.envs_per_world,
-            a.threads,
-        )?;
+        let results = run_with(a, sc, noise, &policy, file)?;
         let dir = out.join(format!("seed-{seed}"));
         std::fs::create_dir_all(&dir)
             .with_context(|| format!("{}: cannot create the folder", dir.display()))?;
@@ -318,6 +298,27 @@ pub fn table(results: &[TrialResult]) -> String {
         agree[0], agree[1], agree[2], agree[3]
     ));
     s
+}
+
+/// One policy's trials with the command's repeats, offset, seed, packing and threads.
+fn run_with(
+    a: &TrialsArgs,
+    sc: &Scenario,
+    noise: &NoiseSpec,
+    policy: &TrialPolicy,
+    file: &TrialFile,
+) -> anyhow::Result<Vec<TrialResult>> {
+    run_trials(
+        sc,
+        noise,
+        policy,
+        file,
+        a.repeats,
+        a.relative,
+        a.seed,
+        a.envs_per_world,
+        a.threads,
+    )
 }
 
 /// `trials.csv` and `trials.json` of one policy's trials into `dir`.
