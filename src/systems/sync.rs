@@ -8,7 +8,7 @@ use crate::components::{EnvState, Link, Object, Phase, Side};
 use crate::engine::{RunStats, SimConfig};
 use crate::shard::{ColliderTag, ShardPhysics};
 use crate::step::StepParams;
-use rapier2d::prelude::{ColliderHandle, RigidBodyHandle};
+use rapier2d::prelude::{ColliderHandle, Pose};
 
 /// Copies the measured state of every stepped env (acting, or being judged) into its
 /// components; arms touching is watched while acting.
@@ -55,7 +55,7 @@ pub fn sync_body_state(
         obj.com = rb.center_of_mass() - env.offset;
         obj.speed = rb.linvel().length();
         finite &= obj.pose.iter().all(|v| v.is_finite()) && obj.speed.is_finite();
-        let tunnelled = finite && tunnelled(&cfg, shard, links, obj.body, env.offset);
+        let tunnelled = finite && tunnelled(&cfg, shard, links, rb.position(), env.offset);
         stats.tunnelled += tunnelled as u64;
         env.non_finite |= !finite || tunnelled;
         if env.phase == Phase::Acting && !env.arms_touched {
@@ -100,21 +100,20 @@ pub fn right_touches_left(
     })
 }
 
-/// True when a point inside one of the object's convex parts (`cfg.part_centres`; env
-/// at `offset`) lies inside the torso box or inside a link capsule: the object has
-/// tunnelled into the robot. The centre of mass would not do: a non-convex object's may
-/// lie outside it, where a link may rightly be.
+/// True when a point inside one of the object's convex parts (`cfg.part_centres`, placed
+/// by the object body's pose `object`; env at `offset`) lies inside the torso box or
+/// inside a link capsule: the object has tunnelled into the robot. The centre of mass
+/// would not do: a non-convex object's may lie outside it, where a link may rightly be.
 fn tunnelled(
     cfg: &SimConfig,
     shard: &ShardPhysics,
     links: &[Link],
-    object: RigidBodyHandle,
+    object: &Pose,
     offset: glam::Vec2,
 ) -> bool {
     let robot = &cfg.scenario.robot;
-    let pose = *shard.bodies[object].position();
     cfg.part_centres.iter().any(|&centre| {
-        let world = pose * centre;
+        let world = *object * centre;
         let d = (world - offset - glam::Vec2::from(robot.torso_center)).abs();
         if d.x < robot.torso_half_extents[0] && d.y < robot.torso_half_extents[1] {
             return true;
