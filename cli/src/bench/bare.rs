@@ -258,8 +258,9 @@ mod tests {
         // every rule is the same function. Each env's object and joints must match bit
         // for bit at every step until the pipeline ends one of its episodes otherwise
         // than at the action cap (K = 4: a packed env's trajectory does not depend on
-        // its neighbours, RAPIER.md). The objects start just in front of the stretched
-        // arms, so that random joint motions push them and the table friction works.
+        // its neighbours, ARCHITECTURE.md "Packed worlds that stay exact"). The objects
+        // start just in front of the stretched arms, so that random joint motions push
+        // them and the table friction works.
         for name in SCENARIOS {
             let sc = scenario(name);
             let (envs, k, seed) = (8, 4, 3);
