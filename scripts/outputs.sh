@@ -78,11 +78,14 @@ for path in pathlib.Path(sys.argv[1]).rglob("*"):
 EOF
 }
 
+usage() {
+    echo "usage: $0 WHOLEARM_BINARY OUT_DIR [SCENARIO...]" >&2
+    echo "       $0 --compare OLD_BINARY NEW_BINARY [SCENARIO...]" >&2
+    exit 2
+}
+
 if [ "${1:-}" = "--compare" ]; then
-    if [ $# -lt 3 ]; then
-        echo "usage: $0 --compare OLD_BINARY NEW_BINARY [SCENARIO...]" >&2
-        exit 2
-    fi
+    [ $# -ge 3 ] || usage
     old=$2
     new=$3
     shift 3
@@ -101,12 +104,6 @@ if [ "${1:-}" = "--compare" ]; then
         exit 1
     fi
 else
-    if [ $# -lt 2 ]; then
-        echo "usage: $0 WHOLEARM_BINARY OUT_DIR [SCENARIO...]" >&2
-        exit 2
-    fi
-    bin=$1
-    out=$2
-    shift 2
-    record "$bin" "$out" "$@"
+    [ $# -ge 2 ] || usage
+    record "$1" "$2" "${@:3}"
 fi
