@@ -17,6 +17,7 @@ pub mod scene;
 pub mod serve;
 pub mod shard;
 pub mod step;
+#[path = "../systems/mod.rs"]
 pub mod systems;
 pub mod train;
 pub mod trials;

@@ -17,7 +17,7 @@
 //!
 //! **When contacts are read.** rapier computes the contact manifolds at the start of a
 //! step, before it integrates, so the contacts and the arms-touch test read after a
-//! step (`src/systems/collect_contacts.rs`, `src/systems/sync.rs`) describe the geometry one step
+//! step (`systems/collect_contacts.rs`, `systems/sync.rs`) describe the geometry one step
 //! earlier than the poses they are paired with: each distance is off by at most how far
 //! the two bodies moved relative to each other in that step, dt × the relative speed of
 //! their surface points. Measured over base- and random-policy episodes of the reference

@@ -241,11 +241,7 @@ mod tests {
                 snake.push(c.to_ascii_lowercase());
             }
             assert_eq!(st.name(), snake);
-            let file = format!(
-                "{}/src/systems/{}.rs",
-                env!("CARGO_MANIFEST_DIR"),
-                st.name()
-            );
+            let file = format!("{}/systems/{}.rs", env!("CARGO_MANIFEST_DIR"), st.name());
             assert!(std::path::Path::new(&file).exists(), "{file}");
         }
         assert_eq!(STAGE_COUNT, 12);
