@@ -516,119 +516,162 @@ pub fn train_seeds(
     let mut train_secs = 0.0;
     let mut last: Vec<Option<(Vec<EpisodeRecord>, Summary)>> = vec![None; n];
     let mut rotated: Vec<Vec<(f32, Summary, Vec<EpisodeRecord>)>> = vec![Vec::new(); n];
-    for pass in 0..passes {
-        let numbered = (opts.first_pass + pass) as u64;
-        let starts: Vec<Vec<[f32; 3]>> = seeds
-            .iter()
-            .map(|&seed| pass_starts(sc, case, seed, numbered))
-            .collect();
-        let streams = seeds
-            .iter()
-            .map(|&seed| (pass_seed(seed, numbered), 0))
-            .collect();
-        let t0 = std::time::Instant::now();
-        let batch = Batch {
-            passes: 1,
-            streams,
-            envs: sc.learner.envs,
-            k: k_train,
-            threads,
+    // A learning-curve evaluation overlaps the next pass's training when training leaves
+    // a core idle (fewer training envs than workers): it evaluates a copy of the learners,
+    // so its records are the ones it would have had in line. The pass's report waits for
+    // it; the reports still come in pass order.
+    let overlap = envs < workers;
+    let summarise = |i: usize, recs: &[EpisodeRecord], rot: f32| {
+        Summary::from_records(&sc.name, &label, recs, rot, seeds[i], packed_k(recs))
+    };
+    let test_points = test_starts(sc, rotation);
+    let learners = std::thread::scope(|scope| -> anyhow::Result<Vec<Sarsa>> {
+        type Pending<'s> = (
+            usize,
+            std::thread::ScopedJoinHandle<'s, anyhow::Result<Vec<Vec<EpisodeRecord>>>>,
+        );
+        let mut pending: Option<Pending<'_>> = None;
+        // Reports of passes before `reported` have been handed to `on_pass`.
+        let mut reported = 0;
+        let join = |pending: &mut Option<Pending<'_>>,
+                    reports: &mut [Vec<PassReport>],
+                    last: &mut [Option<(Vec<EpisodeRecord>, Summary)>]|
+         -> anyhow::Result<()> {
+            if let Some((at, handle)) = pending.take() {
+                let recs = handle
+                    .join()
+                    .map_err(|_| anyhow::anyhow!("a learning-curve evaluation panicked"))??;
+                for (i, recs) in recs.into_iter().enumerate() {
+                    let summary = summarise(i, &recs, rotation);
+                    reports[i][at].greedy = Some(summary.clone());
+                    last[i] = Some((recs, summary));
+                }
+            }
+            Ok(())
         };
-        let (trained, records, _) = training_batch(sc, learners, &starts, &batch)?;
-        train_secs += t0.elapsed().as_secs_f64() / n as f64;
-        learners = trained;
-        let mut per_run: Vec<Vec<EpisodeRecord>> = vec![Vec::new(); n];
-        for r in records {
-            per_run[r.env as usize].push(r);
-        }
-        let is_last = pass + 1 == passes;
-        let evaluate = is_last || (opts.eval_every > 0 && (pass + 1) % opts.eval_every == 0);
-        let mut greedy: Vec<Option<Summary>> = vec![None; n];
-        if evaluate {
-            let frozen: Vec<Arc<Sarsa>> = learners.into_iter().map(Arc::new).collect();
-            let k = opts.envs_per_world;
-            // The hold test only where the records are reported: the last evaluation
-            // (and its rotations), not the learning curve's — unless the episodes
-            // depend on it ([`Scenario::judges`]).
-            let hold = sc.judges(is_last);
-            let (recs, _) = evaluate_learners_seeded(
-                sc,
-                &frozen,
-                seeds,
-                &test_starts(sc, rotation),
-                k,
+        for pass in 0..passes {
+            let numbered = (opts.first_pass + pass) as u64;
+            let starts: Vec<Vec<[f32; 3]>> = seeds
+                .iter()
+                .map(|&seed| pass_starts(sc, case, seed, numbered))
+                .collect();
+            let streams = seeds
+                .iter()
+                .map(|&seed| (pass_seed(seed, numbered), 0))
+                .collect();
+            let t0 = std::time::Instant::now();
+            let batch = Batch {
+                passes: 1,
+                streams,
+                envs: sc.learner.envs,
+                k: k_train,
                 threads,
-                hold,
-            )?;
-            if is_last {
-                for &rot in &opts.rotations {
-                    let (r, _) = evaluate_learners_seeded(
+            };
+            let (trained, records, _) = training_batch(sc, learners, &starts, &batch)?;
+            train_secs += t0.elapsed().as_secs_f64() / n as f64;
+            learners = trained;
+            // The previous pass's evaluation has run beside this pass's training.
+            join(&mut pending, &mut reports, &mut last)?;
+            let mut per_run: Vec<Vec<EpisodeRecord>> = vec![Vec::new(); n];
+            for r in records {
+                per_run[r.env as usize].push(r);
+            }
+            for (i, records) in per_run.into_iter().enumerate() {
+                let m = records.len().max(1) as f64;
+                let train_success = records
+                    .iter()
+                    .filter(|r| r.outcome == crate::components::Outcome::Goal)
+                    .count() as f64
+                    / m;
+                let train_return = records.iter().map(|r| r.ret as f64).sum::<f64>() / m;
+                let env_steps = records.iter().map(|r| u64::from(r.env_steps)).sum::<u64>();
+                episodes[i].extend(records.into_iter().map(|mut r| {
+                    r.env = 0;
+                    (opts.first_pass + pass, r)
+                }));
+                reports[i].push(PassReport {
+                    pass: opts.first_pass + pass + 1,
+                    episodes: episodes[i].len(),
+                    train_success,
+                    train_return,
+                    train_secs,
+                    env_steps,
+                    greedy: None,
+                });
+            }
+            let is_last = pass + 1 == passes;
+            let evaluate = is_last || (opts.eval_every > 0 && (pass + 1) % opts.eval_every == 0);
+            let k = opts.envs_per_world;
+            if evaluate && overlap && !is_last {
+                let frozen: Vec<Arc<Sarsa>> = learners.iter().cloned().map(Arc::new).collect();
+                let points = &test_points;
+                let handle = scope.spawn(move || {
+                    evaluate_learners_seeded(
                         sc,
                         &frozen,
                         seeds,
-                        &test_starts(sc, rot),
+                        points,
                         k,
                         threads,
-                        hold,
-                    )?;
-                    for (i, r) in r.into_iter().enumerate() {
-                        let s = Summary::from_records(
-                            &sc.name,
-                            &label,
-                            &r,
-                            rot,
-                            seeds[i],
-                            packed_k(&r),
-                        );
-                        rotated[i].push((rot, s, r));
+                        sc.judges(false),
+                    )
+                    .map(|(r, _)| r)
+                });
+                pending = Some((pass, handle));
+            } else if evaluate {
+                let frozen: Vec<Arc<Sarsa>> = learners.into_iter().map(Arc::new).collect();
+                // The hold test only where the records are reported: the last evaluation
+                // (and its rotations), not the learning curve's — unless the episodes
+                // depend on it ([`Scenario::judges`]).
+                let hold = sc.judges(is_last);
+                let (recs, _) =
+                    evaluate_learners_seeded(sc, &frozen, seeds, &test_points, k, threads, hold)?;
+                if is_last {
+                    for &rot in &opts.rotations {
+                        let (r, _) = evaluate_learners_seeded(
+                            sc,
+                            &frozen,
+                            seeds,
+                            &test_starts(sc, rot),
+                            k,
+                            threads,
+                            hold,
+                        )?;
+                        for (i, r) in r.into_iter().enumerate() {
+                            rotated[i].push((rot, summarise(i, &r, rot), r));
+                        }
                     }
                 }
+                learners = frozen
+                    .into_iter()
+                    .map(|f| {
+                        Arc::try_unwrap(f)
+                            .map_err(|_| anyhow::anyhow!("an evaluation kept its learner"))
+                    })
+                    .collect::<anyhow::Result<_>>()?;
+                for (i, recs) in recs.into_iter().enumerate() {
+                    let summary = summarise(i, &recs, rotation);
+                    reports[i][pass].greedy = Some(summary.clone());
+                    last[i] = Some((recs, summary));
+                }
             }
-            learners = frozen
-                .into_iter()
-                .map(|f| {
-                    Arc::try_unwrap(f)
-                        .map_err(|_| anyhow::anyhow!("an evaluation kept its learner"))
-                })
-                .collect::<anyhow::Result<_>>()?;
-            for (i, recs) in recs.into_iter().enumerate() {
-                let summary = Summary::from_records(
-                    &sc.name,
-                    &label,
-                    &recs,
-                    rotation,
-                    seeds[i],
-                    packed_k(&recs),
-                );
-                greedy[i] = Some(summary.clone());
-                last[i] = Some((recs, summary));
+            // Every pass up to the one whose evaluation is still running is complete.
+            let done = pending.as_ref().map_or(pass + 1, |(at, _)| *at);
+            for at in reported..done {
+                for r in &reports {
+                    on_pass(&r[at]);
+                }
+            }
+            reported = done;
+        }
+        join(&mut pending, &mut reports, &mut last)?;
+        for at in reported..passes {
+            for r in &reports {
+                on_pass(&r[at]);
             }
         }
-        for (i, records) in per_run.into_iter().enumerate() {
-            let m = records.len().max(1) as f64;
-            let train_success = records
-                .iter()
-                .filter(|r| r.outcome == crate::components::Outcome::Goal)
-                .count() as f64
-                / m;
-            let train_return = records.iter().map(|r| r.ret as f64).sum::<f64>() / m;
-            let env_steps = records.iter().map(|r| u64::from(r.env_steps)).sum::<u64>();
-            episodes[i].extend(records.into_iter().map(|mut r| {
-                r.env = 0;
-                (opts.first_pass + pass, r)
-            }));
-            reports[i].push(PassReport {
-                pass: opts.first_pass + pass + 1,
-                episodes: episodes[i].len(),
-                train_success,
-                train_return,
-                train_secs,
-                env_steps,
-                greedy: greedy[i].take(),
-            });
-            on_pass(&reports[i][reports[i].len() - 1]);
-        }
-    }
+        Ok(learners)
+    })?;
     let mut runs = Vec::with_capacity(n);
     for (i, learner) in learners.into_iter().enumerate() {
         let (records, summary) = last[i].take().context("a run has at least one pass")?;

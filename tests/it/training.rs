@@ -134,3 +134,37 @@ fn policy_files_round_trip_and_refuse_bad_input() {
     // No temporary file is left behind.
     assert!(!dir.path().join("policy.bin.tmp").exists());
 }
+
+#[test]
+fn a_learning_curve_is_the_same_whether_its_evaluations_overlap_training_or_not() {
+    // One seed, one env: at two threads each curve evaluation runs beside the next
+    // pass's training (a core would idle otherwise), at one thread in line.
+    let mut sc = scenario("dual_arm_large_box.ron");
+    sc.learner.episodes = 3;
+    sc.training.region = 4;
+    sc.control.action_cap = 12;
+    let at = |threads: usize| {
+        let passes = std::sync::Mutex::new(Vec::new());
+        let run = train_seeds(&sc, &[7], &TrainOptions::new(1, threads), &|p| {
+            passes.lock().unwrap().push(p.clone())
+        })
+        .unwrap()
+        .remove(0);
+        (run, passes.into_inner().unwrap())
+    };
+    let ((a, seen_a), (b, seen_b)) = (at(1), at(2));
+    assert_eq!(a.summary, b.summary);
+    assert_eq!(a.records, b.records);
+    // Every pass is reported once, in order, with its evaluation.
+    for seen in [&seen_a, &seen_b] {
+        assert_eq!(seen.iter().map(|p| p.pass).collect::<Vec<_>>(), [1, 2, 3]);
+        assert!(seen.iter().all(|p| p.greedy.is_some()));
+    }
+    for (x, y) in seen_a.iter().zip(&seen_b) {
+        assert_eq!(x.greedy, y.greedy, "pass {}", x.pass);
+        assert_eq!(
+            (x.episodes, x.env_steps, x.train_success),
+            (y.episodes, y.env_steps, y.train_success)
+        );
+    }
+}
