@@ -50,7 +50,8 @@ record() {
     done
     run experiment thesis --seeds 2 --passes 2 --test-grid 5 --out "$out/thesis"
     # Wall-clock figures differ between any two runs: blank them (CSV columns named for
-    # seconds, the timing plots, and the numbers of text lines that report a time).
+    # seconds, the timing plots, and the numbers and verdicts of text lines that report a
+    # time).
     rm -f "$out"/thesis/*_time.svg "$out"/thesis/fig4-1_*.svg
     python3 - "$out" <<'EOF'
 import csv, pathlib, re, sys
@@ -58,6 +59,7 @@ import csv, pathlib, re, sys
 timed = re.compile(r"secs|seconds|ratio")
 clock = re.compile(r"(?i)wall time|seconds|secs|[0-9] s\b|/s\b|×")
 number = re.compile(r"[0-9]+(\.[0-9]+)?")
+verdict = re.compile(r"\| (not |partly )?reproduced \|")
 for path in pathlib.Path(sys.argv[1]).rglob("*"):
     if path.suffix == ".csv":
         with open(path, newline="") as fh:
@@ -73,7 +75,11 @@ for path in pathlib.Path(sys.argv[1]).rglob("*"):
             csv.writer(fh, lineterminator="\n").writerows(rows)
     elif path.suffix in (".md", ".txt"):
         lines = path.read_text().splitlines(keepends=True)
-        masked = [number.sub("#", l) if clock.search(l) else l for l in lines]
+        # A claim about a time gets its verdict from the clock too.
+        masked = [
+            verdict.sub("| (a timing verdict) |", number.sub("#", l)) if clock.search(l) else l
+            for l in lines
+        ]
         path.write_text("".join(masked))
 EOF
 }
