@@ -3,11 +3,12 @@
 use bevy_ecs::prelude::*;
 
 use super::learn::choose_first_actions;
-use super::table_mut;
-use crate::components::{Eligibility, EnvRng, EnvState, Link, Phase};
-use crate::engine::{ActionBuffer, Learners, PolicyKind, SimConfig};
-use crate::noise::perturb_targets;
-use crate::step::StepParams;
+use super::tables::table_mut;
+use crate::sim::components::{Eligibility, EnvRng, EnvState, Link, Phase};
+use crate::sim::noise::perturb_targets;
+use crate::sim::plan::PolicyKind;
+use crate::sim::resources::{ActionBuffer, Learners, SimConfig};
+use crate::sim::step::StepParams;
 
 /// Gives every env in [`Phase::Decide`] its action: the learner's pending choice, the
 /// batch API's buffer, or the fixed policy; then sets its joint targets

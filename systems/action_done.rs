@@ -2,10 +2,10 @@
 
 use bevy_ecs::prelude::*;
 
-use super::{table_mut, table_ref};
-use crate::components::{EnvState, Link, Phase};
-use crate::engine::RunStats;
-use crate::step::StepParams;
+use super::tables::{table_mut, table_ref};
+use crate::sim::components::{EnvState, Link, Phase};
+use crate::sim::resources::RunStats;
+use crate::sim::step::StepParams;
 
 /// An acting env's action ends when every active joint is within the joint tolerance of
 /// its target ([`StepParams::settled`]), after the step cap, or at once when its arms touched or its state went

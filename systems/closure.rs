@@ -2,10 +2,10 @@
 
 use bevy_ecs::prelude::*;
 
-use super::{table_mut, table_ref};
-use crate::closure::{is_force_closure, ContactPoint, MAX_CLOSURE_CONTACTS};
-use crate::components::{Contact, EnvState, Object, Phase};
-use crate::engine::SimConfig;
+use super::tables::{table_mut, table_ref};
+use crate::grasp::closure::{is_force_closure, ContactPoint, MAX_CLOSURE_CONTACTS};
+use crate::sim::components::{Contact, EnvState, Object, Phase};
+use crate::sim::resources::SimConfig;
 
 /// Sets `closure` on every deciding env: the friction-cone wrenches of its contacts
 /// (μ = the robot's friction, torques about the object's centre of mass scaled by its

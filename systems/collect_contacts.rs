@@ -2,12 +2,12 @@
 
 use bevy_ecs::prelude::*;
 
-use super::table_mut;
-use crate::closure::ContactPoint;
-use crate::components::{Contact, EnvState, Phase, Toucher};
-use crate::engine::SimConfig;
-use crate::shard::{ColliderTag, ShardPhysics};
-use crate::step::StepParams;
+use super::tables::table_mut;
+use crate::grasp::closure::ContactPoint;
+use crate::sim::components::{Contact, EnvState, Phase, Toucher};
+use crate::sim::resources::SimConfig;
+use crate::sim::shard::{ColliderTag, ShardPhysics};
+use crate::sim::step::StepParams;
 use rapier2d::prelude::ColliderHandle;
 
 /// Refills each deciding env's contact pool in place from its shard's contact

@@ -1,15 +1,15 @@
-//! Stage 6: the squeeze and hold test of every goal being judged ([`crate::hold`]).
+//! Stage 6: the squeeze and hold test of every goal being judged ([`crate::sim::hold`]).
 
 use bevy_ecs::prelude::*;
 
-use super::table_mut;
-use crate::components::{EnvState, Link, Object, Phase};
-use crate::engine::SimConfig;
-use crate::hold::{begin_run, disturbance, end_runs, run_count, snapshot, wrap_angle};
-use crate::hold::{GraspCheck, HoldResult};
+use super::tables::table_mut;
 use crate::scenario::GoalCondition;
-use crate::shard::ShardPhysics;
-use crate::step::StepParams;
+use crate::sim::components::{EnvState, Link, Object, Phase};
+use crate::sim::hold::{begin_run, disturbance, end_runs, run_count, snapshot, wrap_angle};
+use crate::sim::hold::{GraspCheck, HoldResult};
+use crate::sim::resources::SimConfig;
+use crate::sim::shard::ShardPhysics;
+use crate::sim::step::StepParams;
 
 /// Advances every env in [`Phase::Judging`] by the physics step just taken: the squeeze
 /// (part 0) counts its steps and, at its end, the squeezed grasp is copied into the env's
@@ -158,7 +158,7 @@ fn resume_from_squeeze(
         links,
         obj.body,
         check,
-        crate::hold::Disturbance::NONE,
+        crate::sim::hold::Disturbance::NONE,
     );
     for link in links.iter_mut() {
         if let Some((angle, velocity)) = shard.joint_angle(link.joint) {
@@ -205,7 +205,7 @@ fn normal_impulse(shard: &ShardPhysics, slot: usize) -> f32 {
             } else {
                 pair.collider1
             };
-            if super::robot_part(shard, other).is_some() {
+            if super::collect_contacts::robot_part(shard, other).is_some() {
                 for m in pair.manifolds() {
                     impulse += m.points.iter().map(|p| p.data.impulse.abs()).sum::<f32>();
                 }

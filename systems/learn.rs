@@ -2,9 +2,10 @@
 
 use bevy_ecs::prelude::*;
 
-use super::table_mut;
-use crate::components::{Eligibility, EnvRng, EnvState, Outcome, Phase};
-use crate::engine::{LearnerRef, Learners, PolicyKind, SimConfig};
+use super::tables::table_mut;
+use crate::sim::components::{Eligibility, EnvRng, EnvState, Outcome, Phase};
+use crate::sim::plan::{LearnerRef, PolicyKind};
+use crate::sim::resources::{Learners, SimConfig};
 
 /// For every deciding, learner-driven env, in env order: the SARSA(λ) update of the
 /// transition (s, a, r, s′) just completed and, unless the episode ended, the next

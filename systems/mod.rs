@@ -6,7 +6,7 @@
 //! The stages are the variants of [`Stage`], in run order: the one list
 //! (the `stages!` invocation below) makes the enum, [`Stage::ALL`], [`Stage::name`] and the
 //! chained schedule, and the schedule times every stage in one place (a lap of the
-//! [`StageClock`] after each stage's system, into [`crate::engine::StageTimes`]); the
+//! [`StageClock`] after each stage's system, into [`crate::sim::engine::StageTimes`]); the
 //! systems themselves do not time anything.
 //!
 //! Stages 2–7 touch only stepped envs (acting, or a goal's grasp being judged), stages
@@ -26,6 +26,7 @@ mod reset;
 mod reward;
 mod sync;
 mod table_friction;
+mod tables;
 
 pub use act::apply_actions;
 pub use action_done::finish_actions;
@@ -40,14 +41,12 @@ pub use reward::{classify, observe, score_transitions, state_vector};
 pub use sync::{right_touches_left, sync_body_state};
 pub use table_friction::apply_table_friction;
 
-use std::time::Instant;
+use std::time::{Duration, Instant};
 
 use bevy_ecs::prelude::*;
 use bevy_ecs::schedule::{
     LogLevel, Schedule, ScheduleBuildSettings, ScheduleLabel, SingleThreadedExecutor,
 };
-
-use crate::engine::StageTimes;
 
 /// The tick schedule's label.
 #[derive(ScheduleLabel, Debug, Clone, PartialEq, Eq, Hash)]
@@ -127,6 +126,11 @@ stages! {
     Reset(reset) => reset_finished_envs;
 }
 
+/// Accumulated wall time of each stage, indexed by [`Stage`] (`times.0[Stage::Act as
+/// usize]`), charged by the schedule's laps (this module).
+#[derive(Resource, Debug, Clone, Default)]
+pub struct StageTimes(pub [Duration; STAGE_COUNT]);
+
 /// When the last stage of the running tick ended (or the tick began).
 #[derive(Resource, Debug, Clone, Copy)]
 pub struct StageClock(pub Instant);
@@ -159,7 +163,7 @@ pub fn build_schedule() -> Schedule {
 
 /// The tick's stages before [`Stage::Learn`]: what a shard runs in parallel with the
 /// others when its envs share learners with envs of other shards
-/// ([`crate::engine::LearnerPlan::Shared`]); [`build_learn_schedule`] runs the rest, one
+/// ([`crate::sim::engine::LearnerPlan::Shared`]); [`build_learn_schedule`] runs the rest, one
 /// shard after another in env order.
 pub fn build_collect_schedule() -> Schedule {
     tick_schedule(|st| (st as usize) < Stage::Learn as usize)
@@ -191,42 +195,9 @@ fn tick_schedule(keep: fn(Stage) -> bool) -> Schedule {
     s
 }
 
-/// Binds `$name` to the one table of `$query` as a mutable slice (empty if no entity),
-/// bypassing change detection. Every kind of entity lives in one table of its shard's
-/// world (see [`crate::components`]), rows in env order.
-macro_rules! table_mut {
-    ($query:expr, $name:ident) => {
-        let mut __iter = $query
-            .contiguous_iter_mut()
-            .expect("component tables are dense");
-        let mut __table = __iter.next();
-        debug_assert!(__iter.next().is_none(), "one table per entity kind");
-        let $name = match __table.as_mut() {
-            Some(t) => t.bypass_change_detection(),
-            None => &mut [],
-        };
-    };
-}
-pub(crate) use table_mut;
-
-/// Binds `$name` to the one table of `$query` as a shared slice.
-macro_rules! table_ref {
-    ($query:expr, $name:ident) => {
-        let mut __iter = $query
-            .contiguous_iter()
-            .expect("component tables are dense");
-        let $name: &[_] = __iter.next().unwrap_or(&[]);
-    };
-}
-pub(crate) use table_ref;
-
 #[cfg(test)]
 mod tests {
-    use std::time::Instant;
-
     use super::*;
-    use crate::engine::{Engine, EngineConfig, LearnerPlan, PolicyKind, StartPlan};
-    use crate::scenario::Scenario;
 
     #[test]
     fn stages_are_listed_once_in_run_order_with_names_from_the_variants() {
@@ -245,45 +216,5 @@ mod tests {
             assert!(std::path::Path::new(&file).exists(), "{file}");
         }
         assert_eq!(STAGE_COUNT, 12);
-    }
-
-    #[test]
-    fn every_stage_is_timed_and_the_laps_cover_the_tick() {
-        let sc = Scenario::load(concat!(
-            env!("CARGO_MANIFEST_DIR"),
-            "/scenarios/single_arm_small_box.ron"
-        ))
-        .unwrap();
-        let starts = crate::eval::test_starts(&sc, 0.0);
-        let mut e = Engine::new(
-            &sc,
-            EngineConfig {
-                envs_per_world: 4,
-                seed: 0,
-                threads: 1,
-                policy: PolicyKind::Random,
-                plan: StartPlan::cycle(starts, 8),
-                record_episodes: false,
-                learners: LearnerPlan::None,
-            },
-        )
-        .unwrap();
-        let t0 = Instant::now();
-        for s in &mut e.shards {
-            s.run(300);
-        }
-        let wall = t0.elapsed();
-        let times = e.stage_times();
-        for st in Stage::ALL {
-            assert!(!times.0[st as usize].is_zero(), "{st:?} never timed");
-        }
-        // The laps partition each tick: they sum to no more than the wall time, and to
-        // most of it (the rest is the loop around the schedule).
-        let sum: std::time::Duration = times.0.iter().sum();
-        assert!(
-            sum <= wall,
-            "stage times {sum:?} exceed the wall time {wall:?}"
-        );
-        assert!(2 * sum >= wall, "stage times {sum:?} of {wall:?}");
     }
 }

@@ -2,10 +2,10 @@
 
 use bevy_ecs::prelude::*;
 
-use super::table_mut;
-use crate::components::EnvState;
-use crate::engine::RunStats;
-use crate::shard::ShardPhysics;
+use super::tables::table_mut;
+use crate::sim::components::EnvState;
+use crate::sim::resources::RunStats;
+use crate::sim::shard::ShardPhysics;
 
 /// Steps the shard's world when at least one env is acting or having its grasp judged.
 /// When none is (all decided, ended or idle), the world is not stepped; in a packed

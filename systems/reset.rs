@@ -2,13 +2,14 @@
 
 use bevy_ecs::prelude::*;
 
-use super::{table_mut, table_ref};
-use crate::components::{Contact, EnvRng, EnvState, Link, Object, Outcome, Phase};
-use crate::engine::{start_state, EpisodeLog, EpisodeRecord, Live, RunStats, SimConfig, Starts};
-use crate::hold::{begin_squeeze, GraspCheck, GraspState};
-use crate::noise::{draw_episode, perturb_state};
-use crate::shard::ShardPhysics;
-use crate::step::TableFriction;
+use super::tables::{table_mut, table_ref};
+use crate::sim::components::start_state;
+use crate::sim::components::{Contact, EnvRng, EnvState, Link, Object, Outcome, Phase};
+use crate::sim::episode::TableFriction;
+use crate::sim::hold::{begin_squeeze, GraspCheck, GraspState};
+use crate::sim::noise::{draw_episode, perturb_state};
+use crate::sim::resources::{EpisodeLog, EpisodeRecord, Live, RunStats, SimConfig, Starts};
+use crate::sim::shard::ShardPhysics;
 
 /// Moves every deciding env on, in env order: a goal to be judged starts its squeeze
 /// ([`begin_squeeze`]); an ended episode is logged and its env reset at its next start (batch API: parked in `Ended` until the next `step`), a
@@ -139,7 +140,7 @@ pub fn reset_finished_envs(
 /// Clears an env's episode state for a new episode from `start`.
 pub fn begin_episode(
     env: &mut EnvState,
-    obs: crate::components::StateVec,
+    obs: crate::sim::components::StateVec,
     start: [f32; 3],
     batch: bool,
 ) {

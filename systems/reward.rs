@@ -2,17 +2,17 @@
 
 use bevy_ecs::prelude::*;
 
-use super::{table_mut, table_ref};
-use crate::closure::{ContactPoint, MAX_CLOSURE_CONTACTS};
-use crate::components::{
+use super::tables::{table_mut, table_ref};
+use crate::grasp::closure::{ContactPoint, MAX_CLOSURE_CONTACTS};
+use crate::grasp::quality::QualityScratch;
+use crate::scenario::{GoalCondition, RewardSpec, Scenario, TimeoutMode};
+use crate::sim::components::{
     Contact, EnvRng, EnvState, Link, Object, Outcome, Phase, StateVec, MAX_STATE,
 };
-use crate::engine::SimConfig;
-use crate::hold::GraspCheck;
-use crate::noise::perturb_state;
-use crate::quality::QualityScratch;
-use crate::scenario::{GoalCondition, RewardSpec, Scenario, TimeoutMode};
-use crate::step::StepParams;
+use crate::sim::hold::GraspCheck;
+use crate::sim::noise::perturb_state;
+use crate::sim::resources::SimConfig;
+use crate::sim::step::StepParams;
 use glam::Vec2;
 
 /// The state vector: active joint angles (right arm first), object x, y and θ wrapped
@@ -219,7 +219,7 @@ pub fn goal_reward(
 /// The Ferrari–Canny ε of an env's contacts `pool` (its active slots) holding an object
 /// whose centre of mass is at `com` (μ = `physics.mu_robot`, torques over the radius of
 /// gyration): what the shaped goal
-/// reward and the goal's record ([`crate::hold::GraspState::epsilon`]) both use, on the
+/// reward and the goal's record ([`crate::sim::hold::GraspState::epsilon`]) both use, on the
 /// same contacts, bit for bit. It works in `scratch` ([`QualityScratch::default`] holds
 /// every contact slot's wrenches), so the tick calls it without allocating.
 pub fn goal_quality(
@@ -234,7 +234,7 @@ pub fn goal_quality(
         pts[n] = c.point;
         n += 1;
     }
-    crate::quality::ferrari_canny_in(
+    crate::grasp::quality::ferrari_canny_in(
         scratch,
         &pts[..n],
         com,

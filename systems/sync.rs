@@ -3,11 +3,11 @@
 
 use bevy_ecs::prelude::*;
 
-use super::table_mut;
-use crate::components::{EnvState, Link, Object, Phase, Side};
-use crate::engine::{RunStats, SimConfig};
-use crate::shard::{ColliderTag, ShardPhysics};
-use crate::step::StepParams;
+use super::tables::table_mut;
+use crate::sim::components::{EnvState, Link, Object, Phase, Side};
+use crate::sim::resources::{RunStats, SimConfig};
+use crate::sim::shard::{ColliderTag, ShardPhysics};
+use crate::sim::step::StepParams;
 use rapier2d::prelude::{ColliderHandle, Pose};
 
 /// Copies the measured state of every stepped env (acting, or being judged) into its

@@ -2,12 +2,12 @@
 
 use bevy_ecs::prelude::*;
 
-use super::table_ref;
-use crate::components::{EnvState, Object, Phase};
-use crate::engine::SimConfig;
-use crate::shard::ShardPhysics;
+use super::tables::table_ref;
+use crate::sim::components::{EnvState, Object, Phase};
+use crate::sim::resources::SimConfig;
+use crate::sim::shard::ShardPhysics;
 
-/// Takes one step of table friction ([`crate::step::TableFriction::apply`]) off the
+/// Takes one step of table friction ([`crate::sim::episode::TableFriction::apply`]) off the
 /// object of every env the coming physics step integrates: when any env of the shard
 /// is stepped, every env that is not idle is, so every such object slides on the table
 /// (with its episode's friction) — except an object under the hold test's disturbances,

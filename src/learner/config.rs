@@ -6,7 +6,7 @@ use serde::de::MapAccess;
 use serde::ser::SerializeStruct;
 use serde::{Deserialize, Serialize};
 
-use super::LearnerError;
+use super::error::LearnerError;
 
 /// Default [`SarsaConfig::trace_prune`]: sparse trace entries whose magnitude falls below
 /// this after decay are dropped.

@@ -8,9 +8,18 @@
 
 use serde::{Deserialize, Serialize};
 
+use super::error::LearnerError;
 use super::rbf::{rbf_count, Rbf};
 use super::tiles::{tile_count, TileCoding};
-use super::{FeatureKind, LearnerError};
+
+/// Which features the learner uses.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub enum FeatureKind {
+    /// Uniform-grid tile coding (one or several offset tilings).
+    Tiles,
+    /// Gaussian RBFs on the same grid, σ = grid spacing.
+    Rbf,
+}
 
 /// Grid divisions (tiles) or centres (RBFs): one n for every dimension, or one per
 /// dimension (tiles only). Written as a number or as a list.

@@ -1,7 +1,7 @@
 //! Gaussian radial basis functions on a grid over a box: dense features.
 
+use super::error::LearnerError;
 use super::features::check_bounds;
-use super::LearnerError;
 
 /// Features of an RBF map of `n` centres per dimension over `bounds`, computed without
 /// building it: what [`Rbf::new`] would report as [`Rbf::num_features`], or its error.
@@ -122,7 +122,7 @@ impl Rbf {
 
 #[cfg(test)]
 mod tests {
-    use super::super::FeatureMap;
+    use super::super::features::FeatureMap;
     use super::*;
 
     #[test]

@@ -9,9 +9,10 @@ use rand::{Rng, RngExt};
 use serde::{Deserialize, Serialize};
 
 use super::config::check_alpha;
+use super::config::{SarsaConfig, TraceKind};
+use super::error::LearnerError;
 use super::features::{FeatureLayout, FeatureMap, Phi, PhiRepr};
 use super::traces::{decay_increment_dense, SparseTraces, TraceRepr, Traces};
-use super::{LearnerError, SarsaConfig, TraceKind};
 
 /// Default capacity of sparse (tile-coding) traces, entries.
 pub const DEFAULT_TRACE_CAPACITY: usize = 4096;

@@ -2,8 +2,8 @@
 
 use std::num::NonZeroUsize;
 
+use super::error::LearnerError;
 use super::features::{check_bounds, Divisions};
-use super::LearnerError;
 
 /// SplitMix64 finaliser (Steele, Lea & Flood 2014; the `splitmix64` generator's output
 /// function): a fixed, well-mixing bijection on `u64`.

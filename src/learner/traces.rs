@@ -2,7 +2,7 @@
 //! apart from the shared weights, and the trace half of an update (decay, pruning, the
 //! increment along x and e·(γx′ − x)). The weight half is in [`super::sarsa`].
 
-use super::TraceKind;
+use super::config::TraceKind;
 
 /// "No entry" in [`SparseTraces::slot`].
 const NONE: usize = usize::MAX;

@@ -1,11 +1,12 @@
 //! The object's outline as convex shapes: the one construction that validation (the
-//! start-overlap test) and the physics worlds ([`crate::shard`]) both use, so that the
+//! start-overlap test) and the physics worlds ([`crate::sim::shard`]) both use, so that the
 //! shape checked is the shape simulated.
 
+use glam::Vec2;
 use parry2d::math::{Pose, Vector};
 use parry2d::shape::SharedShape;
 
-use super::{ConvexPart, Shape};
+use super::{ConvexPart, Scenario, Shape};
 
 /// One convex piece of the object, placed in the object's frame.
 #[derive(Debug, Clone)]
@@ -106,5 +107,88 @@ mod tests {
         let (field, reason) = object_parts(&line).unwrap_err();
         assert_eq!(field, "object.shape.parts[0].vertices");
         assert_eq!(reason, "degenerate polygon");
+    }
+}
+
+/// Mass properties of the object that the pipeline needs besides rapier's.
+#[derive(Debug, Clone, Copy)]
+pub struct ObjectProps {
+    /// Mass, kg.
+    pub mass: f32,
+    /// Moment of inertia about the centre of mass, kg·m².
+    pub inertia: f32,
+    /// Radius of gyration sqrt(I/m), m: the torque scale of the closure test.
+    pub gyration_radius: f32,
+    /// Mean distance of the footprint from the centre of mass, m: the lever arm of the
+    /// table's frictional torque under uniform pressure.
+    pub friction_radius: f32,
+}
+
+/// The object's parts ([`object_parts`]). A scenario that never went through validation
+/// and has a degenerate polygon, which rapier cannot build, gets a 1 mm disc instead
+/// ([`crate::sim::engine::Engine::new`] refuses such a scenario).
+pub fn object_parts_or_dot(sc: &Scenario) -> Vec<ObjectPart> {
+    object_parts(&sc.object.shape).unwrap_or_else(|_| {
+        vec![ObjectPart {
+            name: "disc".into(),
+            pose: Pose::IDENTITY,
+            shape: SharedShape::ball(1e-3),
+        }]
+    })
+}
+
+/// A point inside each convex part of the object, in the object's frame: the part's
+/// centroid. A non-convex object's centre of mass may lie outside it (an L's lies in its
+/// notch, where a link wrapping the corner belongs), so "the object tunnelled into the
+/// robot" is judged on these points, which are inside the material whatever the shape.
+pub fn part_centres(scenario: &Scenario) -> Vec<Vec2> {
+    object_parts_or_dot(scenario)
+        .iter()
+        .map(|part| part.pose * part.shape.mass_properties(1.0).local_com)
+        .collect()
+}
+
+/// Computes the object's area-weighted properties by sampling its footprint.
+pub fn object_props(scenario: &Scenario) -> ObjectProps {
+    let parts = object_parts_or_dot(scenario);
+    let mass = scenario.object.mass;
+    // Bounding box of all parts.
+    let (mut lo, mut hi) = (Vec2::splat(f32::MAX), Vec2::splat(f32::MIN));
+    for part in &parts {
+        let aabb = part.shape.compute_aabb(&part.pose);
+        lo = lo.min(aabb.mins);
+        hi = hi.max(aabb.maxs);
+    }
+    const N: usize = 160;
+    let cell = (hi - lo) / N as f32;
+    let (mut count, mut sum, mut sum2) = (0usize, Vec2::ZERO, 0.0f64);
+    let mut inside = Vec::with_capacity(N * N);
+    for j in 0..N {
+        for i in 0..N {
+            let p = lo + cell * Vec2::new(i as f32 + 0.5, j as f32 + 0.5);
+            if parts
+                .iter()
+                .any(|part| part.shape.contains_local_point(part.pose.inverse() * p))
+            {
+                count += 1;
+                sum += p;
+                inside.push(p);
+            }
+        }
+    }
+    let com = sum / count.max(1) as f32;
+    let mut mean_r = 0.0f64;
+    for p in &inside {
+        let d = (*p - com).length() as f64;
+        mean_r += d;
+        sum2 += d * d;
+    }
+    let n = inside.len().max(1) as f64;
+    let inertia = (mass as f64 * sum2 / n) as f32;
+    ObjectProps {
+        mass,
+        inertia,
+        gyration_radius: (sum2 / n).sqrt() as f32,
+        friction_radius: (mean_r / n) as f32,
     }
 }

@@ -8,7 +8,6 @@ use serde::de::{self, MapAccess, Visitor};
 use serde::ser::SerializeStruct;
 use serde::{Deserialize, Deserializer, Serialize, Serializer};
 
-use super::TrainingCase;
 use crate::learner::{Divisions, FeatureKind, FeatureLayout, LearnerError, SarsaConfig};
 
 /// Learner parameters: the feature grid and the training schedule here, the update rule
@@ -182,5 +181,37 @@ impl<'de> Visitor<'de> for SpecVisitor {
             }
         }
         Ok(spec)
+    }
+}
+
+/// Which training case `train` uses by default.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub enum TrainingCase {
+    /// Train from `training.single`.
+    Single,
+    /// Train from `training.multiple`.
+    Multiple,
+    /// Train from `training.region` random starts per pass over the test region.
+    Region,
+}
+
+impl TrainingCase {
+    /// Lower-case name (`single`, `multiple`, `region`), as on the command line.
+    pub fn name(self) -> &'static str {
+        match self {
+            TrainingCase::Single => "single",
+            TrainingCase::Multiple => "multiple",
+            TrainingCase::Region => "region",
+        }
+    }
+
+    /// Parses [`TrainingCase::name`].
+    pub fn parse(name: &str) -> Option<TrainingCase> {
+        match name {
+            "single" => Some(TrainingCase::Single),
+            "multiple" => Some(TrainingCase::Multiple),
+            "region" => Some(TrainingCase::Region),
+            _ => None,
+        }
     }
 }

@@ -2,7 +2,7 @@
 //!
 //! One place for the numbers: scenario validation ([`Scenario::validate`]), the command
 //! line (`--envs`, `--threads`, `--hash-size`, …) and policy files
-//! ([`crate::train::load_policy`]) all refuse what exceeds them, before anything is
+//! ([`crate::run::train::load_policy`]) all refuse what exceeds them, before anything is
 //! allocated. Each bound says what it protects and why it sits where it does; the error
 //! messages quote it.
 //!
@@ -65,7 +65,7 @@ pub const MAX_DT: f32 = 0.1;
 
 /// Most convex parts of a compound object: 2 arms × at most 4 links + the torso
 /// = 9 robot bodies, each touching a part in at most 2 points, so 8 parts make at most
-/// 144 contact points, [`crate::closure::MAX_CLOSURE_CONTACTS`]: the force-closure test
+/// 144 contact points, [`crate::grasp::closure::MAX_CLOSURE_CONTACTS`]: the force-closure test
 /// then sees every contact.
 pub const MAX_OBJECT_PARTS: usize = 8;
 

@@ -21,8 +21,10 @@ use std::path::Path;
 use serde::{Deserialize, Serialize};
 
 pub use crate::learner::{Epsilon, FeatureKind, SarsaConfig, TraceKind};
-pub use geometry::{object_parts, ObjectPart};
-pub use learner::LearnerSpec;
+pub use geometry::{
+    object_parts, object_parts_or_dot, object_props, part_centres, ObjectPart, ObjectProps,
+};
+pub use learner::{LearnerSpec, TrainingCase};
 pub use overrides::{parse_epsilon, LearnerOverrides};
 pub(crate) use validate::MAX_LINKS;
 pub use validate::{hold_steps, io_reason, ScenarioError};
@@ -271,7 +273,7 @@ pub struct RewardSpec {
     /// Default -100.
     pub timeout: f32,
     /// Shaped goal reward: a goal state earns `goal + quality_bonus × ε`, ε its
-    /// Ferrari–Canny grasp quality ([`crate::quality`]). Default 0 (off).
+    /// Ferrari–Canny grasp quality ([`crate::grasp::quality`]). Default 0 (off).
     pub quality_bonus: f32,
     /// The reward of a goal whose grasp fails the hold test (`hold`): closure reached,
     /// but the object would drop. `None` (the default): a goal earns `goal` whether it
@@ -308,7 +310,7 @@ impl Default for RewardSpec {
 /// gyration) each way — every run starting afresh from the squeezed grasp. The grasp
 /// holds when under every disturbance the object's centre of mass stays within
 /// `max_displacement` of where it was and the object turns less than `max_rotation`.
-/// Both run in the env's own world, as part of the episode ([`crate::hold`]).
+/// Both run in the env's own world, as part of the episode ([`crate::sim::hold`]).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct HoldSpec {
@@ -516,6 +518,15 @@ impl TestRegion {
         }
         out
     }
+
+    /// The starts of an evaluation over the test points with the object at `rotation`,
+    /// rad: `[x, y, rotation]` in [`TestRegion::points`] order.
+    pub fn starts(&self, rotation: f32) -> Vec<[f32; 3]> {
+        self.points()
+            .into_iter()
+            .map(|p| [p[0], p[1], rotation])
+            .collect()
+    }
 }
 
 /// Training start states: object positions (orientation = the test region's rotation).
@@ -540,38 +551,6 @@ pub struct TrainingSpec {
 
 fn default_region_starts() -> usize {
     36
-}
-
-/// Which training case `train` uses by default.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-pub enum TrainingCase {
-    /// Train from `training.single`.
-    Single,
-    /// Train from `training.multiple`.
-    Multiple,
-    /// Train from `training.region` random starts per pass over the test region.
-    Region,
-}
-
-impl TrainingCase {
-    /// Lower-case name (`single`, `multiple`, `region`), as on the command line.
-    pub fn name(self) -> &'static str {
-        match self {
-            TrainingCase::Single => "single",
-            TrainingCase::Multiple => "multiple",
-            TrainingCase::Region => "region",
-        }
-    }
-
-    /// Parses [`TrainingCase::name`].
-    pub fn parse(name: &str) -> Option<TrainingCase> {
-        match name {
-            "single" => Some(TrainingCase::Single),
-            "multiple" => Some(TrainingCase::Multiple),
-            "region" => Some(TrainingCase::Region),
-            _ => None,
-        }
-    }
 }
 
 /// The folder of the scenarios bundled with the core crate (`scenarios/` beside its
@@ -705,7 +684,7 @@ impl Scenario {
     }
 
     /// Listed start positions of a training case (empty for `Region`, whose starts are
-    /// drawn per pass: see [`crate::train::pass_starts`]).
+    /// drawn per pass: see [`crate::run::train::pass_starts`]).
     pub fn training_starts(&self, case: TrainingCase) -> &[[f32; 2]] {
         match case {
             TrainingCase::Single => &self.training.single,

@@ -283,7 +283,7 @@ fn check_shape(at: &str, shape: &Shape) -> Check {
                     "{n} parts: at most {MAX_OBJECT_PARTS} (MAX_OBJECT_PARTS), so that the \
                      force-closure test sees every contact point (9 robot bodies × 2 points \
                      × {MAX_OBJECT_PARTS} parts = {} = MAX_CLOSURE_CONTACTS)",
-                    crate::closure::MAX_CLOSURE_CONTACTS
+                    crate::grasp::closure::MAX_CLOSURE_CONTACTS
                 )
             })?;
             for (i, part) in parts.iter().enumerate() {

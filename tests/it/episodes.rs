@@ -568,7 +568,7 @@ fn body_poses(
 fn read_contacts_are_one_step_behind_the_poses_within_the_motion_bound() {
     // rapier computes contacts before it integrates, so the contacts and the arms-touch
     // test read after a step describe the geometry of one step earlier
-    // (src/shard.rs, "When contacts are read"). Over whole base- and random-policy
+    // (src/sim/shard.rs, "When contacts are read"). Over whole base- and random-policy
     // episodes, every contact pair the decisions read (the object against the torso or a
     // link, a right-arm link against a left-arm one): its distance as read (the deepest
     // manifold point) against the true signed distance of the two shapes after the step

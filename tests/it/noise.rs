@@ -170,7 +170,7 @@ fn a_link_in_the_notch_of_a_non_convex_object_is_not_a_tunnelled_object() {
             .iter()
             .any(|part| part.shape.contains_local_point(part.pose.inverse() * p))
     };
-    let com = wholearm::shard::part_centres(&sc);
+    let com = wholearm::scenario::part_centres(&sc);
     assert_eq!(com.len(), 2);
     assert!(com.iter().all(|&c| inside(c)), "{com:?}");
     let (mass, moment) = parts.iter().fold((0.0, glam::Vec2::ZERO), |(m, s), part| {

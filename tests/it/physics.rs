@@ -8,8 +8,9 @@ use common::{engine, load, DUAL, SINGLE};
 use rapier2d::prelude::{ImpulseJointHandle, Vector};
 use wholearm::components::{EnvState, Phase, Side};
 use wholearm::engine::{PolicyKind, StartPlan};
+use wholearm::scenario::object_props;
 use wholearm::scenario::Scenario;
-use wholearm::shard::{object_props, Layout, ShardPhysics};
+use wholearm::shard::{Layout, ShardPhysics};
 use wholearm::step::StepParams;
 
 /// Far ahead of the torso, out of the arms' way for small joint motions.

@@ -20,8 +20,9 @@ use rayon::prelude::*;
 
 use wholearm::components::Link;
 use wholearm::engine::{env_links, env_rng, StartPlan};
+use wholearm::scenario::object_props;
 use wholearm::scenario::Scenario;
-use wholearm::shard::{object_props, Layout, ShardPhysics};
+use wholearm::shard::{Layout, ShardPhysics};
 use wholearm::step::{drive_motors, StepParams};
 
 /// One env of the bare loop.

@@ -2,7 +2,7 @@
 //! advances them.
 //!
 //! Data flow: start plan → envs spawned in shards of K, each shard its own ECS world
-//! holding one rapier world → rayon runs every shard's tick schedule ([`crate::systems`])
+//! holding one rapier world → rayon runs every shard's tick schedule ([`crate::sim::systems`])
 //! many ticks in a row while the shard is hot (one physics step per tick for every
 //! acting env, the decision stages for the envs whose action just ended) → episode
 //! records and run statistics, gathered across shards.
@@ -24,26 +24,24 @@ use std::sync::Arc;
 
 use crate::learner::Sarsa;
 
-use crate::components::*;
-use crate::hold::GraspCheck;
-use crate::noise::{draw_episode, perturb_state, EpisodePhysics};
+use crate::scenario::object_props;
 use crate::scenario::{ActiveArms, Scenario};
-use crate::shard::{object_props, Layout, ShardPhysics};
-use crate::step::{StepParams, TableFriction};
-use crate::systems::{build_collect_schedule, build_learn_schedule, build_schedule, StageClock};
+use crate::sim::components::*;
+use crate::sim::episode::{EpisodePhysics, TableFriction};
+use crate::sim::hold::GraspCheck;
+use crate::sim::noise::{draw_episode, perturb_state};
+use crate::sim::shard::{Layout, ShardPhysics};
+use crate::sim::step::StepParams;
+use crate::sim::systems::{
+    build_collect_schedule, build_learn_schedule, build_schedule, StageClock,
+};
 
-mod plan;
-mod resources;
+pub use crate::sim::shard::EXACT_ENVS_PER_WORLD;
 
-/// The most envs one physics world holds while every env still runs bit for bit as in a
-/// world of its own (stacked at the origin, [`Layout::Stacked`], with rapier's colour
-/// thresholds at [`crate::step::PARALLEL_COLOUR_THRESHOLD`]), whatever phase its
-/// world-mates are at; the default of every command and of the batch API. Larger worlds
-/// are faster per env-step only a little and couple envs (`tests/it/packing.rs`).
-pub const EXACT_ENVS_PER_WORLD: usize = 16;
-
-pub use plan::*;
-pub use resources::*;
+pub use crate::sim::components::start_state;
+pub use crate::sim::plan::*;
+pub use crate::sim::resources::*;
+pub use crate::sim::systems::StageTimes;
 
 /// One shard: an ECS world of K envs and its tick schedule.
 pub struct ShardWorld {
@@ -56,7 +54,7 @@ pub struct ShardWorld {
 }
 
 impl ShardWorld {
-    /// The learner part of a tick ([`crate::systems::build_learn_schedule`]) with the
+    /// The learner part of a tick ([`crate::sim::systems::build_learn_schedule`]) with the
     /// engine's shared learners `shared` moved into the shard's [`Learners`] for it.
     fn learn_with(&mut self, shared: &mut Vec<LearnerSlot>) {
         let Some(learn) = self.learn.as_mut() else {
@@ -164,26 +162,6 @@ pub fn env_rng(seed: u64, env: u64) -> ChaCha8Rng {
     let mut r = ChaCha8Rng::seed_from_u64(seed);
     r.set_stream(env);
     r
-}
-
-/// The state vector of an env at its zero pose with the object at `start`.
-pub fn start_state(sc: &Scenario, start: [f32; 3]) -> StateVec {
-    let mut s = [0.0; MAX_STATE];
-    let arms = if sc.robot.active_arms == ActiveArms::Both {
-        2
-    } else {
-        1
-    };
-    let j = arms * sc.robot.links.len();
-    s[j] = start[0];
-    s[j + 1] = start[1];
-    if let Some(p) = sc.features.theta_period {
-        s[j + 2] = start[2].rem_euclid(p);
-    }
-    if sc.features.time_left {
-        s[sc.state_dim() - 1] = 1.0;
-    }
-    s
 }
 
 impl Engine {
@@ -312,11 +290,11 @@ impl Engine {
             links_per_arm: n_links,
             links_per_env: 2 * n_links,
             contact_slots: ((2 * n_links + 1) * parts * 2)
-                .min(crate::closure::MAX_CLOSURE_CONTACTS),
+                .min(crate::grasp::closure::MAX_CLOSURE_CONTACTS),
             state_dim: scenario.state_dim(),
             reach: scenario.reach(),
             object: object_props(scenario),
-            part_centres: crate::shard::part_centres(scenario),
+            part_centres: crate::scenario::part_centres(scenario),
             gamma: scenario.learner.gamma,
             policy: cfg.policy,
             batch: cfg.policy == PolicyKind::External,
@@ -570,7 +548,7 @@ impl Engine {
     }
 
     /// Whether goals are judged — squeezed and hold-tested in the episode, before they
-    /// are scored ([`crate::hold`]) — on by default when the scenario's `hold.enabled`.
+    /// are scored ([`crate::sim::hold`]) — on by default when the scenario's `hold.enabled`.
     /// Training passes turn it off unless the reward depends on the verdict
     /// (`rewards.dropped`), and the learning curve's evaluations turn it off: their
     /// episodes are not reported one by one. It stays on whenever the scenario's
@@ -656,7 +634,7 @@ impl Engine {
 /// active unless it is on the left arm of a single-arm robot.
 pub fn env_links<'a>(
     sc: &'a Scenario,
-    h: &'a crate::shard::EnvHandles,
+    h: &'a crate::sim::shard::EnvHandles,
 ) -> impl Iterator<Item = Link> + 'a {
     let n = sc.robot.links.len();
     let left_active = sc.robot.active_arms == ActiveArms::Both;
@@ -771,7 +749,10 @@ fn run_ticks_in(
 
 #[cfg(test)]
 mod tests {
-    use super::learner_runs;
+    use std::time::Instant;
+
+    use super::*;
+    use crate::sim::systems::Stage;
 
     #[test]
     fn shards_group_into_runs_that_share_no_learner() {
@@ -791,5 +772,45 @@ mod tests {
         assert_eq!(learner_runs(&of_env, 3, 1), (vec![0], vec![0, 0, 0]));
         // A learner without envs belongs to the first run.
         assert_eq!(learner_runs(&[1, 2], 3, 1), (vec![0, 1], vec![0, 0, 1]));
+    }
+
+    #[test]
+    fn every_stage_is_timed_and_the_laps_cover_the_tick() {
+        let sc = Scenario::load(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/scenarios/single_arm_small_box.ron"
+        ))
+        .unwrap();
+        let starts = sc.test_region.starts(0.0);
+        let mut e = Engine::new(
+            &sc,
+            EngineConfig {
+                envs_per_world: 4,
+                seed: 0,
+                threads: 1,
+                policy: PolicyKind::Random,
+                plan: StartPlan::cycle(starts, 8),
+                record_episodes: false,
+                learners: LearnerPlan::None,
+            },
+        )
+        .unwrap();
+        let t0 = Instant::now();
+        for s in &mut e.shards {
+            s.run(300);
+        }
+        let wall = t0.elapsed();
+        let times = e.stage_times();
+        for st in Stage::ALL {
+            assert!(!times.0[st as usize].is_zero(), "{st:?} never timed");
+        }
+        // The laps partition each tick: they sum to no more than the wall time, and to
+        // most of it (the rest is the loop around the schedule).
+        let sum: std::time::Duration = times.0.iter().sum();
+        assert!(
+            sum <= wall,
+            "stage times {sum:?} exceed the wall time {wall:?}"
+        );
+        assert!(2 * sum >= wall, "stage times {sum:?} of {wall:?}");
     }
 }

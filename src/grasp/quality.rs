@@ -12,7 +12,7 @@
 //!
 //! and each gives the planar wrench `w = (f_x, f_y, τ / ρ)` with `τ = (p − c) × f`
 //! about the object's centre of mass `c` and `ρ > 0` the object's radius of gyration:
-//! the same wrenches as [`closure`](crate::closure), up to the factor `√(1 + μ²)` that
+//! the same wrenches as [`closure`](crate::grasp::closure), up to the factor `√(1 + μ²)` that
 //! makes the normal component 1. With `μ = 0` both edges coincide and a contact gives
 //! one wrench.
 //!
@@ -57,7 +57,7 @@
 //!    against `parry3d`'s quickhull.
 //! 4. Values at most [`QUALITY_TOLERANCE`] times the largest wrench norm count as the
 //!    boundary and give `0`, erring on the side of "not in closure" like
-//!    [`is_force_closure`](crate::closure::is_force_closure).
+//!    [`is_force_closure`](crate::grasp::closure::is_force_closure).
 //!
 //! The cost is that of a 3-D hull of `2·n` points for `n` contacts plus `O(n²)`
 //! dot products, a few microseconds for a handful of contacts (see `benches/micro.rs`,
@@ -67,12 +67,12 @@
 //! shaped goal reward calls it.
 //!
 //! Unlike the closure test there is no contact-count limit; on the contacts that
-//! [`is_force_closure`](crate::closure::is_force_closure) considers, `ε > 0` agrees
+//! [`is_force_closure`](crate::grasp::closure::is_force_closure) considers, `ε > 0` agrees
 //! with its verdict except within the two tests' tolerances of the boundary.
 
 use glam::Vec2;
 
-use crate::closure::{cross, dot, sub, ContactPoint, Wrench, MAX_CLOSURE_CONTACTS};
+use crate::grasp::closure::{cross, dot, sub, ContactPoint, Wrench, MAX_CLOSURE_CONTACTS};
 
 /// Wrenches a [`QualityScratch::default`] holds without growing: two friction-cone
 /// edges for each of [`MAX_CLOSURE_CONTACTS`] contacts.

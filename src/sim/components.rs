@@ -1,12 +1,12 @@
 //! Components and resources of the grasping world.
 //!
 //! Each shard is its own ECS world holding K environments; its rapier world is the
-//! [`crate::shard::ShardPhysics`] resource. The entities of a shard world, and the
+//! [`crate::sim::shard::ShardPhysics`] resource. The entities of a shard world, and the
 //! components that make them:
 //!
 //! | entity | components | one per |
 //! |---|---|---|
-//! | env | [`EnvState`], [`EnvRng`], [`Eligibility`], [`crate::hold::GraspCheck`] | environment |
+//! | env | [`EnvState`], [`EnvRng`], [`Eligibility`], [`crate::sim::hold::GraspCheck`] | environment |
 //! | link | [`Link`] | link (2 × links per env, right arm first) |
 //! | object | [`Object`] | environment |
 //! | contact | [`Contact`] | contact slot (a fixed pool per env) |
@@ -15,15 +15,16 @@
 //! each kind lives in one table whose rows are in env order: the systems take those
 //! tables as slices and walk them in step (`chunks(per-env count)`), without collecting
 //! or allocating. The torso has no entity (nothing reads it; its rapier body and
-//! collider are in [`crate::shard::EnvHandles`]).
+//! collider are in [`crate::sim::shard::EnvHandles`]).
 
 use bevy_ecs::prelude::*;
 use glam::Vec2;
 use rand_chacha::ChaCha8Rng;
 use rapier2d::prelude::{ColliderHandle, ImpulseJointHandle, RigidBodyHandle};
 
-use crate::closure::ContactPoint;
+use crate::grasp::closure::ContactPoint;
 use crate::learner::Traces;
+use crate::scenario::{ActiveArms, Scenario};
 
 /// Longest state vector: two arms of at most 4 links, x, y, θ, time left.
 pub const MAX_STATE: usize = 12;
@@ -55,7 +56,7 @@ pub enum Phase {
     Squeeze,
     /// The grasp's squeeze (`part` 0) or hold-test run `part` (1 = the first
     /// disturbance), `step` physics steps into it: stepped like an acting env, judged by
-    /// the judge_grasp stage ([`crate::hold`]).
+    /// the judge_grasp stage ([`crate::sim::hold`]).
     Judging {
         /// 0: the squeeze; k ≥ 1: disturbance k of the hold test.
         part: u8,
@@ -74,7 +75,7 @@ pub enum Phase {
     /// Reset (or retired, when its episodes are used up) at this tick's reset stage.
     Reset,
     /// Ran out of start states: no longer stepped or decided, its bodies out of the
-    /// simulation ([`crate::shard::ShardPhysics::retire_env`]).
+    /// simulation ([`crate::sim::shard::ShardPhysics::retire_env`]).
     Idle,
 }
 
@@ -264,9 +265,9 @@ pub struct Object {
     pub speed: f32,
     /// The physical parameters of the episode (the scenario's, or the noise section's
     /// draw).
-    pub physics: crate::noise::EpisodePhysics,
+    pub physics: crate::sim::episode::EpisodePhysics,
     /// The table friction of the episode.
-    pub table: crate::step::TableFriction,
+    pub table: crate::sim::episode::TableFriction,
 }
 
 /// Which robot part touches the object at a contact.
@@ -319,4 +320,24 @@ pub struct Contact {
     /// What touches the object (the episode records' contact-owner mask is made of
     /// these).
     pub toucher: Toucher,
+}
+
+/// The state vector of an env at its zero pose with the object at `start`.
+pub fn start_state(sc: &Scenario, start: [f32; 3]) -> StateVec {
+    let mut s = [0.0; MAX_STATE];
+    let arms = if sc.robot.active_arms == ActiveArms::Both {
+        2
+    } else {
+        1
+    };
+    let j = arms * sc.robot.links.len();
+    s[j] = start[0];
+    s[j + 1] = start[1];
+    if let Some(p) = sc.features.theta_period {
+        s[j + 2] = start[2].rem_euclid(p);
+    }
+    if sc.features.time_left {
+        s[sc.state_dim() - 1] = 1.0;
+    }
+    s
 }

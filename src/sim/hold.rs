@@ -4,7 +4,7 @@
 //! **In the episode.** When an episode reaches force closure and the engine judges
 //! grasps (the scenario's `hold.enabled`; training episodes only when the reward depends
 //! on the verdict, `rewards.dropped`), the env does not end at that decision. The reward
-//! stage parks it in [`Phase::Squeeze`](crate::components::Phase::Squeeze); the reset
+//! stage parks it in [`Phase::Squeeze`](crate::sim::components::Phase::Squeeze); the reset
 //! stage starts the squeeze ([`begin_squeeze`]): every driven joint's target moves
 //! `hold.squeeze × τ_max / Kp` ahead of its angle in the hugging direction, as a gripper
 //! closes on contact, and the env is stepped for `hold.squeeze_time` with the table's
@@ -20,7 +20,7 @@
 //! where the squeeze left it and the object has turned less than `max_rotation`; the
 //! first run that breaks either ends the test (the record keeps the worst displacement
 //! and turn seen). The verdict comes back as
-//! [`Phase::Judged`](crate::components::Phase::Judged); the reward stage scores the goal
+//! [`Phase::Judged`](crate::sim::components::Phase::Judged); the reward stage scores the goal
 //! (`rewards.goal` if it held, `rewards.dropped` if not and that is set) and the episode
 //! ends as a goal.
 //!
@@ -38,19 +38,20 @@
 //! `max_displacement`.
 //!
 //! **Grasp quality** is the Ferrari–Canny ε of the goal decision's contacts
-//! ([`crate::quality::ferrari_canny`], μ = `physics.mu_robot`, torques over the radius
+//! ([`crate::grasp::quality::ferrari_canny`], μ = `physics.mu_robot`, torques over the radius
 //! of gyration): exactly the contacts the closure test saw. It is computed when the
-//! records are taken ([`crate::engine::Engine::drain_episodes`]) from the
+//! records are taken ([`crate::sim::engine::Engine::drain_episodes`]) from the
 //! [`GraspState`] the reset stage copies beside the record.
 
 use bevy_ecs::prelude::Component;
 use glam::Vec2;
 use rapier2d::prelude::{Pose, RigidBodyHandle, Vector};
 
-use crate::closure::{ContactPoint, MAX_CLOSURE_CONTACTS};
-use crate::components::{Contact, Link};
+use crate::grasp::closure::{ContactPoint, MAX_CLOSURE_CONTACTS};
+use crate::scenario::ObjectProps;
 use crate::scenario::{HoldSpec, Scenario};
-use crate::shard::{ObjectProps, ShardPhysics};
+use crate::sim::components::{Contact, Link};
+use crate::sim::shard::ShardPhysics;
 
 /// Most links of one env (two arms of at most four).
 pub const MAX_ENV_LINKS: usize = 2 * crate::scenario::MAX_LINKS;
@@ -139,7 +140,7 @@ impl GraspState {
     /// The Ferrari–Canny ε of the grasp's contacts (μ = `physics.mu_robot`, torques over
     /// the radius of gyration of `object`); 0 for contacts the metric refuses.
     pub fn epsilon(&self, sc: &Scenario, object: &ObjectProps) -> f32 {
-        crate::quality::ferrari_canny(
+        crate::grasp::quality::ferrari_canny(
             self.contacts(),
             self.com,
             sc.physics.mu_robot,

@@ -15,13 +15,13 @@ use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
-use crate::engine::{
-    Engine, EngineConfig, EpisodeRecord, LearnerPlan, PolicyKind, StageTimes, StartPlan,
-};
-use crate::eval::{test_starts, write_atomic, Summary};
 use crate::learner::{splitmix64, Divisions, FeatureMap, Sarsa, SarsaMeta};
+use crate::run::eval::{test_starts, write_atomic, Summary};
 use crate::scenario::limits::{learner_size, shorten};
 use crate::scenario::{LearnerSpec, Scenario, TrainingCase};
+use crate::sim::engine::{
+    Engine, EngineConfig, EpisodeRecord, LearnerPlan, PolicyKind, StageTimes, StartPlan,
+};
 
 /// Policy file format version.
 pub const POLICY_FORMAT: u32 = 1;
@@ -82,7 +82,7 @@ pub fn train_pass_shared(
     threads: usize,
 ) -> anyhow::Result<(Vec<Sarsa>, Vec<EpisodeRecord>, StageTimes)> {
     let streams = (0..learners.len() as u64).map(|i| (seed, i)).collect();
-    let k = crate::engine::EXACT_ENVS_PER_WORLD;
+    let k = crate::sim::engine::EXACT_ENVS_PER_WORLD;
     let batch = Batch {
         passes,
         streams,
@@ -225,7 +225,7 @@ impl PerEnvPlan {
 
 /// Greedy evaluation of several frozen learners, each from every test point at
 /// `rotation`, all in one batch; returns per learner its records in test-point order.
-/// [`crate::engine::EXACT_ENVS_PER_WORLD`] envs per world: the records are the ones each
+/// [`crate::sim::engine::EXACT_ENVS_PER_WORLD`] envs per world: the records are the ones each
 /// test point has alone. Goals get the hold test when the scenario's `hold.enabled`.
 pub fn evaluate_learners(
     sc: &Scenario,
@@ -234,7 +234,7 @@ pub fn evaluate_learners(
     seed: u64,
     threads: usize,
 ) -> anyhow::Result<Vec<Vec<EpisodeRecord>>> {
-    let k = crate::engine::EXACT_ENVS_PER_WORLD;
+    let k = crate::sim::engine::EXACT_ENVS_PER_WORLD;
     evaluate_learners_packed(sc, learners, rotation, seed, k, threads).map(|(r, _)| r)
 }
 
@@ -252,7 +252,7 @@ pub fn evaluate_learners_packed(
 }
 
 /// [`evaluate_learners_packed`] with every test point run `repeats` times, as
-/// [`crate::eval::evaluate_repeated`] runs them: learner i's records in env order, env
+/// [`crate::run::eval::evaluate_repeated`] runs them: learner i's records in env order, env
 /// `r·N + i` being repeat r of test point i (random stream (seed, r·N + i)).
 pub fn evaluate_learners_repeated(
     sc: &Scenario,
@@ -343,7 +343,7 @@ fn evaluate_learners_seeded(
 
 /// The envs per world [`evaluate_learners`] used for `records` of one learner.
 fn packed_k(records: &[EpisodeRecord]) -> usize {
-    crate::engine::EXACT_ENVS_PER_WORLD.min(records.len().max(1))
+    crate::sim::engine::EXACT_ENVS_PER_WORLD.min(records.len().max(1))
 }
 
 /// The listed training start poses of a case (empty for `Region`: see [`pass_starts`]).
@@ -457,7 +457,7 @@ pub struct TrainOptions {
     /// Worker threads (0: all cores).
     pub threads: usize,
     /// Most envs per physics world, in training batches and evaluations
-    /// ([`crate::engine::EXACT_ENVS_PER_WORLD`] by default: every env exactly as alone;
+    /// ([`crate::sim::engine::EXACT_ENVS_PER_WORLD`] by default: every env exactly as alone;
     /// 1 for one world per env).
     pub envs_per_world: usize,
 }
@@ -472,7 +472,7 @@ impl TrainOptions {
             keep_learner: true,
             rotations: Vec::new(),
             threads,
-            envs_per_world: crate::engine::EXACT_ENVS_PER_WORLD,
+            envs_per_world: crate::sim::engine::EXACT_ENVS_PER_WORLD,
         }
     }
 }
@@ -483,7 +483,7 @@ impl TrainOptions {
 ///
 /// The seeds run in lockstep, in one batch per pass: one engine trains every seed's
 /// learner (one env each, its own random stream, at most
-/// [`crate::engine::EXACT_ENVS_PER_WORLD`] per world, so each env runs bit for bit as
+/// [`crate::sim::engine::EXACT_ENVS_PER_WORLD`] per world, so each env runs bit for bit as
 /// alone), then one engine evaluates every seed's greedy policy. A run's
 /// [`PassReport::train_secs`] is then the batch's training time divided by the number of
 /// seeds.
@@ -498,7 +498,7 @@ pub fn train_seeds(
     let n = seeds.len();
     let threads = opts.threads;
     // Training worlds small enough that every thread gets one.
-    let workers = crate::engine::resolve_threads(threads);
+    let workers = crate::sim::engine::resolve_threads(threads);
     ensure!(opts.envs_per_world > 0, "envs per world must be at least 1");
     let envs = n * sc.learner.envs.max(1);
     let k_train = opts.envs_per_world.min(envs.div_ceil(workers)).max(1);
@@ -580,7 +580,7 @@ pub fn train_seeds(
                 let m = records.len().max(1) as f64;
                 let train_success = records
                     .iter()
-                    .filter(|r| r.outcome == crate::components::Outcome::Goal)
+                    .filter(|r| r.outcome == crate::sim::components::Outcome::Goal)
                     .count() as f64
                     / m;
                 let train_return = records.iter().map(|r| r.ret as f64).sum::<f64>() / m;

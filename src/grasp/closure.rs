@@ -259,7 +259,7 @@ pub fn is_force_closure(
     contact_wrenches(contacts, center, mu, torque_scale).positively_spans()
 }
 
-/// a · b (shared with [`crate::quality`]).
+/// a · b (shared with [`crate::grasp::quality`]).
 #[inline]
 pub(crate) fn dot(a: Wrench, b: Wrench) -> f64 {
     a[0] * b[0] + a[1] * b[1] + a[2] * b[2]

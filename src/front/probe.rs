@@ -21,12 +21,13 @@ use glam::Vec2;
 use rapier2d::prelude::CollisionPipeline;
 use serde::Serialize;
 
-use crate::closure::{is_force_closure, ContactPoint, MAX_CLOSURE_CONTACTS};
-use crate::components::{Contact, Outcome};
+use crate::front::scene::{owner_name, SceneContact};
+use crate::grasp::closure::{is_force_closure, ContactPoint, MAX_CLOSURE_CONTACTS};
+use crate::scenario::{object_props, ObjectProps};
 use crate::scenario::{ActiveArms, Scenario, TimeoutMode};
-use crate::scene::{owner_name, SceneContact};
-use crate::shard::{object_props, Layout, ObjectProps, SameEnvOnly, ShardPhysics};
-use crate::systems::{classify, fill_contacts, right_touches_left, robot_part, state_vector};
+use crate::sim::components::{Contact, Outcome};
+use crate::sim::shard::{Layout, SameEnvOnly, ShardPhysics};
+use crate::sim::systems::{classify, fill_contacts, right_touches_left, robot_part, state_vector};
 
 /// How far beyond its limits a reported joint angle may be, rad: a robot's encoders and
 /// rapier's soft limits both overshoot a little.
@@ -237,7 +238,7 @@ impl Probe {
         let (mu, scale) = (sc.physics.mu_robot, self.object.gyration_radius);
         let closure = is_force_closure(&pts[..n], com, mu, scale);
         let epsilon = closure
-            .then(|| crate::quality::ferrari_canny(&pts[..n], com, mu, scale).ok())
+            .then(|| crate::grasp::quality::ferrari_canny(&pts[..n], com, mu, scale).ok())
             .flatten();
         let links = sc.robot.links.len();
         let right = w.envs[0].links[..links].iter().map(|l| l.1);

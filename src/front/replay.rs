@@ -1,7 +1,7 @@
 //! One episode recorded at every physics step, for watching what a policy does.
 //!
 //! [`record_episode`] runs the engine itself (K = 1, one env, one thread) one tick at a
-//! time and [`capture`](crate::scene::capture)s the env after each tick: every frame is
+//! time and [`capture`](crate::front::scene::capture)s the env after each tick: every frame is
 //! a physics step of the same pipeline that `eval` runs, nothing is re-simulated. From a
 //! test point the episode is the one `eval` runs from that point: the same start, the
 //! same seed and the same random stream (eval's env for test point i draws from stream
@@ -10,14 +10,14 @@
 
 use std::sync::Arc;
 
-use crate::components::EnvRng;
-use crate::engine::{
+use crate::front::scene::{capture, SceneFrame, SceneGeometry};
+use crate::learner::Sarsa;
+use crate::run::eval::test_starts;
+use crate::scenario::Scenario;
+use crate::sim::components::EnvRng;
+use crate::sim::engine::{
     env_rng, Engine, EngineConfig, EpisodeRecord, LearnerPlan, PolicyKind, StartPlan,
 };
-use crate::eval::test_starts;
-use crate::learner::Sarsa;
-use crate::scenario::Scenario;
-use crate::scene::{capture, SceneFrame, SceneGeometry};
 
 /// Who chooses the actions of a recorded episode.
 #[derive(Debug, Clone)]
@@ -160,7 +160,8 @@ pub fn record_episode(sc: &Scenario, opts: &ReplayOptions) -> anyhow::Result<Rep
     // steps (one spare per action for the decision tick), and a goal's judgement its
     // squeeze and hold-test runs.
     let cfg = engine.config();
-    let judgement = cfg.squeeze_steps + u64::from(crate::hold::run_count(&sc.hold)) * cfg.run_steps;
+    let judgement =
+        cfg.squeeze_steps + u64::from(crate::sim::hold::run_count(&sc.hold)) * cfg.run_steps;
     let max_steps = sc.control.action_cap as u64 * (sc.control.step_cap as u64 + 1) + judgement + 1;
     let mut frames = Vec::new();
     frames.push(capture(&mut engine.shards[0].world, 0, 0));
@@ -184,9 +185,9 @@ pub fn record_episode(sc: &Scenario, opts: &ReplayOptions) -> anyhow::Result<Rep
         // A judged goal's last frame is the verdict, after its hold test.
         if let Some(h) = record.hold {
             last.decision = false;
-            last.judging = Some(crate::scene::JudgeFrame {
+            last.judging = Some(crate::front::scene::JudgeFrame {
                 part: if h.holds {
-                    crate::hold::run_count(&sc.hold) as u8
+                    crate::sim::hold::run_count(&sc.hold) as u8
                 } else {
                     h.failed_run
                 },

@@ -2,7 +2,7 @@
 //! pose and physical parameters of each episode, the perturbation of each action's
 //! joint targets, and the noise on the state the policy sees.
 //!
-//! Every draw comes from the env's own stream ([`crate::components::EnvRng`]), in a fixed
+//! Every draw comes from the env's own stream ([`crate::sim::components::EnvRng`]), in a fixed
 //! order: at an episode start the start pose (x, y, θ), then μ_table, μ_robot and the
 //! mass, then the noise of the first state; at each decision the state's noise, at each
 //! action the targets' perturbations (driven joints in order). Parts that are off draw
@@ -13,34 +13,13 @@ use rand::RngExt;
 use rand_chacha::ChaCha8Rng;
 use rand_distr::StandardNormal;
 
-use crate::components::{Link, StateVec};
 use crate::scenario::Scenario;
+use crate::sim::components::{Link, StateVec};
+use crate::sim::episode::EpisodePhysics;
 
 /// Gaussian draws are truncated at this many σ (redrawn beyond): no start leaves the box
 /// that validation checked.
 pub const TRUNCATE_SIGMAS: f32 = 2.0;
-
-/// The physical parameters of one episode.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct EpisodePhysics {
-    /// Table–object friction.
-    pub mu_table: f32,
-    /// Robot–object friction (every contact of the robot, in the physics).
-    pub mu_robot: f32,
-    /// Object mass, kg.
-    pub mass: f32,
-}
-
-impl EpisodePhysics {
-    /// The scenario's own values.
-    pub fn nominal(sc: &Scenario) -> EpisodePhysics {
-        EpisodePhysics {
-            mu_table: sc.physics.mu_table,
-            mu_robot: sc.physics.mu_robot,
-            mass: sc.object.mass,
-        }
-    }
-}
 
 /// A standard normal draw truncated at ±[`TRUNCATE_SIGMAS`].
 fn truncated_normal(rng: &mut ChaCha8Rng) -> f32 {

@@ -48,15 +48,15 @@ use bevy_ecs::prelude::*;
 use glam::Vec2;
 use rapier2d::prelude::Pose;
 
-use crate::components::{EnvState, Link, Object, Outcome, Phase};
-use crate::engine::{
+use crate::front::scene::{capture, SceneFrame, SceneGeometry};
+use crate::run::eval::test_starts;
+use crate::scenario::Scenario;
+use crate::sim::components::{EnvState, Link, Object, Outcome, Phase};
+use crate::sim::engine::{
     ActionBuffer, Engine, EngineConfig, LearnerPlan, PolicyKind, ShardInfo, SimConfig, StartPlan,
 };
-use crate::eval::test_starts;
-use crate::scenario::Scenario;
-use crate::scene::{capture, SceneFrame, SceneGeometry};
-use crate::shard::ShardPhysics;
-use crate::systems::{begin_episode, state_vector};
+use crate::sim::shard::ShardPhysics;
+use crate::sim::systems::{begin_episode, state_vector};
 
 /// Per-env information of a step.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -205,7 +205,7 @@ impl BatchEnv {
         &self.geometry
     }
 
-    /// Env `env`'s current state as a scene frame ([`crate::scene::capture`]): joint
+    /// Env `env`'s current state as a scene frame ([`crate::front::scene::capture`]): joint
     /// angles, link and object poses, the contacts of its last physics step with their
     /// closure verdict, the last action, reward and return so far; `step` counts the
     /// physics steps of its current episode. Nothing is stepped or changed (`&mut`
@@ -304,9 +304,9 @@ impl BatchEnv {
     /// rest, each motor holding its angle, the object at `object` (x, y, θ, torso frame)
     /// at rest, `actions_taken` actions already spent of the episode's budget, return 0.
     /// The next [`BatchEnv::step`] acts from there. Refuses (and leaves the env as it
-    /// was) what [`crate::probe::check_joints`] and [`crate::probe::check_object`]
+    /// was) what [`crate::front::probe::check_joints`] and [`crate::front::probe::check_object`]
     /// refuse; an object overlapping the robot is the caller's to check
-    /// ([`crate::probe::Probe::judge`]).
+    /// ([`crate::front::probe::Probe::judge`]).
     ///
     /// # Panics
     /// If `env` is not below [`BatchEnv::num_envs`].
@@ -316,14 +316,14 @@ impl BatchEnv {
         joints: &[f32],
         object: [f32; 3],
         actions_taken: u32,
-    ) -> Result<(), crate::probe::StateError> {
+    ) -> Result<(), crate::front::probe::StateError> {
         assert!(env < self.num_envs(), "env {env} of {}", self.num_envs());
         let k = self.engine.config().k;
         let (shard, slot) = (env / k, env % k);
         let world = &mut self.engine.shards[shard].world;
         let sc = world.resource::<SimConfig>().scenario.clone();
-        crate::probe::check_joints(&sc, joints)?;
-        let object = crate::probe::check_object(&sc, &object)?;
+        crate::front::probe::check_joints(&sc, joints)?;
+        let object = crate::front::probe::check_object(&sc, &object)?;
         let per_env = world.resource::<SimConfig>().links_per_env;
         let offset = world.resource::<ShardPhysics>().envs[slot].offset;
         let (object_body, local_com) = {

@@ -14,12 +14,12 @@ use std::sync::Arc;
 
 use serde::{Deserialize, Serialize};
 
-use crate::components::Outcome;
-use crate::engine::{EpisodeRecord, PolicyKind};
-use crate::eval::evaluate_from;
 use crate::learner::Sarsa;
+use crate::run::eval::evaluate_from;
+use crate::run::train::evaluate_learners_from;
 use crate::scenario::{NoiseSpec, Scenario, ScenarioError};
-use crate::train::evaluate_learners_from;
+use crate::sim::components::Outcome;
+use crate::sim::engine::{EpisodeRecord, PolicyKind};
 
 /// One robot trial of the thesis.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

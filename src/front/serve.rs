@@ -22,7 +22,7 @@
 //!   simulator is first set to that state (at rest, motors holding the given angles).
 //!
 //! A request with a state and no `step` is judged without moving anything
-//! ([`crate::probe::Probe`]). A request with `reset` answers the start state; with
+//! ([`crate::front::probe::Probe`]). A request with `reset` answers the start state; with
 //! `step` the state the simulator reached at its next decision point.
 //!
 //! The response: `ok` (bool), `id`, and on success `state` (`joints`, `object`,
@@ -42,15 +42,15 @@ use std::sync::Arc;
 
 use serde_json::{json, Map, Value};
 
-use crate::batch::BatchEnv;
-use crate::engine::StartPlan;
-use crate::eval::test_starts;
+use crate::front::batch::BatchEnv;
+use crate::front::probe::{Probe, StateError, Verdict};
+use crate::front::scene::SceneFrame;
 use crate::learner::{Phi, Sarsa};
-use crate::probe::{Probe, StateError, Verdict};
+use crate::run::eval::test_starts;
+use crate::scenario::object_props;
 use crate::scenario::Scenario;
-use crate::scene::SceneFrame;
-use crate::shard::object_props;
-use crate::step::StepParams;
+use crate::sim::engine::StartPlan;
+use crate::sim::step::StepParams;
 
 /// Who chooses the server's actions.
 #[derive(Debug, Clone)]
@@ -72,7 +72,7 @@ struct Episode {
     actions: u32,
     ret: f32,
     discount: f32,
-    outcome: Option<crate::components::Outcome>,
+    outcome: Option<crate::sim::components::Outcome>,
 }
 
 impl Episode {
@@ -223,7 +223,7 @@ impl Server {
         }
         match (state, step) {
             (Some((joints, object)), None) => {
-                let object = crate::probe::check_object(&self.sc, &object)?;
+                let object = crate::front::probe::check_object(&self.sc, &object)?;
                 let verdict = self.probe.judge(&joints, object, actions)?;
                 let mut out = Map::new();
                 out.insert(
@@ -235,7 +235,7 @@ impl Server {
                 Ok(out)
             }
             (Some((joints, object)), Some(action)) => {
-                let object = crate::probe::check_object(&self.sc, &object)?;
+                let object = crate::front::probe::check_object(&self.sc, &object)?;
                 // The probe refuses what the simulator cannot take (overlaps included).
                 let verdict = self.probe.judge(&joints, object, actions)?;
                 if verdict.terminal {
@@ -300,7 +300,7 @@ impl Server {
             }
             Value::Array(_) => {
                 let p = numbers(r, "reset")?;
-                let pose = crate::probe::check_object(&self.sc, &p)
+                let pose = crate::front::probe::check_object(&self.sc, &p)
                     .map_err(|e| StateError::new("reset", e.reason))?;
                 self.sc
                     .check_start_pose(pose)
@@ -355,7 +355,7 @@ impl Server {
         ep.actions += 1;
         // The return as eval reports it: a time-out scores as the failure it is,
         // whatever the learner is told (`control.timeout: Truncate`).
-        let scored = if info.outcome == Some(crate::components::Outcome::Timeout) {
+        let scored = if info.outcome == Some(crate::sim::components::Outcome::Timeout) {
             self.sc.rewards.timeout
         } else {
             reward
@@ -404,13 +404,13 @@ impl Server {
     fn frame_verdict(
         &self,
         frame: &SceneFrame,
-        outcome: Option<crate::components::Outcome>,
+        outcome: Option<crate::sim::components::Outcome>,
         obs: Vec<f32>,
     ) -> Verdict {
-        let pts: Vec<crate::closure::ContactPoint> = frame
+        let pts: Vec<crate::grasp::closure::ContactPoint> = frame
             .contacts
             .iter()
-            .map(|c| crate::closure::ContactPoint {
+            .map(|c| crate::grasp::closure::ContactPoint {
                 point: c.point.into(),
                 normal: c.normal.into(),
             })
@@ -419,7 +419,7 @@ impl Server {
         let epsilon = frame
             .closure
             .then(|| {
-                crate::quality::ferrari_canny(
+                crate::grasp::quality::ferrari_canny(
                     &pts,
                     com,
                     self.sc.physics.mu_robot,
@@ -432,7 +432,7 @@ impl Server {
             contacts: frame.contacts.clone(),
             closure: frame.closure,
             epsilon,
-            arms_touch: outcome == Some(crate::components::Outcome::ArmsTouch),
+            arms_touch: outcome == Some(crate::sim::components::Outcome::ArmsTouch),
             too_far: com.length() > self.sc.reach(),
             reward: frame.reward,
             outcome,

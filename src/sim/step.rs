@@ -16,9 +16,10 @@ use rapier2d::prelude::{
     ImpulseJointSet, IntegrationParameters, RigidBodyHandle, RigidBodySet, Vector,
 };
 
-use crate::components::Link;
+use crate::scenario::ObjectProps;
 use crate::scenario::{PhysicsSpec, Scenario};
-use crate::shard::ObjectProps;
+use crate::sim::components::Link;
+use crate::sim::episode::TableFriction;
 
 /// The numbers of one physics step, one action and its end, from the scenario. Built
 /// once ([`StepParams::new`]) and inserted into every shard world.
@@ -52,29 +53,6 @@ pub struct StepParams {
     pub links_per_arm: usize,
 }
 
-/// Top-down Coulomb friction between the table and the object, as the velocity it takes
-/// off in one physics step (uniform pressure over the footprint).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct TableFriction {
-    /// Linear speed lost per step, μ g dt, m/s.
-    pub dv: f32,
-    /// Spin lost per step, μ m g r_f dt / I (r_f the footprint's mean lever arm), rad/s.
-    pub dw: f32,
-}
-
-impl TableFriction {
-    /// The table friction of coefficient `mu` on an object of properties `object`
-    /// (nominal mass: a heavier episode's object has proportionally more inertia, so the
-    /// ratio, and the spin lost, stay).
-    pub fn new(mu: f32, p: &PhysicsSpec, object: &ObjectProps) -> TableFriction {
-        TableFriction {
-            dv: mu * p.gravity * p.dt,
-            dw: mu * object.mass * p.gravity * object.friction_radius * p.dt
-                / object.inertia.max(1e-12),
-        }
-    }
-}
-
 /// Rapier's integration parameters of a shard's world of `envs` envs: `physics.dt` and
 /// `physics.solver_iterations`, contact recycling off (the closure test needs fresh
 /// contact normals at every step), rapier's constraint colours all on its parallel path
@@ -103,14 +81,14 @@ pub fn integration_parameters(physics: &PhysicsSpec, envs: usize) -> Integration
 /// smaller colours wait for a serial tail. Stock rapier uses 64 joints / 32 chunks, so
 /// whether an env's colour is parallel depends on how many world-mates share it, and
 /// packed envs couple. At 1 every colour is parallel: an env's Gauss–Seidel order is its
-/// own, packed envs (up to [`crate::engine::EXACT_ENVS_PER_WORLD`]) follow their one-env
+/// own, packed envs (up to [`crate::sim::engine::EXACT_ENVS_PER_WORLD`]) follow their one-env
 /// trajectories bit for bit, and the solver is faster (ARCHITECTURE.md, "Packed worlds
 /// that stay exact").
 pub const PARALLEL_COLOUR_THRESHOLD: usize = 1;
 
 impl StepParams {
     /// The step parameters of `sc`, whose object has the properties `object`
-    /// ([`crate::shard::object_props`]).
+    /// ([`crate::scenario::object_props`]).
     pub fn new(sc: &Scenario, object: &ObjectProps) -> StepParams {
         let (p, c) = (&sc.physics, &sc.control);
         let ip = integration_parameters(p, 1);
@@ -243,7 +221,7 @@ mod tests {
                 .join("scenarios/dual_arm_large_box.ron"),
         )
         .unwrap();
-        StepParams::new(&sc, &crate::shard::object_props(&sc))
+        StepParams::new(&sc, &crate::scenario::object_props(&sc))
     }
 
     /// Whether rapier has `body` in its set of bodies modified since the last step

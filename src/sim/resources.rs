@@ -2,23 +2,21 @@
 //! configuration, the learners, the batch API's action buffer, the start plan, the episode
 //! log, run counters, stage times and shard bookkeeping.
 
-use super::plan::{LearnerSlot, PolicyKind, StartPlan};
-use std::time::Duration;
+use crate::sim::plan::{LearnerSlot, PolicyKind, StartPlan};
 
 use bevy_ecs::prelude::*;
 
-use crate::components::*;
-use crate::hold::{GraspState, HoldResult};
+use crate::scenario::ObjectProps;
 use crate::scenario::Scenario;
-use crate::shard::ObjectProps;
-use crate::systems::STAGE_COUNT;
+use crate::sim::components::*;
+use crate::sim::hold::{GraspState, HoldResult};
 
 /// The learners of a shard, indexed by [`EnvState::learner`].
 #[derive(Resource, Debug, Default)]
 pub struct Learners(pub Vec<LearnerSlot>);
 
 /// Everything the systems need to know about the problem besides the step parameters
-/// ([`StepParams`](crate::step::StepParams), a resource of its own), derived once.
+/// ([`StepParams`](crate::sim::step::StepParams), a resource of its own), derived once.
 #[derive(Resource, Debug, Clone)]
 pub struct SimConfig {
     /// The scenario.
@@ -26,7 +24,7 @@ pub struct SimConfig {
     /// Envs per world.
     pub k: usize,
     /// How the envs of a world are placed ([`Layout::for_envs_per_world`] of `k`).
-    pub layout: crate::shard::Layout,
+    pub layout: crate::sim::shard::Layout,
     /// Number of envs.
     pub envs: usize,
     /// Links per arm.
@@ -42,7 +40,7 @@ pub struct SimConfig {
     /// Object properties.
     pub object: ObjectProps,
     /// A point inside each convex part of the object, object frame
-    /// ([`crate::shard::part_centres`]): what the tunnelling check tests.
+    /// ([`crate::scenario::part_centres`]): what the tunnelling check tests.
     pub part_centres: Vec<glam::Vec2>,
     /// Discount of the reported return.
     pub gamma: f32,
@@ -51,7 +49,7 @@ pub struct SimConfig {
     /// Batch-API mode: envs wait at decision points and reset on the next step.
     pub batch: bool,
     /// Goals are judged before they are scored: the squeeze and the hold test run in the
-    /// episode ([`crate::hold`]; [`Engine::set_hold_test`](super::Engine::set_hold_test)).
+    /// episode ([`crate::sim::hold`]; [`Engine::set_hold_test`](super::Engine::set_hold_test)).
     pub judge: bool,
     /// Physics steps of the squeeze (`hold.squeeze_time`, at least 1).
     pub squeeze_steps: u64,
@@ -85,12 +83,12 @@ pub struct EpisodeRecord {
     /// Final object pose (x, y, θ).
     pub final_pose: [f32; 3],
     /// Which robot parts touched the object at the last decision (for a goal: the
-    /// closing contact set), as a [`crate::components::Toucher::bit`] mask.
+    /// closing contact set), as a [`crate::sim::components::Toucher::bit`] mask.
     pub touchers: u16,
     /// A goal's grasp quality: the Ferrari–Canny ε of its contacts
-    /// ([`crate::hold`]); `None` for any other outcome.
+    /// ([`crate::sim::hold`]); `None` for any other outcome.
     pub epsilon: Option<f32>,
-    /// A goal's squeeze, hold test and lift verdict ([`crate::hold`]), when the engine
+    /// A goal's squeeze, hold test and lift verdict ([`crate::sim::hold`]), when the engine
     /// judges grasps (`hold.enabled`; in training only with `rewards.dropped`, and not
     /// for the learning curve's evaluations); `None` otherwise.
     pub hold: Option<HoldResult>,
@@ -157,11 +155,6 @@ impl RunStats {
         }
     }
 }
-
-/// Accumulated wall time of each stage, indexed by [`crate::systems::Stage`] (`times.0[Stage::Act as
-/// usize]`), charged by the schedule's laps ([`crate::systems`]).
-#[derive(Resource, Debug, Clone, Default)]
-pub struct StageTimes(pub [Duration; STAGE_COUNT]);
 
 /// Number of the shard's envs not idle.
 #[derive(Resource, Debug, Clone, Default)]

@@ -1,5 +1,5 @@
 //! Physics worlds: one rapier2d world ("shard") holds K environments that never interact:
-//! stacked at the origin in worlds of up to [`crate::engine::EXACT_ENVS_PER_WORLD`] envs
+//! stacked at the origin in worlds of up to [`EXACT_ENVS_PER_WORLD`] envs
 //! (each then runs bit for bit as alone), in cells `env_spacing` metres apart beyond
 //! ([`Layout`]).
 //!
@@ -31,9 +31,9 @@ use bevy_ecs::prelude::Resource;
 use glam::Vec2;
 use rapier2d::prelude::*;
 
-use crate::components::Side;
-use crate::noise::EpisodePhysics;
-use crate::scenario::{object_parts, ObjectPart, Scenario};
+use crate::scenario::{object_parts_or_dot, Scenario};
+use crate::sim::components::Side;
+use crate::sim::episode::EpisodePhysics;
 
 /// Number of distinct collision-group colours: 32 group bits, three per colour.
 pub const GROUP_COLOURS: usize = 9;
@@ -176,15 +176,22 @@ pub struct EnvHandles {
     pub offset: Vec2,
 }
 
+/// The most envs one physics world holds while every env still runs bit for bit as in a
+/// world of its own (stacked at the origin, [`Layout::Stacked`], with rapier's colour
+/// thresholds at [`crate::sim::step::PARALLEL_COLOUR_THRESHOLD`]), whatever phase its
+/// world-mates are at; the default of every command and of the batch API. Larger worlds
+/// are faster per env-step only a little and couple envs (`tests/it/packing.rs`).
+pub const EXACT_ENVS_PER_WORLD: usize = 16;
+
 /// Where the envs of one world are placed.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Layout {
     /// Every env at the origin, on top of each other, kept apart by the collision groups
     /// and the contact filter alone: an env computes at exactly the coordinates it has in
     /// a world of its own, so (with rapier's colour thresholds at
-    /// [`crate::step::PARALLEL_COLOUR_THRESHOLD`]) its trajectory is bit for bit the one
+    /// [`crate::sim::step::PARALLEL_COLOUR_THRESHOLD`]) its trajectory is bit for bit the one
     /// it has alone. The layout of worlds of at most
-    /// [`crate::engine::EXACT_ENVS_PER_WORLD`] envs.
+    /// [`EXACT_ENVS_PER_WORLD`] envs.
     Stacked,
     /// Cells `physics.env_spacing` apart on a square spiral around the origin
     /// ([`env_offset`]): far fewer broad-phase pairs than [`Layout::Stacked`] in large
@@ -194,9 +201,9 @@ pub enum Layout {
 
 impl Layout {
     /// The layout of worlds of `k` envs: [`Layout::Stacked`] up to
-    /// [`crate::engine::EXACT_ENVS_PER_WORLD`], [`Layout::Spread`] beyond.
+    /// [`EXACT_ENVS_PER_WORLD`], [`Layout::Spread`] beyond.
     pub fn for_envs_per_world(k: usize) -> Layout {
-        if k <= crate::engine::EXACT_ENVS_PER_WORLD {
+        if k <= EXACT_ENVS_PER_WORLD {
             Layout::Stacked
         } else {
             Layout::Spread
@@ -210,20 +217,6 @@ impl Layout {
             Layout::Spread => env_offset(sc, slot),
         }
     }
-}
-
-/// Mass properties of the object that the pipeline needs besides rapier's.
-#[derive(Debug, Clone, Copy)]
-pub struct ObjectProps {
-    /// Mass, kg.
-    pub mass: f32,
-    /// Moment of inertia about the centre of mass, kg·m².
-    pub inertia: f32,
-    /// Radius of gyration sqrt(I/m), m: the torque scale of the closure test.
-    pub gyration_radius: f32,
-    /// Mean distance of the footprint from the centre of mass, m: the lever arm of the
-    /// table's frictional torque under uniform pressure.
-    pub friction_radius: f32,
 }
 
 /// A rapier world holding K environments, with its own pipeline.
@@ -257,75 +250,6 @@ pub struct ShardPhysics {
     pub awake: bool,
 }
 
-/// The object's parts ([`object_parts`]). A scenario that never went through validation
-/// and has a degenerate polygon, which rapier cannot build, gets a 1 mm disc instead
-/// ([`crate::engine::Engine::new`] refuses such a scenario).
-fn object_parts_or_dot(sc: &Scenario) -> Vec<ObjectPart> {
-    object_parts(&sc.object.shape).unwrap_or_else(|_| {
-        vec![ObjectPart {
-            name: "disc".into(),
-            pose: Pose::IDENTITY,
-            shape: SharedShape::ball(1e-3),
-        }]
-    })
-}
-
-/// A point inside each convex part of the object, in the object's frame: the part's
-/// centroid. A non-convex object's centre of mass may lie outside it (an L's lies in its
-/// notch, where a link wrapping the corner belongs), so "the object tunnelled into the
-/// robot" is judged on these points, which are inside the material whatever the shape.
-pub fn part_centres(scenario: &Scenario) -> Vec<Vec2> {
-    object_parts_or_dot(scenario)
-        .iter()
-        .map(|part| part.pose * part.shape.mass_properties(1.0).local_com)
-        .collect()
-}
-
-/// Computes the object's area-weighted properties by sampling its footprint.
-pub fn object_props(scenario: &Scenario) -> ObjectProps {
-    let parts = object_parts_or_dot(scenario);
-    let mass = scenario.object.mass;
-    // Bounding box of all parts.
-    let (mut lo, mut hi) = (Vec2::splat(f32::MAX), Vec2::splat(f32::MIN));
-    for part in &parts {
-        let aabb = part.shape.compute_aabb(&part.pose);
-        lo = lo.min(aabb.mins);
-        hi = hi.max(aabb.maxs);
-    }
-    const N: usize = 160;
-    let cell = (hi - lo) / N as f32;
-    let (mut count, mut sum, mut sum2) = (0usize, Vec2::ZERO, 0.0f64);
-    let mut inside = Vec::with_capacity(N * N);
-    for j in 0..N {
-        for i in 0..N {
-            let p = lo + cell * Vec2::new(i as f32 + 0.5, j as f32 + 0.5);
-            if parts
-                .iter()
-                .any(|part| part.shape.contains_local_point(part.pose.inverse() * p))
-            {
-                count += 1;
-                sum += p;
-                inside.push(p);
-            }
-        }
-    }
-    let com = sum / count.max(1) as f32;
-    let mut mean_r = 0.0f64;
-    for p in &inside {
-        let d = (*p - com).length() as f64;
-        mean_r += d;
-        sum2 += d * d;
-    }
-    let n = inside.len().max(1) as f64;
-    let inertia = (mass as f64 * sum2 / n) as f32;
-    ObjectProps {
-        mass,
-        inertia,
-        gyration_radius: (sum2 / n).sqrt() as f32,
-        friction_radius: (mean_r / n) as f32,
-    }
-}
-
 impl ShardPhysics {
     /// Builds a world with `count` envs at their zero pose and the object at `start`,
     /// placed by `layout`.
@@ -336,7 +260,7 @@ impl ShardPhysics {
         layout: Layout,
     ) -> ShardPhysics {
         let count = count.min(starts.len());
-        let params = crate::step::integration_parameters(&scenario.physics, count);
+        let params = crate::sim::step::integration_parameters(&scenario.physics, count);
         let mut shard = ShardPhysics {
             bodies: RigidBodySet::new(),
             colliders: ColliderSet::new(),
@@ -538,7 +462,7 @@ impl ShardPhysics {
     /// positive, right arm first: the convention of the state and the episode records)
     /// with the object at `object` (x, y, θ, torso frame): every link where its joints
     /// place it, at rest, each motor holding its joint's angle, joint impulses cleared.
-    /// The caller checks the angles ([`crate::probe::check_joints`]).
+    /// The caller checks the angles ([`crate::front::probe::check_joints`]).
     ///
     /// # Panics
     /// If `joints` is not one angle per link of the env.

@@ -10,21 +10,21 @@
 //! serialise with serde, so a drawing crate needs nothing of the engine.
 //!
 //! [`capture`] reads a frame out of a shard world without changing it; the replay
-//! recorder ([`crate::replay`]) calls it after every physics step and
-//! [`crate::batch::BatchEnv::scene`] on demand. Capturing allocates (it builds the
+//! recorder ([`crate::front::replay`]) calls it after every physics step and
+//! [`crate::front::batch::BatchEnv::scene`] on demand. Capturing allocates (it builds the
 //! frame): it is an observer of the tick, never part of it.
 
 use bevy_ecs::prelude::*;
 use serde::Serialize;
 
-use crate::closure::{is_force_closure, ContactPoint, MAX_CLOSURE_CONTACTS};
-use crate::components::{Contact, EnvState, Link, Object, Outcome, Phase, Side, Toucher};
-use crate::engine::SimConfig;
-use crate::eval::touchers_name;
+use crate::grasp::closure::{is_force_closure, ContactPoint, MAX_CLOSURE_CONTACTS};
+use crate::run::eval::touchers_name;
 use crate::scenario::{object_parts, ActiveArms, Scenario};
-use crate::shard::ShardPhysics;
-use crate::step::StepParams;
-use crate::systems::fill_contacts;
+use crate::sim::components::{Contact, EnvState, Link, Object, Outcome, Phase, Side, Toucher};
+use crate::sim::engine::SimConfig;
+use crate::sim::shard::ShardPhysics;
+use crate::sim::step::StepParams;
+use crate::sim::systems::fill_contacts;
 
 /// One convex piece of an outline.
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -204,7 +204,7 @@ pub struct SceneFrame {
     pub ret: f32,
     /// How the episode ended, on the frame where it did.
     pub outcome: Option<Outcome>,
-    /// While a goal's grasp is judged ([`crate::hold`]): the squeeze or the hold-test
+    /// While a goal's grasp is judged ([`crate::sim::hold`]): the squeeze or the hold-test
     /// run under way and its load; `None` otherwise.
     pub judging: Option<JudgeFrame>,
 }
@@ -251,7 +251,7 @@ pub fn capture(world: &mut World, slot: usize, step: u32) -> SceneFrame {
         .expect("object of the env")
         .clone();
     let verdict_result = world
-        .query::<&crate::hold::GraspCheck>()
+        .query::<&crate::sim::hold::GraspCheck>()
         .iter(world)
         .nth(slot)
         .and_then(|c| c.result);
@@ -330,9 +330,9 @@ pub fn capture(world: &mut World, slot: usize, step: u32) -> SceneFrame {
         env.actions_taken > 0 && env.phase != Phase::Acting && judging.is_none() && !verdict;
     let judging = judging.map(|part| {
         let d = if part == 0 {
-            crate::hold::Disturbance::NONE
+            crate::sim::hold::Disturbance::NONE
         } else {
-            crate::hold::disturbance(
+            crate::sim::hold::disturbance(
                 &cfg.scenario.hold,
                 u32::from(part - 1),
                 object.physics.mass,

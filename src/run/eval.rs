@@ -7,9 +7,9 @@ use std::path::Path;
 use anyhow::Context;
 use serde::{Deserialize, Serialize};
 
-use crate::components::Outcome;
-use crate::engine::{Engine, EngineConfig, EpisodeRecord, LearnerPlan, PolicyKind, StartPlan};
 use crate::scenario::Scenario;
+use crate::sim::components::Outcome;
+use crate::sim::engine::{Engine, EngineConfig, EpisodeRecord, LearnerPlan, PolicyKind, StartPlan};
 
 /// What the `base` policy does, in one line (for help texts and reports).
 pub const BASE_POLICY: &str = "action 0 at every decision: every driven joint +Δ, closing the \
@@ -38,7 +38,7 @@ pub struct Summary {
     /// Fraction of episodes that reached force closure.
     pub success_rate: f64,
     /// Fraction of episodes that reached force closure *and* passed the hold test
-    /// ([`crate::hold`]); `None` when a goal episode was not hold-tested.
+    /// ([`crate::sim::hold`]); `None` when a goal episode was not hold-tested.
     pub hold_rate: Option<f64>,
     /// Goal episodes whose grasp held (`None` when a goal was not hold-tested).
     pub holds: Option<u32>,
@@ -47,7 +47,7 @@ pub struct Summary {
     #[serde(default)]
     pub closure_rate: f64,
     /// Fraction of episodes that ended in a goal passing the lift verdict (the contacts'
-    /// friction carries the weight, [`crate::hold::HoldResult::lifts`]); `None` when a
+    /// friction carries the weight, [`crate::sim::hold::HoldResult::lifts`]); `None` when a
     /// goal was not judged.
     #[serde(default)]
     pub lift_rate: Option<f64>,
@@ -70,7 +70,7 @@ pub struct Summary {
     /// Envs per physics world used (K), which may be fewer than asked for.
     pub envs_per_world: usize,
     /// Whether every episode ran bit for bit as it does alone (K at most
-    /// [`crate::engine::EXACT_ENVS_PER_WORLD`]).
+    /// [`crate::sim::engine::EXACT_ENVS_PER_WORLD`]).
     pub exact: bool,
 }
 
@@ -123,7 +123,7 @@ impl Summary {
             rotation,
             seed,
             envs_per_world: k,
-            exact: k <= crate::engine::EXACT_ENVS_PER_WORLD,
+            exact: k <= crate::sim::engine::EXACT_ENVS_PER_WORLD,
         }
     }
 
@@ -180,11 +180,7 @@ impl Summary {
 
 /// Test-point start poses of a scenario at `rotation`.
 pub fn test_starts(sc: &Scenario, rotation: f32) -> Vec<[f32; 3]> {
-    sc.test_region
-        .points()
-        .into_iter()
-        .map(|p| [p[0], p[1], rotation])
-        .collect()
+    sc.test_region.starts(rotation)
 }
 
 /// Runs one episode of `policy` from every test point (one env per test point) and
@@ -282,7 +278,7 @@ pub fn evaluate_base(
         PolicyKind::Base,
         rotation,
         0,
-        crate::engine::EXACT_ENVS_PER_WORLD,
+        crate::sim::engine::EXACT_ENVS_PER_WORLD,
         threads,
     )?;
     let summary = Summary::from_records(&sc.name, "base", &records, rotation, 0, k);
