@@ -18,8 +18,8 @@ use bevy_ecs::prelude::*;
 use serde::Serialize;
 
 use crate::grasp::closure::{is_force_closure, ContactPoint, MAX_CLOSURE_CONTACTS};
-use crate::run::eval::touchers_name;
 use crate::scenario::{object_parts, ActiveArms, Scenario};
+use crate::sim::components::touchers_name;
 use crate::sim::components::{Contact, EnvState, Link, Object, Outcome, Phase, Side, Toucher};
 use crate::sim::engine::SimConfig;
 use crate::sim::shard::ShardPhysics;

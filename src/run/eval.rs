@@ -285,22 +285,7 @@ pub fn evaluate_base(
     Ok((records, summary))
 }
 
-/// A contact-owner mask as text: `torso`, `r0`…`r3` (right arm links from the shoulder),
-/// `l0`…`l3`, joined by `+`; empty for no contact.
-pub fn touchers_name(mask: u16) -> String {
-    let mut parts = Vec::new();
-    if mask & 1 != 0 {
-        parts.push("torso".to_string());
-    }
-    for (side, first) in [("r", 1), ("l", 5)] {
-        for i in 0..4 {
-            if mask & (1 << (first + i)) != 0 {
-                parts.push(format!("{side}{i}"));
-            }
-        }
-    }
-    parts.join("+")
-}
+pub use crate::sim::components::touchers_name;
 
 /// Writes `bytes` to `path` through a temporary file in the same folder and a rename,
 /// so a crash never leaves a half-written file.

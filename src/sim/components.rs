@@ -301,6 +301,66 @@ impl Toucher {
             } => 1 << (5 + index.min(3)),
         }
     }
+
+    /// Every toucher a contact-owner mask can name, in bit order: the torso, then the
+    /// right arm's links 0–3, then the left arm's.
+    pub const ALL: [Toucher; 9] = [
+        Toucher::Torso,
+        Toucher::Link {
+            side: Side::Right,
+            index: 0,
+        },
+        Toucher::Link {
+            side: Side::Right,
+            index: 1,
+        },
+        Toucher::Link {
+            side: Side::Right,
+            index: 2,
+        },
+        Toucher::Link {
+            side: Side::Right,
+            index: 3,
+        },
+        Toucher::Link {
+            side: Side::Left,
+            index: 0,
+        },
+        Toucher::Link {
+            side: Side::Left,
+            index: 1,
+        },
+        Toucher::Link {
+            side: Side::Left,
+            index: 2,
+        },
+        Toucher::Link {
+            side: Side::Left,
+            index: 3,
+        },
+    ];
+
+    /// Its name: `torso`, or `r0`…`r3` / `l0`…`l3` (the arm's links from the shoulder).
+    pub fn name(self) -> String {
+        match self {
+            Toucher::Torso => "torso".to_string(),
+            Toucher::Link { side, index } => {
+                let arm = if side == Side::Right { 'r' } else { 'l' };
+                format!("{arm}{index}")
+            }
+        }
+    }
+}
+
+/// A contact-owner mask ([`Toucher::bit`]) as text: its touchers' names
+/// ([`Toucher::name`]) in bit order, joined by `+`; empty for no contact.
+pub fn touchers_name(mask: u16) -> String {
+    let names: Vec<String> = Toucher::ALL
+        .iter()
+        .filter(|t| mask & t.bit() != 0)
+        .map(|t| t.name())
+        .collect();
+    names.join("+")
 }
 
 /// Bit of the torso in a contact-owner mask.
