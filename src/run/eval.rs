@@ -7,9 +7,9 @@ use std::path::Path;
 use anyhow::Context;
 use serde::{Deserialize, Serialize};
 
-use crate::components::Outcome;
-use crate::engine::{Engine, EngineConfig, EpisodeRecord, LearnerPlan, PolicyKind, StartPlan};
 use crate::scenario::Scenario;
+use crate::sim::components::Outcome;
+use crate::sim::engine::{Engine, EngineConfig, EpisodeRecord, LearnerPlan, PolicyKind, StartPlan};
 
 /// What the `base` policy does, in one line (for help texts and reports).
 pub const BASE_POLICY: &str = "action 0 at every decision: every driven joint +Δ, closing the \
@@ -38,7 +38,7 @@ pub struct Summary {
     /// Fraction of episodes that reached force closure.
     pub success_rate: f64,
     /// Fraction of episodes that reached force closure *and* passed the hold test
-    /// ([`crate::hold`]); `None` when a goal episode was not hold-tested.
+    /// ([`crate::sim::hold`]); `None` when a goal episode was not hold-tested.
     pub hold_rate: Option<f64>,
     /// Goal episodes whose grasp held (`None` when a goal was not hold-tested).
     pub holds: Option<u32>,
@@ -47,7 +47,7 @@ pub struct Summary {
     #[serde(default)]
     pub closure_rate: f64,
     /// Fraction of episodes that ended in a goal passing the lift verdict (the contacts'
-    /// friction carries the weight, [`crate::hold::HoldResult::lifts`]); `None` when a
+    /// friction carries the weight, [`crate::sim::hold::HoldResult::lifts`]); `None` when a
     /// goal was not judged.
     #[serde(default)]
     pub lift_rate: Option<f64>,
@@ -70,7 +70,7 @@ pub struct Summary {
     /// Envs per physics world used (K), which may be fewer than asked for.
     pub envs_per_world: usize,
     /// Whether every episode ran bit for bit as it does alone (K at most
-    /// [`crate::engine::EXACT_ENVS_PER_WORLD`]).
+    /// [`crate::sim::engine::EXACT_ENVS_PER_WORLD`]).
     pub exact: bool,
 }
 
@@ -123,7 +123,7 @@ impl Summary {
             rotation,
             seed,
             envs_per_world: k,
-            exact: k <= crate::engine::EXACT_ENVS_PER_WORLD,
+            exact: k <= crate::sim::engine::EXACT_ENVS_PER_WORLD,
         }
     }
 
@@ -180,11 +180,7 @@ impl Summary {
 
 /// Test-point start poses of a scenario at `rotation`.
 pub fn test_starts(sc: &Scenario, rotation: f32) -> Vec<[f32; 3]> {
-    sc.test_region
-        .points()
-        .into_iter()
-        .map(|p| [p[0], p[1], rotation])
-        .collect()
+    sc.test_region.starts(rotation)
 }
 
 /// Runs one episode of `policy` from every test point (one env per test point) and
@@ -282,29 +278,14 @@ pub fn evaluate_base(
         PolicyKind::Base,
         rotation,
         0,
-        crate::engine::EXACT_ENVS_PER_WORLD,
+        crate::sim::engine::EXACT_ENVS_PER_WORLD,
         threads,
     )?;
     let summary = Summary::from_records(&sc.name, "base", &records, rotation, 0, k);
     Ok((records, summary))
 }
 
-/// A contact-owner mask as text: `torso`, `r0`…`r3` (right arm links from the shoulder),
-/// `l0`…`l3`, joined by `+`; empty for no contact.
-pub fn touchers_name(mask: u16) -> String {
-    let mut parts = Vec::new();
-    if mask & 1 != 0 {
-        parts.push("torso".to_string());
-    }
-    for (side, first) in [("r", 1), ("l", 5)] {
-        for i in 0..4 {
-            if mask & (1 << (first + i)) != 0 {
-                parts.push(format!("{side}{i}"));
-            }
-        }
-    }
-    parts.join("+")
-}
+pub use crate::sim::components::touchers_name;
 
 /// Writes `bytes` to `path` through a temporary file in the same folder and a rename,
 /// so a crash never leaves a half-written file.
