@@ -1,11 +1,8 @@
-//! The wholearm application: the reports, plots, sweeps, the thesis experiment and the
-//! throughput benchmark built on the [`wholearm`] core, and the `wholearm` command
-//! (`src/main.rs`) that runs them.
+//! The wholearm application: the thesis experiment and the throughput benchmark built on
+//! the [`wholearm`] core, and the `wholearm` command (`src/main.rs`) that runs them. The
+//! reports, statistics, sweeps and plots are [`wholearm_lab`]'s, re-exported here.
 #![warn(missing_docs)]
 
 pub mod bench;
 pub mod experiment;
-pub mod plot;
-pub mod report;
-pub mod stats;
-pub mod sweep;
+pub use wholearm_lab::{plot, report, stats, sweep};

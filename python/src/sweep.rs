@@ -14,7 +14,7 @@ use wholearm::eval::{evaluate_base, Summary};
 use wholearm::learner::Sarsa;
 use wholearm::scenario::Scenario;
 use wholearm::train::{save_policy, train_seeds, PassReport, TrainOptions, TrainRun};
-use wholearm_cli::sweep::Sweep;
+use wholearm_lab::sweep::Sweep;
 
 use crate::convert::{apply_overrides, scenario_arg, value_error};
 use crate::learn::{check_threads, PyPolicy};

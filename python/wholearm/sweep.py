@@ -10,7 +10,7 @@ order tasks run: the same configuration gives the same numbers as running each
 ``wholearm sweep`` (or :func:`wholearm.train`) one after the other on one machine.
 
 Each (scenario, setting) gets the folder ``wholearm sweep`` writes, built by the same
-code (the ``wholearm-cli`` crate, through the extension)::
+code (the ``wholearm-lab`` crate, through the extension)::
 
     OUT/<scenario stem>/<setting>/
         config.ron  base/  seed-S/ (summary.json, episodes.csv, curve.csv,

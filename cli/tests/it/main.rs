@@ -1,5 +1,5 @@
-//! The application's integration tests (the `wholearm` command, reports, plots,
-//! sweeps, the experiment), one binary.
+//! The application's integration tests (the `wholearm` command, reports, the
+//! experiment), one binary.
 
 #[path = "../../../tests/it/common/mod.rs"]
 mod common;
@@ -7,8 +7,6 @@ mod common;
 mod cli;
 mod determinism;
 mod experiment;
-mod plot;
 mod replay;
 mod serve;
-mod sweep;
 mod trials;

@@ -1,9 +1,9 @@
-//! SVG output of `wholearm_cli::plot`: every figure kind writes a parseable SVG with its titles,
+//! SVG output of `wholearm_lab::plot`: every figure kind writes a parseable SVG with its titles,
 //! legend names and sensible tick labels.
 
 use std::path::Path;
 
-use wholearm_cli::plot::{
+use wholearm_lab::plot::{
     line_chart, line_chart_with, outcome_panels, scatter_chart, terminal_poses, ChartOpts, Mark,
     OutcomePanel, Scene, Series,
 };

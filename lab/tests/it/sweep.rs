@@ -6,8 +6,8 @@ use crate::common;
 use common::{load, SINGLE};
 use wholearm::scenario::TrainingCase;
 use wholearm::train::{pass_starts, train_seeds, TrainOptions};
-use wholearm_cli::stats::{t_975, Estimate, SignTest};
-use wholearm_cli::sweep::run_sweep;
+use wholearm_lab::stats::{t_975, Estimate, SignTest};
+use wholearm_lab::sweep::run_sweep;
 
 fn short_scenario() -> wholearm::scenario::Scenario {
     let mut sc = load(SINGLE);
