@@ -2,7 +2,7 @@
 //!
 //! Everything here is a thin layer over the public API of the `wholearm` crate
 //! ([`wholearm::batch::BatchEnv`], [`wholearm::train`], [`wholearm::eval`]); the
-//! Python package (`python/wholearm/__init__.py`) builds the Gymnasium classes on top.
+//! Python package (`python/wholearm/`) builds the Gymnasium classes on top.
 //! Long calls (a batch step, training, evaluation) release the GIL; a batch step copies
 //! into numpy arrays allocated once per environment, so a step creates no Python
 //! object per env.
