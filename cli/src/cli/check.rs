@@ -1,23 +1,21 @@
 //! `wholearm check`: validate a scenario file and say what it describes.
 
-use std::path::PathBuf;
-
 use clap::Args;
 
 use wholearm::scenario::limits::shorten;
 
-use super::{load, outln};
+use super::{load, outln, ScenarioArg};
 
 /// `check` arguments.
 #[derive(Args, Debug)]
 pub struct CheckArgs {
-    /// Scenario file (.ron).
-    pub scenario: PathBuf,
+    #[command(flatten)]
+    pub scenario: ScenarioArg,
 }
 
 /// `wholearm check`.
 pub fn check(a: CheckArgs) -> anyhow::Result<()> {
-    let path = &a.scenario;
+    let path = &a.scenario.path;
     let sc = load(path)?;
     outln!(
         "{}: ok — {} ({} links per arm, {} actions, state dimension {}, {} test points, reach {:.3} m)",

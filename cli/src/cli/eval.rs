@@ -12,16 +12,16 @@ use wholearm::train::evaluate_learners_repeated;
 use wholearm_cli::report::{default_eval_out, saved_policy_label, write_results};
 
 use super::{
-    apply_noise, check_envs_per_world, check_threads, exactness_note, fixed_policy, load, out,
-    outln, parse_seed, prepare_out_dir, saved_policy, set_rotation,
+    apply_noise, check_envs_per_world, exactness_note, fixed_policy, load, out, outln,
+    prepare_out_dir, saved_policy, set_rotation, NoiseArg, ScenarioArg, StreamSeedArg, ThreadsArg,
 };
 
 /// `eval` arguments.
 #[derive(Args, Debug)]
 #[command(after_help = format!("The `base` policy: {BASE_POLICY}."))]
 pub struct EvalArgs {
-    /// Scenario file (.ron).
-    pub scenario: PathBuf,
+    #[command(flatten)]
+    pub scenario: ScenarioArg,
     /// Policy: `base` (action 0 at every decision: every driven joint +Δ), `random`,
     /// or a saved policy file (`policy.bin` of `train`).
     #[arg(long, default_value = "base")]
@@ -34,21 +34,17 @@ pub struct EvalArgs {
     /// runs/POLICY_FOLDER-eval/).
     #[arg(long)]
     pub out: Option<PathBuf>,
-    /// Seed of the random streams (a non-negative integer).
-    #[arg(long, default_value_t = 0, allow_negative_numbers = true, value_parser = parse_seed)]
-    pub seed: u64,
+    #[command(flatten)]
+    pub streams: StreamSeedArg,
     /// Environments per physics world (default 16, the most at which every test point runs
     /// bit for bit as alone, so results equal K = 1's; larger K couples test points and
     /// says so).
     #[arg(long, default_value_t = EXACT_ENVS_PER_WORLD)]
     pub envs_per_world: usize,
-    /// Worker threads (default: all cores).
-    #[arg(long, default_value_t = 0)]
-    pub threads: usize,
-    /// Uncertainty: a noise file (the scenario's `noise` section as RON, e.g.
-    /// `scenarios/noise/moderate.ron`) or `off` (default: the scenario's own section).
-    #[arg(long, value_name = "FILE|off")]
-    pub noise: Option<String>,
+    #[command(flatten)]
+    pub workers: ThreadsArg,
+    #[command(flatten)]
+    pub uncertainty: NoiseArg,
     /// Run every test point R times (each repeat its own random stream: with noise, its
     /// own draws) and write each point's success and hold probability to `points.csv`.
     #[arg(long, default_value_t = 1)]
@@ -57,14 +53,14 @@ pub struct EvalArgs {
 
 /// `wholearm eval`.
 pub fn eval(a: EvalArgs) -> anyhow::Result<()> {
-    let mut sc = load(&a.scenario)?;
-    check_threads(a.threads)?;
+    let mut sc = load(&a.scenario.path)?;
+    a.workers.check()?;
     check_envs_per_world(a.envs_per_world)?;
     if let Some(r) = a.rotation {
-        set_rotation(&mut sc, r, &a.scenario)?;
+        set_rotation(&mut sc, r, &a.scenario.path)?;
     }
-    if let Some(n) = &a.noise {
-        sc = apply_noise(&sc, n, &a.scenario)?;
+    if let Some(n) = &a.uncertainty.noise {
+        sc = apply_noise(&sc, n, &a.scenario.path)?;
     }
     anyhow::ensure!(
         (1..=MAX_REPEATS).contains(&a.repeats),
@@ -90,7 +86,7 @@ pub fn eval(a: EvalArgs) -> anyhow::Result<()> {
     let out = a
         .out
         .clone()
-        .unwrap_or_else(|| default_eval_out(&a.scenario, &label, saved.is_ok()));
+        .unwrap_or_else(|| default_eval_out(&a.scenario.path, &label, saved.is_ok()));
     prepare_out_dir(&out)?;
     let t0 = Instant::now();
     let (records, k) = match saved {
@@ -98,9 +94,9 @@ pub fn eval(a: EvalArgs) -> anyhow::Result<()> {
             &sc,
             policy,
             rotation,
-            a.seed,
+            a.streams.seed,
             a.envs_per_world,
-            a.threads,
+            a.workers.threads,
             a.repeats,
         )?,
         Ok((learner, _)) => {
@@ -108,16 +104,16 @@ pub fn eval(a: EvalArgs) -> anyhow::Result<()> {
                 &sc,
                 &[learner],
                 rotation,
-                a.seed,
+                a.streams.seed,
                 a.envs_per_world,
-                a.threads,
+                a.workers.threads,
                 a.repeats,
             )?;
             (r.remove(0), k)
         }
     };
     let wall = t0.elapsed();
-    let summary = Summary::from_records(&sc.name, &label, &records, rotation, a.seed, k);
+    let summary = Summary::from_records(&sc.name, &label, &records, rotation, a.streams.seed, k);
     if let Some(note) = exactness_note(k) {
         eprintln!("{note}");
     }

@@ -3,22 +3,28 @@
 use std::path::PathBuf;
 use std::time::Instant;
 
-use clap::Args;
+use clap::{Args, ValueEnum};
 
 use wholearm::learner::FeatureKind;
 use wholearm::scenario::limits::{learner_size, MAX_PASSES, MAX_TEST_GRID};
 
 use super::{
-    check_envs_per_world, check_seed_count, check_threads, load, outln, prepare_out_dir,
-    PassProgress,
+    check_seed_count, load, outln, prepare_out_dir, PassProgress, ThreadsArg, TrainWorldsArg,
 };
+
+/// The experiments `experiment` runs.
+#[derive(ValueEnum, Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Experiment {
+    // The thesis's simulation experiments (Chapter 4).
+    Thesis,
+}
 
 /// `experiment` arguments.
 #[derive(Args, Debug)]
 pub struct ExperimentArgs {
     /// Which experiment: `thesis`.
-    #[arg(value_parser = ["thesis"])]
-    pub which: String,
+    #[arg(value_enum)]
+    pub which: Experiment,
     /// Seeds per configuration (0..S), at least 2.
     #[arg(long, default_value_t = 20, allow_negative_numbers = true, value_parser = super::parse_seed)]
     pub seeds: u64,
@@ -46,14 +52,10 @@ pub struct ExperimentArgs {
     /// Output folder (default runs/thesis/).
     #[arg(long)]
     pub out: Option<PathBuf>,
-    /// Most environments per physics world in training batches and evaluations
-    /// (default 16, the most at which every env runs bit for bit as alone; 1 = one world
-    /// per env; larger K couples envs).
-    #[arg(long, default_value_t = wholearm::engine::EXACT_ENVS_PER_WORLD)]
-    pub envs_per_world: usize,
-    /// Worker threads (default: all cores).
-    #[arg(long, default_value_t = 0)]
-    pub threads: usize,
+    #[command(flatten)]
+    pub worlds: TrainWorldsArg,
+    #[command(flatten)]
+    pub workers: ThreadsArg,
 }
 
 /// `wholearm experiment`.
@@ -63,8 +65,8 @@ pub fn experiment(a: ExperimentArgs) -> anyhow::Result<()> {
         "--seeds must be at least 2 and --passes at least 1"
     );
     check_seed_count(a.seeds, "--seeds")?;
-    check_threads(a.threads)?;
-    check_envs_per_world(a.envs_per_world)?;
+    a.workers.check()?;
+    a.worlds.check()?;
     anyhow::ensure!(
         a.passes as usize <= MAX_PASSES,
         "--passes {}: at most {MAX_PASSES} (MAX_PASSES)",
@@ -113,8 +115,8 @@ pub fn experiment(a: ExperimentArgs) -> anyhow::Result<()> {
         grids: a.grids,
         test_grid: a.test_grid,
         out: a.out.unwrap_or_else(wholearm_cli::experiment::default_out),
-        threads: a.threads,
-        envs_per_world: a.envs_per_world,
+        threads: a.workers.threads,
+        envs_per_world: a.worlds.envs_per_world,
     };
     let planned = wholearm_cli::experiment::planned_passes(&cfg)?;
     prepare_out_dir(&cfg.out)?;

@@ -2,6 +2,7 @@
 //! scenario loading, checks of the command line's sizes and outputs, progress bars and
 //! printing that survives a closed pipe.
 
+mod args;
 mod bench;
 mod check;
 mod eval;
@@ -25,6 +26,7 @@ use wholearm::engine::PolicyKind;
 use wholearm::scenario::limits::{MAX_ENVS, MAX_ENVS_PER_WORLD, MAX_SEEDS, MAX_THREADS};
 use wholearm::scenario::Scenario;
 
+pub use args::{NoiseArg, ScenarioArg, SeedArg, StreamSeedArg, ThreadsArg, TrainWorldsArg};
 pub use bench::{bench, BenchArgs};
 pub use check::{check, CheckArgs};
 pub use eval::{eval, EvalArgs};

@@ -3,18 +3,107 @@
 
 use std::path::Path;
 
-use clap::Args;
+use clap::{Args, ValueEnum};
 
 use wholearm::learner::{FeatureKind, TraceKind};
 use wholearm::scenario::{parse_epsilon, LearnerOverrides, Scenario, TimeoutMode, TrainingCase};
+
+use super::NoiseArg;
+
+// The variants below carry `//` comments, not doc comments: clap would print a doc
+// comment as the value's help, and the options' help lists the values by name only.
+
+/// `--case`: `single`, `multiple` or `region` ([`TrainingCase`]).
+#[derive(ValueEnum, Debug, Clone, Copy, PartialEq, Eq)]
+pub enum CaseValue {
+    // The region centre.
+    Single,
+    // The six starts.
+    Multiple,
+    // Fresh random starts over the test region every pass.
+    Region,
+}
+
+impl From<CaseValue> for TrainingCase {
+    fn from(c: CaseValue) -> TrainingCase {
+        match c {
+            CaseValue::Single => TrainingCase::Single,
+            CaseValue::Multiple => TrainingCase::Multiple,
+            CaseValue::Region => TrainingCase::Region,
+        }
+    }
+}
+
+/// `--features`: `tiles` or `rbf` ([`FeatureKind`]).
+#[derive(ValueEnum, Debug, Clone, Copy, PartialEq, Eq)]
+pub enum FeaturesValue {
+    // Tile coding.
+    Tiles,
+    // Gaussian RBFs.
+    Rbf,
+}
+
+impl From<FeaturesValue> for FeatureKind {
+    fn from(f: FeaturesValue) -> FeatureKind {
+        match f {
+            FeaturesValue::Tiles => FeatureKind::Tiles,
+            FeaturesValue::Rbf => FeatureKind::Rbf,
+        }
+    }
+}
+
+/// `--traces`: `accumulating`, `replacing`, `true-online` or `dutch` ([`TraceKind`]).
+/// `dutch`, the former name of `true-online`, is a value of its own rather than an
+/// alias so that the help and the errors keep listing it.
+#[derive(ValueEnum, Debug, Clone, Copy, PartialEq, Eq)]
+pub enum TracesValue {
+    // e ← γλe + φ.
+    Accumulating,
+    // e ← max(γλe, φ).
+    Replacing,
+    // True online SARSA(λ).
+    TrueOnline,
+    // `true-online` by its former name.
+    Dutch,
+}
+
+impl From<TracesValue> for TraceKind {
+    fn from(t: TracesValue) -> TraceKind {
+        match t {
+            TracesValue::Accumulating => TraceKind::Accumulating,
+            TracesValue::Replacing => TraceKind::Replacing,
+            TracesValue::TrueOnline | TracesValue::Dutch => TraceKind::TrueOnline,
+        }
+    }
+}
+
+/// `--timeout`: `failure`, `truncate` or (`sweep` only) `both` ([`TimeoutMode`]).
+#[derive(ValueEnum, Debug, Clone, Copy, PartialEq, Eq)]
+pub enum TimeoutValue {
+    // A terminal failure state.
+    Failure,
+    // A time limit.
+    Truncate,
+    // The sweep once with each.
+    Both,
+}
+
+/// `on` or `off`.
+#[derive(ValueEnum, Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Switch {
+    // On.
+    On,
+    // Off.
+    Off,
+}
 
 /// Learner and problem settings that override the scenario's (`train` and `sweep`).
 #[derive(Args, Debug, Clone, Default)]
 pub struct Overrides {
     /// Training case: `single` (the region centre), `multiple` (six starts) or
     /// `region` (fresh random starts over the test region every pass).
-    #[arg(long, value_parser = ["single", "multiple", "region"])]
-    pub case: Option<String>,
+    #[arg(long, value_enum)]
+    pub case: Option<CaseValue>,
     /// Episodes per pass of the `region` case (default: the scenario's `training.region`).
     #[arg(long)]
     pub region_starts: Option<usize>,
@@ -30,15 +119,15 @@ pub struct Overrides {
     #[arg(long)]
     pub tiles: Option<usize>,
     /// Features: `tiles` or `rbf` (default: the scenario's).
-    #[arg(long, value_parser = ["tiles", "rbf"])]
-    pub features: Option<String>,
+    #[arg(long, value_enum)]
+    pub features: Option<FeaturesValue>,
     /// Offset tilings (default: the scenario's `learner.tilings`).
     #[arg(long)]
     pub tilings: Option<usize>,
     /// Eligibility traces: `accumulating`, `replacing` or `true-online` (true online
     /// SARSA(λ) with dutch traces; `dutch` is accepted too).
-    #[arg(long, value_parser = ["accumulating", "replacing", "true-online", "dutch"])]
-    pub traces: Option<String>,
+    #[arg(long, value_enum)]
+    pub traces: Option<TracesValue>,
     /// Hash tile indices into this many weights per action.
     #[arg(long)]
     pub hash_size: Option<usize>,
@@ -63,10 +152,8 @@ pub struct Overrides {
     /// `--rotations` gives theirs.
     #[arg(long, allow_negative_numbers = true)]
     pub test_rotation: Option<f32>,
-    /// Uncertainty: a noise file (the scenario's `noise` section as RON, e.g.
-    /// `scenarios/noise/moderate.ron`) or `off` (default: the scenario's own section).
-    #[arg(long, value_name = "FILE|off")]
-    pub noise: Option<String>,
+    #[command(flatten)]
+    pub uncertainty: NoiseArg,
     /// Prior for the base action (`learner.default_prior`): other actions start this
     /// far below it.
     #[arg(long)]
@@ -77,27 +164,23 @@ pub struct Overrides {
     /// Time-out semantics: `failure` (terminal, `rewards.timeout`) or `truncate` (a time
     /// limit: the learner bootstraps). `sweep` also takes `both`: the sweep once with
     /// each, side by side, with a paired test between them.
-    #[arg(long, value_parser = ["failure", "truncate", "both"])]
-    pub timeout: Option<String>,
+    #[arg(long, value_enum)]
+    pub timeout: Option<TimeoutValue>,
     /// Put the share of the action budget left into the state (`features.time_left`):
     /// `on` or `off`.
-    #[arg(long, value_parser = ["on", "off"])]
-    pub time_left: Option<String>,
+    #[arg(long, value_enum)]
+    pub time_left: Option<Switch>,
 }
 
 impl Overrides {
     /// The options as the core's overrides (`--timeout both` is the caller's to split).
     pub fn to_learner_overrides(&self) -> anyhow::Result<LearnerOverrides> {
-        let case = match &self.case {
-            Some(c) => Some(
-                TrainingCase::parse(c).ok_or_else(|| anyhow::anyhow!("unknown --case `{c}`"))?,
-            ),
-            None => None,
-        };
-        let timeout = match self.timeout.as_deref() {
-            Some("truncate") => Some(TimeoutMode::Truncate),
-            Some("failure") => Some(TimeoutMode::Failure),
-            Some(_) => anyhow::bail!("--timeout both: only `sweep` runs both semantics"),
+        let timeout = match self.timeout {
+            Some(TimeoutValue::Truncate) => Some(TimeoutMode::Truncate),
+            Some(TimeoutValue::Failure) => Some(TimeoutMode::Failure),
+            Some(TimeoutValue::Both) => {
+                anyhow::bail!("--timeout both: only `sweep` runs both semantics")
+            }
             None => None,
         };
         let epsilon = match &self.epsilon {
@@ -105,22 +188,15 @@ impl Overrides {
             None => None,
         };
         Ok(LearnerOverrides {
-            case,
+            case: self.case.map(TrainingCase::from),
             region_starts: self.region_starts,
             episodes: self.episodes,
             envs: self.envs,
-            features: self.features.as_deref().map(|f| match f {
-                "rbf" => FeatureKind::Rbf,
-                _ => FeatureKind::Tiles,
-            }),
+            features: self.features.map(FeatureKind::from),
             tiles: self.tiles,
             tilings: self.tilings,
             hash_size: self.hash_size,
-            traces: self.traces.as_deref().map(|t| match t {
-                "replacing" => TraceKind::Replacing,
-                "true-online" | "dutch" => TraceKind::TrueOnline,
-                _ => TraceKind::Accumulating,
-            }),
+            traces: self.traces.map(TraceKind::from),
             gamma: self.gamma,
             lambda: self.lambda,
             alpha: self.alpha,
@@ -128,7 +204,7 @@ impl Overrides {
             default_prior: self.prior,
             epsilon,
             timeout,
-            time_left: self.time_left.as_deref().map(|t| t == "on"),
+            time_left: self.time_left.map(|t| t == Switch::On),
         })
     }
 
@@ -159,7 +235,7 @@ impl Overrides {
                 )
             })?;
         }
-        if let Some(n) = &self.noise {
+        if let Some(n) = &self.uncertainty.noise {
             *sc = super::apply_noise(sc, n, file)?;
         }
         Ok(())

@@ -12,7 +12,10 @@ use wholearm::replay::{record_episode, ReplayOptions, ReplayPolicy, ReplayStart}
 use wholearm_cli::report::saved_policy_label;
 use wholearm_render::Format;
 
-use super::{check_out_file, fixed_policy, load, outln, parse_seed, saved_policy, set_rotation};
+use super::{
+    check_out_file, fixed_policy, load, outln, saved_policy, set_rotation, ScenarioArg,
+    StreamSeedArg,
+};
 
 /// `replay` arguments.
 #[derive(Args, Debug)]
@@ -25,8 +28,8 @@ use super::{check_out_file, fixed_policy, load, outln, parse_seed, saved_policy,
      The `base` policy: {BASE_POLICY}."
 ))]
 pub struct ReplayArgs {
-    /// Scenario file (.ron).
-    pub scenario: PathBuf,
+    #[command(flatten)]
+    pub scenario: ScenarioArg,
     /// Policy: `base`, `random`, or a saved policy file (`policy.bin` of `train`).
     #[arg(long, default_value = "base")]
     pub policy: String,
@@ -43,9 +46,8 @@ pub struct ReplayArgs {
     /// eval's.
     #[arg(long, allow_negative_numbers = true, conflicts_with = "at")]
     pub rotation: Option<f32>,
-    /// Seed of the random streams (a non-negative integer).
-    #[arg(long, default_value_t = 0, allow_negative_numbers = true, value_parser = parse_seed)]
-    pub seed: u64,
+    #[command(flatten)]
+    pub streams: StreamSeedArg,
     /// Output file: .html, .svg or .gif.
     #[arg(long)]
     pub out: PathBuf,
@@ -78,9 +80,9 @@ pub fn replay(a: ReplayArgs) -> anyhow::Result<()> {
             a.out.display()
         )
     })?;
-    let mut sc = load(&a.scenario)?;
+    let mut sc = load(&a.scenario.path)?;
     if let Some(r) = a.rotation {
-        set_rotation(&mut sc, r, &a.scenario)?;
+        set_rotation(&mut sc, r, &a.scenario.path)?;
     }
     let points = sc.test_region.grid * sc.test_region.grid;
     let start = match (a.start, a.at) {
@@ -117,7 +119,7 @@ pub fn replay(a: ReplayArgs) -> anyhow::Result<()> {
             policy,
             start,
             rotation: None,
-            seed: a.seed,
+            seed: a.streams.seed,
         },
     )?;
     if let Some(label) = label {

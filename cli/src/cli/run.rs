@@ -13,15 +13,15 @@ use wholearm::scenario::limits::MAX_RUN_EPISODES;
 use wholearm_cli::bench::resident_bytes;
 
 use super::{
-    check_envs, check_envs_per_world, check_out_file, check_threads, exactness_note, fixed_policy,
-    load, outln, parse_seed, progress,
+    check_envs, check_envs_per_world, check_out_file, exactness_note, fixed_policy, load, outln,
+    progress, ScenarioArg, SeedArg, ThreadsArg,
 };
 
 /// `run` arguments.
 #[derive(Args, Debug)]
 pub struct RunArgs {
-    /// Scenario file (.ron).
-    pub scenario: PathBuf,
+    #[command(flatten)]
+    pub scenario: ScenarioArg,
     /// Number of parallel environments.
     #[arg(long, default_value_t = 4096)]
     pub envs: usize,
@@ -36,12 +36,10 @@ pub struct RunArgs {
     /// for bit as alone; larger K couples envs and says so).
     #[arg(long, default_value_t = EXACT_ENVS_PER_WORLD)]
     pub envs_per_world: usize,
-    /// Seed (a non-negative integer).
-    #[arg(long, default_value_t = 0, allow_negative_numbers = true, value_parser = parse_seed)]
-    pub seed: u64,
-    /// Worker threads (default: all cores).
-    #[arg(long, default_value_t = 0)]
-    pub threads: usize,
+    #[command(flatten)]
+    pub streams: SeedArg,
+    #[command(flatten)]
+    pub workers: ThreadsArg,
     /// Write the run's counters and throughput as JSON here.
     #[arg(long)]
     pub json: Option<PathBuf>,
@@ -49,11 +47,11 @@ pub struct RunArgs {
 
 /// `wholearm run`.
 pub fn run(a: RunArgs) -> anyhow::Result<()> {
-    let sc = load(&a.scenario)?;
+    let sc = load(&a.scenario.path)?;
     let policy = fixed_policy(&a.policy)?;
     check_envs(a.envs)?;
     check_envs_per_world(a.envs_per_world)?;
-    check_threads(a.threads)?;
+    a.workers.check()?;
     anyhow::ensure!(
         (1..=MAX_RUN_EPISODES).contains(&a.episodes),
         "--episodes {}: 1 to {MAX_RUN_EPISODES} (MAX_RUN_EPISODES)",
@@ -67,8 +65,8 @@ pub fn run(a: RunArgs) -> anyhow::Result<()> {
         &sc,
         EngineConfig {
             envs_per_world: a.envs_per_world,
-            seed: a.seed,
-            threads: a.threads,
+            seed: a.streams.seed,
+            threads: a.workers.threads,
             policy,
             plan,
             record_episodes: false,

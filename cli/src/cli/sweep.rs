@@ -9,15 +9,17 @@ use wholearm::scenario::limits::MAX_SEEDS;
 use wholearm::scenario::{scenario_stem, TimeoutMode};
 use wholearm::train::TrainOptions;
 
+use super::overrides::TimeoutValue;
 use super::{
-    check_envs_per_world, check_threads, load, out, outln, prepare_out_dir, Overrides, PassProgress,
+    check_threads, load, out, outln, prepare_out_dir, Overrides, PassProgress, ScenarioArg,
+    TrainWorldsArg,
 };
 
 /// `sweep` arguments.
 #[derive(Args, Debug)]
 pub struct SweepArgs {
-    /// Scenario file (.ron).
-    pub scenario: PathBuf,
+    #[command(flatten)]
+    pub scenario: ScenarioArg,
     #[command(flatten)]
     pub overrides: Overrides,
     /// Seeds: a range `A..B` (B excluded), `A..=B`, or a list `1,5,9`.
@@ -30,11 +32,8 @@ pub struct SweepArgs {
     /// Output folder (default: runs/SCENARIO-sweep-CASE/).
     #[arg(long)]
     pub out: Option<PathBuf>,
-    /// Most environments per physics world in training batches and evaluations
-    /// (default 16, the most at which every env runs bit for bit as alone; 1 = one world
-    /// per env; larger K couples envs).
-    #[arg(long, default_value_t = wholearm::engine::EXACT_ENVS_PER_WORLD)]
-    pub envs_per_world: usize,
+    #[command(flatten)]
+    pub worlds: TrainWorldsArg,
     /// Worker threads (default: all cores); seeds run in parallel.
     #[arg(long, default_value_t = 0)]
     pub threads: usize,
@@ -92,20 +91,20 @@ pub fn parse_seeds(text: &str) -> anyhow::Result<Vec<u64>> {
 
 /// `wholearm sweep`.
 pub fn sweep(a: SweepArgs) -> anyhow::Result<()> {
-    let both = a.overrides.timeout.as_deref() == Some("both");
+    let both = a.overrides.timeout == Some(TimeoutValue::Both);
     let mut overrides = a.overrides.clone();
     if both {
         overrides.timeout = None;
     }
-    let mut sc = load(&a.scenario)?;
-    overrides.apply(&mut sc, &a.scenario)?;
+    let mut sc = load(&a.scenario.path)?;
+    overrides.apply(&mut sc, &a.scenario.path)?;
     check_threads(a.threads)?;
-    check_envs_per_world(a.envs_per_world)?;
+    a.worlds.check()?;
     let seeds = parse_seeds(&a.seeds)?;
     let out = a.out.clone().unwrap_or_else(|| {
         PathBuf::from("runs").join(format!(
             "{}-sweep-{}",
-            scenario_stem(&a.scenario),
+            scenario_stem(&a.scenario.path),
             sc.learner.case.name()
         ))
     });
@@ -122,7 +121,7 @@ pub fn sweep(a: SweepArgs) -> anyhow::Result<()> {
     let bar = PassProgress::new(total)?;
     let t0 = Instant::now();
     let opts = TrainOptions {
-        envs_per_world: a.envs_per_world,
+        envs_per_world: a.worlds.envs_per_world,
         ..TrainOptions::new(a.eval_every, a.threads)
     };
     let mut summaries = Vec::new();

@@ -13,16 +13,16 @@ use wholearm_cli::plot::{line_chart, Series};
 use wholearm_cli::report::{write_curve, write_results};
 
 use super::{
-    check_envs_per_world, check_threads, load, out, outln, parse_seed, prepare_out_dir, Overrides,
-    PassProgress,
+    load, out, outln, prepare_out_dir, Overrides, PassProgress, ScenarioArg, SeedArg, ThreadsArg,
+    TrainWorldsArg,
 };
 
 /// `train` arguments.
 #[derive(Args, Debug)]
 #[command(after_help = format!("The `base` policy: {BASE_POLICY}."))]
 pub struct TrainArgs {
-    /// Scenario file (.ron).
-    pub scenario: PathBuf,
+    #[command(flatten)]
+    pub scenario: ScenarioArg,
     #[command(flatten)]
     pub overrides: Overrides,
     /// Warm start from a saved policy (resume training: its step size and decision
@@ -37,33 +37,28 @@ pub struct TrainArgs {
     /// curve (0: only after the last pass).
     #[arg(long, default_value_t = 5)]
     pub eval_every: usize,
-    /// Seed (a non-negative integer).
-    #[arg(long, default_value_t = 0, allow_negative_numbers = true, value_parser = parse_seed)]
-    pub seed: u64,
+    #[command(flatten)]
+    pub streams: SeedArg,
     /// Output folder (default: runs/<scenario>-train-<case>/).
     #[arg(long)]
     pub out: Option<PathBuf>,
-    /// Most environments per physics world in training batches and evaluations
-    /// (default 16, the most at which every env runs bit for bit as alone; 1 = one world
-    /// per env; larger K couples envs).
-    #[arg(long, default_value_t = wholearm::engine::EXACT_ENVS_PER_WORLD)]
-    pub envs_per_world: usize,
-    /// Worker threads (default: all cores).
-    #[arg(long, default_value_t = 0)]
-    pub threads: usize,
+    #[command(flatten)]
+    pub worlds: TrainWorldsArg,
+    #[command(flatten)]
+    pub workers: ThreadsArg,
 }
 
 /// `wholearm train`.
 pub fn train(a: TrainArgs) -> anyhow::Result<()> {
-    let mut sc = load(&a.scenario)?;
-    a.overrides.apply(&mut sc, &a.scenario)?;
-    check_threads(a.threads)?;
-    check_envs_per_world(a.envs_per_world)?;
+    let mut sc = load(&a.scenario.path)?;
+    a.overrides.apply(&mut sc, &a.scenario.path)?;
+    a.workers.check()?;
+    a.worlds.check()?;
     let case = sc.learner.case;
     let out = a.out.clone().unwrap_or_else(|| {
         PathBuf::from("runs").join(format!(
             "{}-train-{}",
-            scenario_stem(&a.scenario),
+            scenario_stem(&a.scenario.path),
             case.name()
         ))
     });
@@ -74,23 +69,23 @@ pub fn train(a: TrainArgs) -> anyhow::Result<()> {
     prepare_out_dir(&out)?;
     wholearm::eval::write_atomic(&out.join("config.ron"), sc.to_ron_string().as_bytes())?;
     let rotation = sc.test_region.rotation;
-    let (_, base) = wholearm::eval::evaluate_base(&sc, rotation, a.threads)?;
+    let (_, base) = wholearm::eval::evaluate_base(&sc, rotation, a.workers.threads)?;
     let passes = sc.learner.episodes;
     let bar = PassProgress::new(passes as u64)?;
     let opts = TrainOptions {
         init,
         first_pass: a.first_pass,
-        envs_per_world: a.envs_per_world,
-        ..TrainOptions::new(a.eval_every, a.threads)
+        envs_per_world: a.worlds.envs_per_world,
+        ..TrainOptions::new(a.eval_every, a.workers.threads)
     };
     let t0 = Instant::now();
-    let run = train_seeds(&sc, &[a.seed], &opts, &|r| bar.pass(r))?.remove(0);
+    let run = train_seeds(&sc, &[a.streams.seed], &opts, &|r| bar.pass(r))?.remove(0);
     bar.finish();
     let wall = t0.elapsed().as_secs_f64();
     write_curve(&out, &run)?;
     let learner = run.learner.as_ref().context("train keeps its learner")?;
     save_policy(&out.join("policy.bin"), &sc, learner)
-        .with_context(|| format!("the learner of seed {}", a.seed))?;
+        .with_context(|| format!("the learner of seed {}", a.streams.seed))?;
     write_results(&out, &run.summary, &run.records)?;
     write_train_plot(&out, &run, &base)?;
     let train_secs = run.passes.last().map_or(0.0, |p| p.train_secs);

@@ -15,7 +15,8 @@ use wholearm::scenario::{NoiseSpec, Scenario};
 use wholearm::trials::{run_trials, TrialFile, TrialPolicy, TrialResult};
 
 use super::{
-    apply_noise, check_envs_per_world, check_threads, load, outln, parse_seed, prepare_out_dir,
+    apply_noise, check_envs_per_world, load, outln, prepare_out_dir, ScenarioArg, StreamSeedArg,
+    ThreadsArg,
 };
 use seeds::{folder_policies, FolderPolicies, SeedRun, SeedsSummary};
 
@@ -32,8 +33,8 @@ use seeds::{folder_policies, FolderPolicies, SeedRun, SeedsSummary};
     and hold rate as mean ± 95 % CI over seeds."
 )]
 pub struct TrialsArgs {
-    /// Scenario file (.ron).
-    pub scenario: PathBuf,
+    #[command(flatten)]
+    pub scenario: ScenarioArg,
     /// Policy: `base`, a saved policy file (`policy.bin` of `train`), a folder holding
     /// `policy.bin`, or a sweep's folder (every `seed-N/policy.bin`).
     #[arg(long, default_value = "base")]
@@ -52,9 +53,8 @@ pub struct TrialsArgs {
     /// test-region centre.
     #[arg(long)]
     pub relative: bool,
-    /// Seed of the random streams (a non-negative integer).
-    #[arg(long, default_value_t = 0, allow_negative_numbers = true, value_parser = parse_seed)]
-    pub seed: u64,
+    #[command(flatten)]
+    pub streams: StreamSeedArg,
     /// Output folder for trials.csv and trials.json, or with a sweep's policies
     /// seed-N/trials.csv, trials.json and trials_seeds.csv, .json (default
     /// runs/<scenario>-trials/).
@@ -63,15 +63,14 @@ pub struct TrialsArgs {
     /// Environments per physics world.
     #[arg(long, default_value_t = EXACT_ENVS_PER_WORLD)]
     pub envs_per_world: usize,
-    /// Worker threads (default: all cores).
-    #[arg(long, default_value_t = 0)]
-    pub threads: usize,
+    #[command(flatten)]
+    pub workers: ThreadsArg,
 }
 
 /// `wholearm trials`.
 pub fn trials(a: TrialsArgs) -> anyhow::Result<()> {
-    let sc = load(&a.scenario)?;
-    check_threads(a.threads)?;
+    let sc = load(&a.scenario.path)?;
+    a.workers.check()?;
     check_envs_per_world(a.envs_per_world)?;
     anyhow::ensure!(
         (1..=1000).contains(&a.repeats),
@@ -80,6 +79,7 @@ pub fn trials(a: TrialsArgs) -> anyhow::Result<()> {
     );
     let stem = a
         .scenario
+        .path
         .file_name()
         .map(|n| n.to_string_lossy().into_owned())
         .unwrap_or_default();
@@ -89,9 +89,9 @@ pub fn trials(a: TrialsArgs) -> anyhow::Result<()> {
         .unwrap_or_else(|| Path::new("scenarios/trials").join(&stem));
     let file = TrialFile::load(&trial_path)?;
     let noise: NoiseSpec = match a.noise.as_deref() {
-        Some(n) => apply_noise(&sc, n, &a.scenario)?.noise,
+        Some(n) => apply_noise(&sc, n, &a.scenario.path)?.noise,
         None if !sc.noise.is_off() => sc.noise.clone(),
-        None => apply_noise(&sc, "scenarios/noise/moderate.ron", &a.scenario)?.noise,
+        None => apply_noise(&sc, "scenarios/noise/moderate.ron", &a.scenario.path)?.noise,
     };
     let (policy, name) = match resolve_policy(&a.policy)? {
         Resolved::Base => (TrialPolicy::Base, a.policy.clone()),
@@ -131,6 +131,7 @@ fn out_dir(a: &TrialsArgs) -> PathBuf {
         PathBuf::from("runs").join(format!(
             "{}-trials",
             a.scenario
+                .path
                 .file_stem()
                 .map(|s| s.to_string_lossy())
                 .unwrap_or_default()
@@ -193,7 +194,14 @@ fn trials_seeds(
             results,
         });
     }
-    let summary = SeedsSummary::of(&file.task, &a.policy, a.repeats, a.seed, a.relative, &runs)?;
+    let summary = SeedsSummary::of(
+        &file.task,
+        &a.policy,
+        a.repeats,
+        a.streams.seed,
+        a.relative,
+        &runs,
+    )?;
     write_atomic(&out.join("trials_seeds.csv"), summary.csv().as_bytes())?;
     write_atomic(
         &out.join("trials_seeds.json"),
@@ -207,7 +215,7 @@ fn trials_seeds(
         a.policy,
         seed_list(&summary.seeds),
         a.repeats,
-        a.seed
+        a.streams.seed
     )?;
     outln!("{}", summary.table())?;
     outln!("wrote                  {}", out.display())?;
@@ -315,9 +323,9 @@ fn run_with(
         file,
         a.repeats,
         a.relative,
-        a.seed,
+        a.streams.seed,
         a.envs_per_world,
-        a.threads,
+        a.workers.threads,
     )
 }
 
