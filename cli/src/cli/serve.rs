@@ -29,7 +29,7 @@ pub const MAX_LINE: usize = 64 * 1024;
     {\"step\": true} (or an action index) steps it to its next decision; a state with \
     \"step\" sets the simulator to that state first. \"id\" is echoed. Errors name the \
     field and the server goes on. The protocol in full: the docs of wholearm::serve \
-    (src/serve.rs).")]
+    (src/front/serve.rs).")]
 pub struct ServeArgs {
     /// Policy: `base` or a saved policy file (`policy.bin` of `train`).
     #[arg(long)]
