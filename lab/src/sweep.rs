@@ -16,7 +16,7 @@ use crate::stats::{Estimate, SignTest};
 use wholearm::engine::EpisodeRecord;
 use wholearm::eval::{evaluate_base, write_atomic, Summary};
 use wholearm::scenario::Scenario;
-use wholearm::train::{save_policy, train_seeds, TrainOptions, TrainRun};
+use wholearm::train::{save_policy, train_seeds, Divergence, TrainOptions, TrainRun};
 
 /// The runs of a sweep and the base policy's evaluation.
 #[derive(Debug, Clone)]
@@ -56,6 +56,10 @@ pub struct SeedRow {
     pub too_far: u32,
     /// Mean actions per episode.
     pub mean_steps: f64,
+    /// Where the seed's learner diverged (its policy is not saved; the figures are what
+    /// its broken weights do). Absent when it did not.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub diverged: Option<Divergence>,
 }
 
 /// Mean ± CI of the greedy evaluation after one pass, over the seeds.
@@ -147,6 +151,7 @@ impl Sweep {
                 arms_touch: r.summary.failures.arms_touch,
                 too_far: r.summary.failures.too_far,
                 mean_steps: r.summary.mean_steps,
+                diverged: r.diverged,
             })
             .collect();
         let success: Vec<f64> = per_seed.iter().map(|r| r.success).collect();
@@ -214,8 +219,11 @@ impl Sweep {
             let d = dir.join(format!("seed-{}", r.seed));
             write_results(&d, &r.summary, &r.records)?;
             write_curve(&d, r)?;
-            if let Some(l) = &r.learner {
-                save_policy(&d.join("policy.bin"), &self.scenario, l)?;
+            match (&r.learner, r.diverged) {
+                (Some(l), None) => save_policy(&d.join("policy.bin"), &self.scenario, l)?,
+                // Nothing to save, and every other file of the seed is written.
+                (Some(_), Some(_)) => remove_stale(&d.join("policy.bin"))?,
+                (None, _) => {}
             }
         }
         let s = self.summary();
@@ -313,7 +321,25 @@ impl Sweep {
     }
 }
 
+/// Removes `path` if a previous run left it there.
+fn remove_stale(path: &Path) -> anyhow::Result<()> {
+    match std::fs::remove_file(path) {
+        Err(e) if e.kind() != std::io::ErrorKind::NotFound => {
+            Err(e).with_context(|| format!("removing {}", path.display()))
+        }
+        _ => Ok(()),
+    }
+}
+
 impl SweepSummary {
+    /// The seeds whose learner diverged, with where (empty when none did).
+    pub fn diverged(&self) -> Vec<(u64, Divergence)> {
+        self.per_seed
+            .iter()
+            .filter_map(|r| r.diverged.map(|d| (r.seed, d)))
+            .collect()
+    }
+
     /// A readable table: one line per seed, then the aggregate beside the base policy.
     pub fn table(&self) -> String {
         let mut t = format!(
@@ -326,7 +352,7 @@ impl SweepSummary {
         );
         for r in &self.per_seed {
             t.push_str(&format!(
-                "  {:>4}  {:>6.1}%  {:>7}  {:>6.1}%  {:>8.2}  {:>7} {:>10} {:>7}\n",
+                "  {:>4}  {:>6.1}%  {:>7}  {:>6.1}%  {:>8.2}  {:>7} {:>10} {:>7}{}\n",
                 r.seed,
                 100.0 * r.success,
                 r.held
@@ -335,7 +361,9 @@ impl SweepSummary {
                 r.mean_return,
                 r.timeout,
                 r.arms_touch,
-                r.too_far
+                r.too_far,
+                r.diverged
+                    .map_or(String::new(), |d| format!("  {d}: no policy saved"))
             ));
         }
         t.push_str(&format!(

@@ -13,7 +13,7 @@ use wholearm::engine::EpisodeRecord;
 use wholearm::eval::{evaluate_base, Summary};
 use wholearm::learner::Sarsa;
 use wholearm::scenario::Scenario;
-use wholearm::train::{save_policy, train_seeds, PassReport, TrainOptions, TrainRun};
+use wholearm::train::{save_policy, train_seeds, Divergence, PassReport, TrainOptions, TrainRun};
 use wholearm_lab::sweep::Sweep;
 
 use crate::convert::{apply_overrides, scenario_arg, value_error};
@@ -30,6 +30,9 @@ struct RunResult {
     passes: Vec<PassReport>,
     records: Vec<EpisodeRecord>,
     summary: Summary,
+    /// Where the learner diverged (no policy then).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    diverged: Option<Divergence>,
 }
 
 /// The base policy's evaluation as a task result.
@@ -55,7 +58,7 @@ fn policy_bytes(sc: &Scenario, learner: &Sarsa) -> anyhow::Result<Vec<u8>> {
 /// Trains `scenario` (a path or dict, already resolved) with one seed, exactly as one
 /// seed of `wholearm sweep` (greedy evaluation every `eval_every` passes and after the
 /// last; engines on `threads` threads, 0: every core). Returns the run as JSON text (with
-/// `key` inside it) and the policy file's bytes. Releases the GIL.
+/// `key` inside it) and the policy file's bytes (None when the learner diverged). Releases the GIL.
 #[pyfunction]
 #[pyo3(signature = (scenario, seed, eval_every, threads, key))]
 pub fn sweep_train<'py>(
@@ -65,7 +68,7 @@ pub fn sweep_train<'py>(
     eval_every: usize,
     threads: usize,
     key: String,
-) -> PyResult<(String, Bound<'py, PyBytes>)> {
+) -> PyResult<(String, Option<Bound<'py, PyBytes>>)> {
     let sc = scenario_arg(scenario)?;
     check_threads(threads)?;
     let (run, policy) = py
@@ -76,7 +79,12 @@ pub fn sweep_train<'py>(
                 .learner
                 .take()
                 .ok_or_else(|| anyhow::anyhow!("training kept no learner"))?;
-            Ok((run, policy_bytes(&sc, &learner)?))
+            // A diverged learner has no policy; its figures still go back.
+            let policy = match run.diverged {
+                None => Some(policy_bytes(&sc, &learner)?),
+                Some(_) => None,
+            };
+            Ok((run, policy))
         })
         .map_err(value_error)?;
     let result = RunResult {
@@ -86,8 +94,9 @@ pub fn sweep_train<'py>(
         passes: run.passes,
         records: run.records,
         summary: run.summary,
+        diverged: run.diverged,
     };
-    Ok((json(&result)?, PyBytes::new(py, &policy)))
+    Ok((json(&result)?, policy.map(|p| PyBytes::new(py, &p))))
 }
 
 /// Evaluates the base policy on `scenario` over the test points (`wholearm sweep`'s
@@ -155,6 +164,7 @@ pub fn sweep_write(
                 records: r.records,
                 summary: r.summary,
                 rotated: Vec::new(),
+                diverged: r.diverged,
             })
         })
         .collect::<PyResult<Vec<_>>>()?;

@@ -576,7 +576,10 @@ def _finished(dest: Path, cfg: SweepConfig, t: Task) -> bool:
         key = _core.sweep_result_key(text)
     except (OSError, ValueError):
         return False
-    return key == t.key and (t.seed is None or (d / "policy.bin").is_file())
+    # A seed's task is done with its policy, or without one if its learner diverged.
+    return key == t.key and (
+        t.seed is None or (d / "policy.bin").is_file() or "diverged" in json.loads(text)
+    )
 
 
 def _write_cell(dest: Path, cfg: SweepConfig, i: int, ts: list[Task]) -> CellResult:

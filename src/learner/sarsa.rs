@@ -64,6 +64,9 @@ pub struct Sarsa {
     weights: Vec<f32>,
     alpha: f32,
     decisions: u64,
+    /// The decision count at the first update whose TD error was not finite, saturated
+    /// at `u32::MAX`; 0: none (an update follows a decision, so the count is at least 1).
+    diverged_at: u32,
 }
 
 impl fmt::Debug for Sarsa {
@@ -99,6 +102,7 @@ impl Sarsa {
             weights: vec![0.0; len],
             alpha,
             decisions: 0,
+            diverged_at: 0,
         })
     }
 
@@ -120,6 +124,7 @@ impl Sarsa {
             weights,
             alpha: meta.alpha,
             decisions: meta.decisions,
+            diverged_at: 0,
         })
     }
 
@@ -367,6 +372,21 @@ impl Sarsa {
         (self.bias(a), next.map_or(0.0, |(_, an)| self.bias(an)))
     }
 
+    /// Remembers the first update whose TD error `delta` is not finite: the weights
+    /// have grown without bound (one branch an update; [`Self::diverged_at`]).
+    fn note_divergence(&mut self, delta: f32) {
+        if !delta.is_finite() && self.diverged_at == 0 {
+            self.diverged_at = u32::try_from(self.decisions.max(1)).unwrap_or(u32::MAX);
+        }
+    }
+
+    /// The decision count (t, at most `u32::MAX`) at the first update whose TD error was
+    /// not finite, if any since this learner was made or loaded: the learner diverged there, and its
+    /// weights are no longer a policy ([`crate::train::save_policy`] refuses them).
+    pub fn diverged_at(&self) -> Option<u64> {
+        (self.diverged_at > 0).then_some(u64::from(self.diverged_at))
+    }
+
     /// The step size after the adaptive bound for e·(γx′ − x) = `dot`.
     fn bound_alpha(&mut self, dot: f32) -> f32 {
         if self.config.adaptive_step && dot != 0.0 {
@@ -404,6 +424,7 @@ impl Sarsa {
         let q: f32 = b + st.x.iter().map(|&i| w[i]).sum::<f32>();
         let q_next: f32 = b_next + st.xn.iter().map(|&i| w[i]).sum::<f32>();
         let delta = reward + gamma * q_next - q;
+        self.note_divergence(delta);
 
         let sums = st.decay(gl, self.config.trace_prune);
         let dutch_inc = self.dutch_increment(gl, sums.ex_old);
@@ -455,6 +476,7 @@ impl Sarsa {
         let q = b + dot_block(phi, a, w);
         let q_next = next.map_or(0.0, |(pn, an)| b_next + dot_block(pn, an, w));
         let delta = reward + gamma * q_next - q;
+        self.note_divergence(delta);
         let dutch_inc = if kind == TraceKind::TrueOnline {
             self.dutch_increment(gl, dot_block(phi, a, e))
         } else {
@@ -528,6 +550,27 @@ mod tests {
         let rep = l.update(&mut tr, &pn, 0, -1.0, None);
         assert!((rep.delta - -1.0).abs() < 1e-6);
         assert!(tr.is_empty(), "terminal clears traces");
+    }
+
+    #[test]
+    fn a_non_finite_td_error_marks_where_the_learner_diverged() {
+        use rand::SeedableRng;
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0);
+        let mut l = learner(TraceKind::Accumulating, 1);
+        let mut tr = l.new_traces();
+        let (mut p, mut pn) = (l.new_phi(), l.new_phi());
+        l.features().encode(&[0.1, 0.1], &mut p);
+        l.features().encode(&[0.6, 0.1], &mut pn);
+        l.choose(&p, &mut rng);
+        l.update(&mut tr, &p, 0, -1.0, Some((&pn, 0)));
+        assert_eq!(l.diverged_at(), None, "a finite update");
+        l.choose(&pn, &mut rng);
+        l.update(&mut tr, &pn, 0, f32::INFINITY, Some((&p, 0)));
+        assert_eq!(l.diverged_at(), Some(2));
+        // The first divergence is kept.
+        l.choose(&p, &mut rng);
+        l.update(&mut tr, &p, 0, f32::NAN, None);
+        assert_eq!(l.diverged_at(), Some(2));
     }
 
     #[test]

@@ -434,6 +434,28 @@ pub struct TrainRun {
     /// Greedy evaluations at [`TrainOptions::rotations`] after the last pass: rotation,
     /// summary, records.
     pub rotated: Vec<(f32, Summary, Vec<EpisodeRecord>)>,
+    /// Where the learner diverged, if it did: its figures after that pass are what its
+    /// broken weights do, and its policy cannot be saved.
+    pub diverged: Option<Divergence>,
+}
+
+/// Where a learner diverged: the first update whose TD error was not finite.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Divergence {
+    /// The pass it happened in, 1-based (numbered as [`PassReport::pass`]).
+    pub pass: usize,
+    /// The learner's decision count then (t).
+    pub decision: u64,
+}
+
+impl std::fmt::Display for Divergence {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "diverged in pass {} (decision {}: a TD error went non-finite)",
+            self.pass, self.decision
+        )
+    }
 }
 
 /// How to run training.
@@ -513,6 +535,7 @@ pub fn train_seeds(
     let label = format!("sarsa-{}", case.name());
     let mut episodes: Vec<Vec<(usize, EpisodeRecord)>> = vec![Vec::new(); n];
     let mut reports: Vec<Vec<PassReport>> = vec![Vec::with_capacity(passes); n];
+    let mut diverged: Vec<Option<Divergence>> = vec![None; n];
     let mut train_secs = 0.0;
     let mut last: Vec<Option<(Vec<EpisodeRecord>, Summary)>> = vec![None; n];
     let mut rotated: Vec<Vec<(f32, Summary, Vec<EpisodeRecord>)>> = vec![Vec::new(); n];
@@ -570,6 +593,14 @@ pub fn train_seeds(
             let (trained, records, _) = training_batch(sc, learners, &starts, &batch)?;
             train_secs += t0.elapsed().as_secs_f64() / n as f64;
             learners = trained;
+            for (d, l) in diverged.iter_mut().zip(&learners) {
+                if d.is_none() {
+                    *d = l.diverged_at().map(|decision| Divergence {
+                        pass: opts.first_pass + pass + 1,
+                        decision,
+                    });
+                }
+            }
             // The previous pass's evaluation has run beside this pass's training.
             join(&mut pending, &mut reports, &mut last)?;
             let mut per_run: Vec<Vec<EpisodeRecord>> = vec![Vec::new(); n];
@@ -683,6 +714,7 @@ pub fn train_seeds(
             records,
             summary,
             rotated: std::mem::take(&mut rotated[i]),
+            diverged: diverged[i],
         });
     }
     Ok(runs)

@@ -150,5 +150,16 @@ pub fn sweep(a: SweepArgs) -> anyhow::Result<()> {
         )?;
     }
     outln!("wall time {secs:.1} s\nwrote     {}", out.display())?;
+    let diverged: Vec<String> = summaries
+        .iter()
+        .flat_map(|s| s.diverged())
+        .map(|(seed, d)| format!("seed {seed} {d}"))
+        .collect();
+    anyhow::ensure!(
+        diverged.is_empty(),
+        "{}; those seeds have no policy.bin, every other file is written (a smaller step \
+         size, --alpha, or fewer envs, --envs, keeps a learner finite)",
+        diverged.join(", ")
+    );
     Ok(())
 }

@@ -83,11 +83,26 @@ pub fn train(a: TrainArgs) -> anyhow::Result<()> {
     bar.finish();
     let wall = t0.elapsed().as_secs_f64();
     write_curve(&out, &run)?;
-    let learner = run.learner.as_ref().context("train keeps its learner")?;
-    save_policy(&out.join("policy.bin"), &sc, learner)
-        .with_context(|| format!("the learner of seed {}", a.streams.seed))?;
     write_results(&out, &run.summary, &run.records)?;
     write_train_plot(&out, &run, &base)?;
+    let learner = run.learner.as_ref().context("train keeps its learner")?;
+    if let Some(d) = run.diverged {
+        // A policy.bin of an earlier run in the folder is not this run's.
+        match std::fs::remove_file(out.join("policy.bin")) {
+            Err(e) if e.kind() != std::io::ErrorKind::NotFound => {
+                return Err(e).context(format!("removing {}", out.join("policy.bin").display()))
+            }
+            _ => {}
+        }
+        anyhow::bail!(
+            "the learner of seed {} {d}: no policy saved; the curve, episodes and summary \
+             are in {} (a smaller step size, --alpha, or fewer envs, --envs, keeps it finite)",
+            a.streams.seed,
+            out.display()
+        );
+    }
+    save_policy(&out.join("policy.bin"), &sc, learner)
+        .with_context(|| format!("the learner of seed {}", a.streams.seed))?;
     let train_secs = run.passes.last().map_or(0.0, |p| p.train_secs);
     let env_steps: u64 = run.passes.iter().map(|p| p.env_steps).sum();
     outln!(

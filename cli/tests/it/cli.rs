@@ -297,6 +297,25 @@ fn train_and_sweep_write_their_files_and_compare_both_time_out_semantics() {
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let curve = std::fs::read_to_string(t2.join("curve.csv")).unwrap();
     assert!(curve.lines().nth(1).unwrap().starts_with("3,"), "{curve}");
+    // A learner that diverges (a step of 10⁶, unbounded) fails the command, says where,
+    // keeps every file but the policy, and leaves no earlier run's policy behind.
+    std::fs::copy(&policy, t2.join("policy.bin")).unwrap();
+    let mut args = vec!["train", "scenarios/single_arm_small_box.ron", "--seed", "3"];
+    args.extend(short);
+    args.extend(["--alpha", "1000000", "--no-adaptive-step", "--out"]);
+    let o = wholearm(&args, &[&t2]);
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        !o.status.success() && stderr.contains("diverged in pass"),
+        "{stderr}"
+    );
+    for f in ["curve.csv", "summary.json", "episodes.csv"] {
+        assert!(t2.join(f).is_file(), "a diverged train wrote no {f}");
+    }
+    assert!(
+        !t2.join("policy.bin").exists(),
+        "a stale policy.bin was kept"
+    );
     // A sweep with both semantics: one folder each, both tables, the paired test.
     let mut args = vec![
         "sweep",

@@ -28,6 +28,43 @@ fn json(path: &std::path::Path) -> serde_json::Value {
 }
 
 #[test]
+fn a_seed_whose_learner_diverges_is_reported_and_loses_nothing_but_its_policy() {
+    // A constant step of 10⁶ with no bound: the weights overflow within a few updates.
+    let mut sc = short_scenario();
+    sc.learner.alpha = 1e6;
+    sc.learner.adaptive_step = false;
+    let sweep = run_sweep(&sc, &[0, 1], &opts(2), &|_| {}).unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    // A policy file of an earlier sweep into the same folder is not kept.
+    let stale = dir.path().join("seed-1/policy.bin");
+    std::fs::create_dir_all(stale.parent().unwrap()).unwrap();
+    std::fs::write(&stale, b"old").unwrap();
+    let summary = sweep.write(dir.path()).unwrap();
+    let diverged = summary.diverged();
+    assert_eq!(diverged.len(), 2, "{diverged:?}");
+    let agg = json(&dir.path().join("sweep.json"));
+    for (i, (seed, d)) in diverged.iter().enumerate() {
+        assert_eq!(*seed, i as u64);
+        assert!((1..=2).contains(&d.pass), "{d:?}");
+        assert_eq!(
+            agg["per_seed"][i]["diverged"]["pass"].as_u64(),
+            Some(d.pass as u64)
+        );
+        let seed_dir = dir.path().join(format!("seed-{seed}"));
+        for f in [
+            "summary.json",
+            "episodes.csv",
+            "curve.csv",
+            "train_episodes.csv",
+        ] {
+            assert!(seed_dir.join(f).is_file(), "{f} of seed {seed}");
+        }
+        assert!(!seed_dir.join("policy.bin").exists());
+    }
+    assert!(summary.table().contains("diverged in pass"));
+}
+
+#[test]
 fn aggregate_matches_the_per_seed_files() {
     let sc = short_scenario();
     let seeds = [3, 0, 7];
@@ -52,6 +89,7 @@ fn aggregate_matches_the_per_seed_files() {
         assert_eq!(cols[0], "2");
         assert_eq!(cols[6].parse::<f64>().unwrap(), success[i]);
         assert!(d.join("policy.bin").is_file());
+        assert!(agg["per_seed"][i].get("diverged").is_none());
     }
     let e = Estimate::of(&success);
     assert_eq!(summary.success, e);
