@@ -38,7 +38,6 @@ use rapier2d::prelude::JointAxesMask;
 use wholearm::closure::{is_force_closure, ContactPoint};
 use wholearm::components::Side;
 use wholearm::engine::{Engine, EngineConfig, PolicyKind, StartPlan};
-use wholearm::eval::test_starts;
 use wholearm::learner::{FeatureMap, Phi, Sarsa, SarsaConfig, Traces};
 use wholearm::quality::{ferrari_canny, ferrari_canny_in, QualityScratch};
 use wholearm::scenario::Scenario;
@@ -63,7 +62,7 @@ fn pipeline_tick(c: &mut Criterion) {
     short(&mut g);
     g.sampling_mode(SamplingMode::Flat);
     for envs in [1usize, 64, 1024, 4096] {
-        let plan = StartPlan::cycle(test_starts(&sc, sc.test_region.rotation), envs);
+        let plan = StartPlan::cycle(sc.test_region.starts(sc.test_region.rotation), envs);
         let mut engine = Engine::new(
             &sc,
             EngineConfig {
@@ -122,7 +121,9 @@ type Tweak = fn(&mut ShardPhysics);
 
 /// [`hugging_world`] with `tweak` applied to the world before the warm-up.
 fn hugging_world_with(sc: &Scenario, k: usize, tweak: Tweak) -> ShardPhysics {
-    let starts: Vec<[f32; 3]> = test_starts(sc, sc.test_region.rotation)
+    let starts: Vec<[f32; 3]> = sc
+        .test_region
+        .starts(sc.test_region.rotation)
         .into_iter()
         .cycle()
         .take(k)
@@ -362,7 +363,9 @@ fn hold_test(c: &mut Criterion) {
                             seed: 0,
                             threads: 1,
                             policy: PolicyKind::Base,
-                            plan: StartPlan::each_once(test_starts(&sc, sc.test_region.rotation)),
+                            plan: StartPlan::each_once(
+                                sc.test_region.starts(sc.test_region.rotation),
+                            ),
                             record_episodes: true,
                             learners: wholearm::engine::LearnerPlan::None,
                         },

@@ -35,7 +35,6 @@ use std::sync::Mutex;
 use rayon::prelude::*;
 use wholearm::components::EnvState;
 use wholearm::engine::{Engine, EngineConfig, PolicyKind, StartPlan};
-use wholearm::eval::test_starts;
 use wholearm::scenario::Scenario;
 
 struct Counting;
@@ -227,7 +226,7 @@ fn warm_engine(sc: &Scenario, policy: PolicyKind) -> Engine {
 /// A warmed engine of `envs` envs, `k` per world; with a learner, one per world or (with
 /// `shared`) one for every env.
 fn warm_engine_k(sc: &Scenario, policy: PolicyKind, k: usize, envs: usize, shared: bool) -> Engine {
-    let plan = StartPlan::cycle(test_starts(sc, sc.test_region.rotation), envs);
+    let plan = StartPlan::cycle(sc.test_region.starts(sc.test_region.rotation), envs);
     let mut engine = Engine::new(
         sc,
         EngineConfig {

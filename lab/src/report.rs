@@ -6,8 +6,9 @@ use std::io::Write;
 use std::path::{Path, PathBuf};
 
 use anyhow::Context;
+use wholearm::components::touchers_name;
 use wholearm::engine::EpisodeRecord;
-use wholearm::eval::{touchers_name, write_atomic, Summary};
+use wholearm::eval::{write_atomic, Summary};
 use wholearm::scenario::scenario_stem;
 use wholearm::train::TrainRun;
 

@@ -8,13 +8,12 @@ use numpy::{PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray2, PyUntypedArray
 use pyo3::exceptions::{PyTypeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
+use wholearm::components::touchers_name;
 use wholearm::engine::{EpisodeRecord, PolicyKind};
-use wholearm::eval::{evaluate_base, touchers_name, Summary};
+use wholearm::eval::{evaluate_base, Evaluation, Summary};
 use wholearm::learner::Sarsa;
 use wholearm::scenario::Scenario;
-use wholearm::train::{
-    evaluate_learners_packed, load_policy, save_policy, train_seeds, TrainOptions,
-};
+use wholearm::train::{load_policy, save_policy, train_seeds, TrainOptions};
 
 use crate::convert::{
     apply_overrides, existing_file, outcome_code, scenario_arg, scenario_error, value_error,
@@ -385,7 +384,13 @@ pub fn evaluate<'py>(
         let learner = Arc::clone(&p.learner);
         let (r, k) = py
             .detach(|| {
-                evaluate_learners_packed(&sc, &[learner], rotation, seed, envs_per_world, threads)
+                Evaluation::new(&sc)
+                    .rotation(rotation)
+                    .seed(seed)
+                    .envs_per_world(envs_per_world)
+                    .threads(threads)
+                    .learners(&[learner])
+                    .map(|e| (e.records, e.k))
             })
             .map_err(value_error)?;
         (r.into_iter().next().unwrap_or_default(), p.name.clone(), k)
@@ -404,7 +409,13 @@ pub fn evaluate<'py>(
         };
         let (r, k) = py
             .detach(|| {
-                wholearm::eval::evaluate_packed(&sc, kind, rotation, seed, envs_per_world, threads)
+                Evaluation::new(&sc)
+                    .rotation(rotation)
+                    .seed(seed)
+                    .envs_per_world(envs_per_world)
+                    .threads(threads)
+                    .run(kind)
+                    .map(|e| (e.records, e.k))
             })
             .map_err(value_error)?;
         (r, name, k)

@@ -49,7 +49,6 @@ use glam::Vec2;
 use rapier2d::prelude::Pose;
 
 use crate::front::scene::{capture, SceneFrame, SceneGeometry};
-use crate::run::eval::test_starts;
 use crate::scenario::Scenario;
 use crate::sim::components::{EnvState, Link, Object, Outcome, Phase};
 use crate::sim::engine::{
@@ -114,7 +113,7 @@ impl BatchEnv {
         envs_per_world: usize,
     ) -> anyhow::Result<BatchEnv> {
         let plan = StartPlan::cycle(
-            test_starts(scenario, scenario.test_region.rotation),
+            scenario.test_region.starts(scenario.test_region.rotation),
             num_envs,
         );
         BatchEnv::with_plan(scenario, plan, seed, envs_per_world)

@@ -12,7 +12,6 @@ use std::sync::Arc;
 
 use crate::front::scene::{capture, SceneFrame, SceneGeometry};
 use crate::learner::Sarsa;
-use crate::run::eval::test_starts;
 use crate::scenario::Scenario;
 use crate::sim::components::EnvRng;
 use crate::sim::engine::{
@@ -105,7 +104,7 @@ pub fn record_episode(sc: &Scenario, opts: &ReplayOptions) -> anyhow::Result<Rep
     );
     let (start, point) = match opts.start {
         ReplayStart::Point(i) => {
-            let starts = test_starts(sc, rotation);
+            let starts = sc.test_region.starts(rotation);
             anyhow::ensure!(
                 i < starts.len(),
                 "start {i}: the test points are 0 to {}",

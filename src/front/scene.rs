@@ -19,8 +19,9 @@ use serde::Serialize;
 
 use crate::grasp::closure::{is_force_closure, ContactPoint, MAX_CLOSURE_CONTACTS};
 use crate::scenario::{object_parts, ActiveArms, Scenario};
-use crate::sim::components::touchers_name;
-use crate::sim::components::{Contact, EnvState, Link, Object, Outcome, Phase, Side, Toucher};
+use crate::sim::components::{
+    touchers_name, Contact, EnvState, Link, Object, Outcome, Phase, Side, Toucher,
+};
 use crate::sim::engine::SimConfig;
 use crate::sim::shard::ShardPhysics;
 use crate::sim::step::StepParams;

@@ -46,7 +46,6 @@ use crate::front::batch::BatchEnv;
 use crate::front::probe::{Probe, StateError, Verdict};
 use crate::front::scene::SceneFrame;
 use crate::learner::{Phi, Sarsa};
-use crate::run::eval::test_starts;
 use crate::scenario::object_props;
 use crate::scenario::Scenario;
 use crate::sim::engine::StartPlan;
@@ -286,7 +285,7 @@ impl Server {
         let (start, stream) = match r {
             Value::Number(_) => {
                 let i = count(r, "reset")? as usize;
-                let starts = test_starts(&self.sc, self.sc.test_region.rotation);
+                let starts = self.sc.test_region.starts(self.sc.test_region.rotation);
                 let start = *starts.get(i).ok_or_else(|| {
                     StateError::new(
                         "reset",
@@ -325,7 +324,7 @@ impl Server {
     /// The simulator, built at the first test point if there is none yet.
     fn episode_for_state(&mut self) -> Result<&mut Episode, StateError> {
         if self.episode.is_none() {
-            let starts = test_starts(&self.sc, self.sc.test_region.rotation);
+            let starts = self.sc.test_region.starts(self.sc.test_region.rotation);
             let env = BatchEnv::with_plan(
                 &self.sc,
                 StartPlan::each_once(vec![starts[0]]),

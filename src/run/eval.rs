@@ -7,6 +7,9 @@ use std::path::Path;
 use anyhow::Context;
 use serde::{Deserialize, Serialize};
 
+use std::sync::Arc;
+
+use crate::learner::Sarsa;
 use crate::scenario::Scenario;
 use crate::sim::components::Outcome;
 use crate::sim::engine::{Engine, EngineConfig, EpisodeRecord, LearnerPlan, PolicyKind, StartPlan};
@@ -178,114 +181,220 @@ impl Summary {
     }
 }
 
-/// Test-point start poses of a scenario at `rotation`.
-pub fn test_starts(sc: &Scenario, rotation: f32) -> Vec<[f32; 3]> {
-    sc.test_region.starts(rotation)
+/// What an evaluation returns: the records (one per episode, in start order — for
+/// learners, one list per learner) and the envs per world it packed (K:
+/// [`Evaluation::envs_per_world`], or fewer when there are fewer episodes), which is
+/// what a report should state.
+#[derive(Debug, Clone)]
+pub struct Evaluated<R> {
+    /// The episode records.
+    pub records: R,
+    /// Envs per physics world used.
+    pub k: usize,
 }
 
-/// Runs one episode of `policy` from every test point (one env per test point) and
-/// returns the records in test-point order.
-pub fn evaluate(
-    sc: &Scenario,
-    policy: PolicyKind,
-    rotation: f32,
-    seed: u64,
-    envs_per_world: usize,
-    threads: usize,
-) -> anyhow::Result<Vec<EpisodeRecord>> {
-    evaluate_packed(sc, policy, rotation, seed, envs_per_world, threads).map(|(r, _)| r)
-}
-
-/// [`evaluate`], also returning the envs per world used (K: `envs_per_world`, or fewer
-/// when there are fewer test points), which is what a report should state.
-pub fn evaluate_packed(
-    sc: &Scenario,
-    policy: PolicyKind,
-    rotation: f32,
-    seed: u64,
-    envs_per_world: usize,
-    threads: usize,
-) -> anyhow::Result<(Vec<EpisodeRecord>, usize)> {
-    evaluate_repeated(sc, policy, rotation, seed, envs_per_world, threads, 1)
-}
-
-/// [`evaluate_packed`] with every test point run `repeats` times: env `r·N + i` (N test
-/// points) runs repeat r of test point i with the random stream (seed, r·N + i), so
-/// repeat 0 is [`evaluate`]'s episode and the others differ by their draws (the
-/// scenario's noise, a random policy). Records in env order.
-pub fn evaluate_repeated(
-    sc: &Scenario,
-    policy: PolicyKind,
-    rotation: f32,
-    seed: u64,
-    envs_per_world: usize,
-    threads: usize,
-    repeats: usize,
-) -> anyhow::Result<(Vec<EpisodeRecord>, usize)> {
-    anyhow::ensure!(repeats >= 1, "repeats: at least 1");
-    let points = test_starts(sc, rotation);
-    let n = points.len() * repeats;
-    evaluate_from(
-        sc,
-        policy,
-        points.into_iter().cycle().take(n).collect(),
-        seed,
-        envs_per_world,
-        threads,
-    )
-}
-
-/// One episode of `policy` from each of `starts` (env j starts at `starts[j]` with the
-/// random stream (seed, j)): the records in start order and the K used.
-pub fn evaluate_from(
-    sc: &Scenario,
-    policy: PolicyKind,
+/// One evaluation: episodes of a policy from a list of starts, run as parallel envs.
+/// This is the one way wholearm evaluates; every command, the Python API and the tests
+/// build one.
+///
+/// Defaults ([`Evaluation::new`]): the scenario's test points at `test_region.rotation`,
+/// one episode each, seed 0, [`crate::sim::engine::EXACT_ENVS_PER_WORLD`] envs per world,
+/// every core, goals hold-tested when the scenario reports it ([`Scenario::judges`]).
+///
+/// **Random streams.** Start j (over the repeats: repeat r of test point i is start
+/// r·N + i) runs with the stream (seed, j); learner i of [`Evaluation::learners_seeded`]
+/// with (seeds\[i\], j), exactly its stream in an evaluation alone. The seed reaches
+/// the engine that way only (as each env's stream).
+#[derive(Debug, Clone)]
+pub struct Evaluation<'a> {
+    sc: &'a Scenario,
     starts: Vec<[f32; 3]>,
+    rotation: f32,
+    repeats: usize,
     seed: u64,
     envs_per_world: usize,
     threads: usize,
-) -> anyhow::Result<(Vec<EpisodeRecord>, usize)> {
-    anyhow::ensure!(!starts.is_empty(), "no starts to evaluate from");
-    let plan = StartPlan::each_once(starts);
-    let mut engine = Engine::new(
-        sc,
-        EngineConfig {
-            envs_per_world,
-            seed,
-            threads,
-            policy,
-            plan,
-            record_episodes: true,
-            learners: LearnerPlan::None,
-        },
-    )?;
-    engine.run_until_idle(64, |_| {});
-    let k = engine.config().k;
-    let mut records = engine.drain_episodes();
-    records.sort_by_key(|r| r.env);
-    Ok((records, k))
+    hold: bool,
+}
+
+impl<'a> Evaluation<'a> {
+    /// An evaluation of `sc` with the defaults above.
+    pub fn new(sc: &'a Scenario) -> Self {
+        Self {
+            sc,
+            starts: sc.test_region.starts(sc.test_region.rotation),
+            rotation: sc.test_region.rotation,
+            repeats: 1,
+            seed: 0,
+            envs_per_world: crate::sim::engine::EXACT_ENVS_PER_WORLD,
+            threads: 0,
+            hold: sc.judges(true),
+        }
+    }
+
+    /// From the test points turned to `rotation` (rad).
+    pub fn rotation(mut self, rotation: f32) -> Self {
+        self.starts = self.sc.test_region.starts(rotation);
+        self.rotation = rotation;
+        self
+    }
+
+    /// From these start poses instead of the test points (a summary names the last
+    /// rotation set, the scenario's by default).
+    pub fn starts(mut self, starts: Vec<[f32; 3]>) -> Self {
+        self.starts = starts;
+        self
+    }
+
+    /// Every start run `repeats` times (repeat r of start i is start r·N + i: repeat 0
+    /// is the single evaluation's episode, the others differ by their random draws).
+    pub fn repeats(mut self, repeats: usize) -> Self {
+        self.repeats = repeats;
+        self
+    }
+
+    /// The seed of the episodes' random streams.
+    pub fn seed(mut self, seed: u64) -> Self {
+        self.seed = seed;
+        self
+    }
+
+    /// Most envs per physics world (at most
+    /// [`crate::sim::engine::EXACT_ENVS_PER_WORLD`]: every env runs bit for bit as alone).
+    pub fn envs_per_world(mut self, k: usize) -> Self {
+        self.envs_per_world = k;
+        self
+    }
+
+    /// Worker threads (0: every core).
+    pub fn threads(mut self, threads: usize) -> Self {
+        self.threads = threads;
+        self
+    }
+
+    /// Whether goals get the hold test (always when the episodes depend on its verdict).
+    pub fn hold(mut self, on: bool) -> Self {
+        self.hold = on;
+        self
+    }
+
+    /// The starts over the repeats.
+    fn all_starts(&self) -> anyhow::Result<Vec<[f32; 3]>> {
+        anyhow::ensure!(self.repeats >= 1, "repeats: at least 1");
+        anyhow::ensure!(!self.starts.is_empty(), "no starts to evaluate from");
+        let n = self.starts.len() * self.repeats;
+        Ok(self.starts.iter().copied().cycle().take(n).collect())
+    }
+
+    /// Runs `policy` (the base or the random policy) once from every start: the records
+    /// in start order.
+    pub fn run(&self, policy: PolicyKind) -> anyhow::Result<Evaluated<Vec<EpisodeRecord>>> {
+        let starts = self.all_starts()?;
+        let mut plan = StartPlan::each_once(starts);
+        plan.streams = (0..plan.starts.len() as u64)
+            .map(|j| (self.seed, j))
+            .collect();
+        let mut engine = Engine::new(
+            self.sc,
+            EngineConfig {
+                envs_per_world: self.envs_per_world,
+                seed: 0,
+                threads: self.threads,
+                policy,
+                plan,
+                record_episodes: true,
+                learners: LearnerPlan::None,
+            },
+        )?;
+        engine.set_hold_test(self.hold);
+        engine.run_until_idle(64, |_| {});
+        let k = engine.config().k;
+        let mut records = engine.drain_episodes();
+        records.sort_by_key(|r| r.env);
+        Ok(Evaluated { records, k })
+    }
+
+    /// The base policy (action 0 always), with its summary (policy name `base`, seed 0).
+    pub fn base(&self) -> anyhow::Result<(Vec<EpisodeRecord>, Summary)> {
+        let e = self.run(PolicyKind::Base)?;
+        let summary =
+            Summary::from_records(&self.sc.name, "base", &e.records, self.rotation, 0, e.k);
+        Ok((e.records, summary))
+    }
+
+    /// One greedy episode of each frozen learner from every start, all in one batch, all
+    /// with the evaluation's seed: per learner its records in start order.
+    pub fn learners(
+        &self,
+        learners: &[Arc<Sarsa>],
+    ) -> anyhow::Result<Evaluated<Vec<Vec<EpisodeRecord>>>> {
+        self.learners_seeded(learners, &vec![self.seed; learners.len()])
+    }
+
+    /// [`Self::learners`] with a seed per learner: learner i's episode from start j has
+    /// the random stream (`seeds[i]`, j), as in an evaluation of learner i alone.
+    pub fn learners_seeded(
+        &self,
+        learners: &[Arc<Sarsa>],
+        seeds: &[u64],
+    ) -> anyhow::Result<Evaluated<Vec<Vec<EpisodeRecord>>>> {
+        anyhow::ensure!(seeds.len() == learners.len(), "one seed per learner");
+        let points = self.all_starts()?;
+        let p = points.len();
+        let mut starts = Vec::with_capacity(p * learners.len());
+        let mut of_env = Vec::with_capacity(p * learners.len());
+        for i in 0..learners.len() {
+            starts.extend_from_slice(&points);
+            of_env.extend(std::iter::repeat_n(i as u32, p));
+        }
+        let mut plan = StartPlan::each_once(starts);
+        plan.streams = seeds
+            .iter()
+            .flat_map(|&seed| (0..p as u64).map(move |j| (seed, j)))
+            .collect();
+        let mut engine = Engine::new(
+            self.sc,
+            EngineConfig {
+                envs_per_world: self.envs_per_world,
+                seed: 0,
+                threads: self.threads,
+                policy: PolicyKind::Learner { train: false },
+                plan,
+                record_episodes: true,
+                learners: LearnerPlan::Frozen {
+                    learners: learners.to_vec(),
+                    of_env,
+                },
+            },
+        )?;
+        engine.set_hold_test(self.hold);
+        engine.run_until_idle(256, |_| {});
+        let k = engine.config().k;
+        let mut records = engine.drain_episodes();
+        records.sort_by_key(|r| r.env);
+        let mut out: Vec<Vec<EpisodeRecord>> = vec![Vec::with_capacity(p); learners.len()];
+        for mut r in records {
+            let i = r.env as usize / p;
+            r.env %= p as u32;
+            out[i].push(r);
+        }
+        Ok(Evaluated { records: out, k })
+    }
 }
 
 /// The base policy (action 0 always: deterministic, so one evaluation is its rate) from
-/// every test point at `rotation`: its records in test-point order and their summary.
+/// every test point at `rotation`: its records in test-point order and their summary
+/// ([`Evaluation::base`]).
 pub fn evaluate_base(
     sc: &Scenario,
     rotation: f32,
     threads: usize,
 ) -> anyhow::Result<(Vec<EpisodeRecord>, Summary)> {
-    let (records, k) = evaluate_packed(
-        sc,
-        PolicyKind::Base,
-        rotation,
-        0,
-        crate::sim::engine::EXACT_ENVS_PER_WORLD,
-        threads,
-    )?;
-    let summary = Summary::from_records(&sc.name, "base", &records, rotation, 0, k);
-    Ok((records, summary))
+    Evaluation::new(sc)
+        .rotation(rotation)
+        .threads(threads)
+        .base()
 }
-
-pub use crate::sim::components::touchers_name;
 
 /// Writes `bytes` to `path` through a temporary file in the same folder and a rename,
 /// so a crash never leaves a half-written file.

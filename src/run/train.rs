@@ -16,7 +16,7 @@ use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
 use crate::learner::{splitmix64, Divisions, FeatureMap, Sarsa, SarsaMeta};
-use crate::run::eval::{test_starts, write_atomic, Summary};
+use crate::run::eval::{write_atomic, Evaluation, Summary};
 use crate::scenario::limits::{learner_size, shorten};
 use crate::scenario::{LearnerSpec, Scenario, TrainingCase};
 use crate::sim::engine::{
@@ -223,125 +223,8 @@ impl PerEnvPlan {
     }
 }
 
-/// Greedy evaluation of several frozen learners, each from every test point at
-/// `rotation`, all in one batch; returns per learner its records in test-point order.
-/// [`crate::sim::engine::EXACT_ENVS_PER_WORLD`] envs per world: the records are the ones each
-/// test point has alone. Goals get the hold test when the scenario's `hold.enabled`.
-pub fn evaluate_learners(
-    sc: &Scenario,
-    learners: &[Arc<Sarsa>],
-    rotation: f32,
-    seed: u64,
-    threads: usize,
-) -> anyhow::Result<Vec<Vec<EpisodeRecord>>> {
-    let k = crate::sim::engine::EXACT_ENVS_PER_WORLD;
-    evaluate_learners_packed(sc, learners, rotation, seed, k, threads).map(|(r, _)| r)
-}
-
-/// [`evaluate_learners`] with `envs_per_world` envs per physics world; also returns the
-/// K used (fewer when there are fewer envs).
-pub fn evaluate_learners_packed(
-    sc: &Scenario,
-    learners: &[Arc<Sarsa>],
-    rotation: f32,
-    seed: u64,
-    envs_per_world: usize,
-    threads: usize,
-) -> anyhow::Result<(Vec<Vec<EpisodeRecord>>, usize)> {
-    evaluate_learners_repeated(sc, learners, rotation, seed, envs_per_world, threads, 1)
-}
-
-/// [`evaluate_learners_packed`] with every test point run `repeats` times, as
-/// [`crate::run::eval::evaluate_repeated`] runs them: learner i's records in env order, env
-/// `r·N + i` being repeat r of test point i (random stream (seed, r·N + i)).
-pub fn evaluate_learners_repeated(
-    sc: &Scenario,
-    learners: &[Arc<Sarsa>],
-    rotation: f32,
-    seed: u64,
-    envs_per_world: usize,
-    threads: usize,
-    repeats: usize,
-) -> anyhow::Result<(Vec<Vec<EpisodeRecord>>, usize)> {
-    ensure!(repeats >= 1, "repeats: at least 1");
-    let points = test_starts(sc, rotation);
-    let n = points.len() * repeats;
-    let starts: Vec<[f32; 3]> = points.into_iter().cycle().take(n).collect();
-    evaluate_learners_from(sc, learners, &starts, seed, envs_per_world, threads)
-}
-
-/// One greedy episode of each frozen learner from each of `starts` (env j of a learner
-/// starts at `starts[j]` with the random stream (seed, j)), goals hold-tested if the
-/// scenario says so: per learner its records in start order, and the K used.
-pub fn evaluate_learners_from(
-    sc: &Scenario,
-    learners: &[Arc<Sarsa>],
-    starts: &[[f32; 3]],
-    seed: u64,
-    envs_per_world: usize,
-    threads: usize,
-) -> anyhow::Result<(Vec<Vec<EpisodeRecord>>, usize)> {
-    let seeds = vec![seed; learners.len()];
-    let hold = sc.judges(true);
-    evaluate_learners_seeded(sc, learners, &seeds, starts, envs_per_world, threads, hold)
-}
-
-/// [`evaluate_learners_from`] with a seed per learner: learner i's episode from
-/// `points[j]` has the random stream (`seeds[i]`, j), as in an evaluation of learner i
-/// alone; goal states get the hold test if `hold`.
-fn evaluate_learners_seeded(
-    sc: &Scenario,
-    learners: &[Arc<Sarsa>],
-    seeds: &[u64],
-    points: &[[f32; 3]],
-    envs_per_world: usize,
-    threads: usize,
-    hold: bool,
-) -> anyhow::Result<(Vec<Vec<EpisodeRecord>>, usize)> {
-    ensure!(seeds.len() == learners.len(), "one seed per learner");
-    ensure!(!points.is_empty(), "no starts to evaluate from");
-    let p = points.len();
-    let mut starts = Vec::with_capacity(p * learners.len());
-    let mut of_env = Vec::with_capacity(p * learners.len());
-    for (i, _) in learners.iter().enumerate() {
-        starts.extend_from_slice(points);
-        of_env.extend(std::iter::repeat_n(i as u32, p));
-    }
-    let mut plan = StartPlan::each_once(starts);
-    plan.streams = seeds
-        .iter()
-        .flat_map(|&seed| (0..p as u64).map(move |j| (seed, j)))
-        .collect();
-    let mut engine = Engine::new(
-        sc,
-        EngineConfig {
-            envs_per_world,
-            seed: 0,
-            threads,
-            policy: PolicyKind::Learner { train: false },
-            plan,
-            record_episodes: true,
-            learners: LearnerPlan::Frozen {
-                learners: learners.to_vec(),
-                of_env,
-            },
-        },
-    )?;
-    engine.set_hold_test(hold);
-    engine.run_until_idle(256, |_| {});
-    let k = engine.config().k;
-    let mut records = engine.drain_episodes();
-    records.sort_by_key(|r| r.env);
-    let mut out: Vec<Vec<EpisodeRecord>> = vec![Vec::with_capacity(p); learners.len()];
-    for mut r in records {
-        let i = r.env as usize / p;
-        r.env %= p as u32;
-        out[i].push(r);
-    }
-    Ok((out, k))
-}
-
-/// The envs per world [`evaluate_learners`] used for `records` of one learner.
+/// The envs per world a learner's evaluation of `records` reports (at most
+/// [`crate::sim::engine::EXACT_ENVS_PER_WORLD`]).
 fn packed_k(records: &[EpisodeRecord]) -> usize {
     crate::sim::engine::EXACT_ENVS_PER_WORLD.min(records.len().max(1))
 }
@@ -547,7 +430,14 @@ pub fn train_seeds(
     let summarise = |i: usize, recs: &[EpisodeRecord], rot: f32| {
         Summary::from_records(&sc.name, &label, recs, rot, seeds[i], packed_k(recs))
     };
-    let test_points = test_starts(sc, rotation);
+    // The greedy evaluations of the curve and of the end, at `rot`, hold-tested if `hold`.
+    let greedy = |rot: f32, hold: bool| {
+        Evaluation::new(sc)
+            .rotation(rot)
+            .envs_per_world(opts.envs_per_world)
+            .threads(threads)
+            .hold(hold)
+    };
     let learners = std::thread::scope(|scope| -> anyhow::Result<Vec<Sarsa>> {
         type Pending<'s> = (
             usize,
@@ -632,21 +522,13 @@ pub fn train_seeds(
             }
             let is_last = pass + 1 == passes;
             let evaluate = is_last || (opts.eval_every > 0 && (pass + 1) % opts.eval_every == 0);
-            let k = opts.envs_per_world;
             if evaluate && overlap && !is_last {
                 let frozen: Vec<Arc<Sarsa>> = learners.iter().cloned().map(Arc::new).collect();
-                let points = &test_points;
+                let greedy = &greedy;
                 let handle = scope.spawn(move || {
-                    evaluate_learners_seeded(
-                        sc,
-                        &frozen,
-                        seeds,
-                        points,
-                        k,
-                        threads,
-                        sc.judges(false),
-                    )
-                    .map(|(r, _)| r)
+                    greedy(rotation, sc.judges(false))
+                        .learners_seeded(&frozen, seeds)
+                        .map(|e| e.records)
                 });
                 pending = Some((pass, handle));
             } else if evaluate {
@@ -655,19 +537,12 @@ pub fn train_seeds(
                 // (and its rotations), not the learning curve's — unless the episodes
                 // depend on it ([`Scenario::judges`]).
                 let hold = sc.judges(is_last);
-                let (recs, _) =
-                    evaluate_learners_seeded(sc, &frozen, seeds, &test_points, k, threads, hold)?;
+                let recs = greedy(rotation, hold)
+                    .learners_seeded(&frozen, seeds)?
+                    .records;
                 if is_last {
                     for &rot in &opts.rotations {
-                        let (r, _) = evaluate_learners_seeded(
-                            sc,
-                            &frozen,
-                            seeds,
-                            &test_starts(sc, rot),
-                            k,
-                            threads,
-                            hold,
-                        )?;
+                        let r = greedy(rot, hold).learners_seeded(&frozen, seeds)?.records;
                         for (i, r) in r.into_iter().enumerate() {
                             rotated[i].push((rot, summarise(i, &r, rot), r));
                         }

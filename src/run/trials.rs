@@ -15,8 +15,7 @@ use std::sync::Arc;
 use serde::{Deserialize, Serialize};
 
 use crate::learner::Sarsa;
-use crate::run::eval::evaluate_from;
-use crate::run::train::evaluate_learners_from;
+use crate::run::eval::Evaluation;
 use crate::scenario::{NoiseSpec, Scenario, ScenarioError};
 use crate::sim::components::Outcome;
 use crate::sim::engine::{EpisodeRecord, PolicyKind};
@@ -186,17 +185,22 @@ pub fn run_trials(
     let run = |s: &Scenario, starts: Vec<[f32; 3]>| -> anyhow::Result<Vec<EpisodeRecord>> {
         Ok(match policy {
             TrialPolicy::Base => {
-                evaluate_from(s, PolicyKind::Base, starts, seed, envs_per_world, threads)?.0
+                Evaluation::new(s)
+                    .starts(starts)
+                    .seed(seed)
+                    .envs_per_world(envs_per_world)
+                    .threads(threads)
+                    .run(PolicyKind::Base)?
+                    .records
             }
             TrialPolicy::Learner(l) => {
-                let (mut r, _) = evaluate_learners_from(
-                    s,
-                    std::slice::from_ref(l),
-                    &starts,
-                    seed,
-                    envs_per_world,
-                    threads,
-                )?;
+                let mut r = Evaluation::new(s)
+                    .starts(starts)
+                    .seed(seed)
+                    .envs_per_world(envs_per_world)
+                    .threads(threads)
+                    .learners(std::slice::from_ref(l))?
+                    .records;
                 r.remove(0)
             }
         })

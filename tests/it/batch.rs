@@ -9,12 +9,11 @@ use rand_chacha::ChaCha8Rng;
 use wholearm::batch::BatchEnv;
 use wholearm::components::{EnvState, Outcome, Phase};
 use wholearm::engine::start_state;
-use wholearm::eval::test_starts;
 use wholearm::scenario::{Scenario, TimeoutMode};
 
 /// The start state (obs_dim floats) of test point `k mod 100`.
 fn start_obs(sc: &Scenario, k: usize) -> Vec<f32> {
-    let pts = test_starts(sc, sc.test_region.rotation);
+    let pts = sc.test_region.starts(sc.test_region.rotation);
     start_state(sc, pts[k % pts.len()])[..sc.state_dim()].to_vec()
 }
 

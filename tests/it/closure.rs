@@ -2,6 +2,7 @@
 
 use glam::Vec2;
 use wholearm::closure::{contact_wrenches, is_force_closure, ContactPoint, MAX_CLOSURE_CONTACTS};
+use wholearm::eval::Evaluation;
 
 const TORQUE_SCALES: [f32; 4] = [0.01, 0.1, 1.0, 10.0];
 
@@ -611,9 +612,14 @@ fn closure_on_a_compound_object_agrees_with_its_convex_hull_where_the_contacts_d
     };
     // States: the goal states of the base policy's grasps (in closure on the parts),
     // then random arm configurations and object poses.
-    let eval =
-        wholearm::eval::evaluate(&compound, wholearm::engine::PolicyKind::Base, 0.0, 0, 16, 0)
-            .unwrap();
+    let eval = Evaluation::new(&compound)
+        .rotation(0.0)
+        .seed(0)
+        .envs_per_world(16)
+        .threads(0)
+        .run(wholearm::engine::PolicyKind::Base)
+        .map(|e| e.records)
+        .unwrap();
     let mut states: Vec<(Vec<f32>, [f32; 3])> = Vec::new();
     for (i, _) in eval
         .iter()

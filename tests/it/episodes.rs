@@ -13,7 +13,7 @@ use wholearm::components::{EnvState, Outcome, Phase};
 use wholearm::engine::{
     start_state, ActionBuffer, Engine, EpisodeRecord, Live, PolicyKind, StartPlan,
 };
-use wholearm::eval::{evaluate, test_starts};
+use wholearm::eval::Evaluation;
 use wholearm::scenario::{RewardSpec, Scenario, Shape, TimeoutMode};
 use wholearm::shard::{ColliderTag, ShardPhysics};
 
@@ -232,7 +232,14 @@ fn single_arm_goal() -> &'static EpisodeRecord {
     static GOAL: OnceLock<EpisodeRecord> = OnceLock::new();
     GOAL.get_or_init(|| {
         let sc = load_thesis_rewards(SINGLE);
-        let recs = evaluate(&sc, PolicyKind::Base, 0.0, 0, 1, 1).expect("evaluate");
+        let recs = Evaluation::new(&sc)
+            .rotation(0.0)
+            .seed(0)
+            .envs_per_world(1)
+            .threads(1)
+            .run(PolicyKind::Base)
+            .map(|e| e.records)
+            .expect("evaluate");
         assert_eq!(recs.len(), 100);
         for r in recs.iter().filter(|r| r.outcome == Outcome::Timeout) {
             assert_eq!(r.steps, sc.control.action_cap, "{r:?}");
@@ -513,7 +520,7 @@ fn reset_env_is_clean_episodes_do_not_depend_on_the_previous_one() {
     // from a start must be the same whether it is the env's first or follows another.
     for file in [SINGLE, DUAL] {
         let sc = load(file);
-        let pts = test_starts(&sc, 0.0);
+        let pts = sc.test_region.starts(0.0);
         let (a, b) = (pts[44], pts[57]);
         let plan = StartPlan {
             starts: vec![a, b],
@@ -583,7 +590,7 @@ fn read_contacts_are_one_step_behind_the_poses_within_the_motion_bound() {
     let mut worst_pre = 0.0f32;
     for file in [SINGLE, DUAL] {
         let sc = load(file);
-        let starts: Vec<_> = test_starts(&sc, 0.0).into_iter().step_by(7).collect();
+        let starts: Vec<_> = sc.test_region.starts(0.0).into_iter().step_by(7).collect();
         for policy in [PolicyKind::Base, PolicyKind::Random] {
             // The hold test puts bodies back at the squeezed grasp between its runs (a
             // teleport, not a step): the bound is about the steps of the episode.

@@ -6,7 +6,7 @@ use std::sync::OnceLock;
 
 use wholearm::components::{Outcome, Side, Toucher};
 use wholearm::engine::{EpisodeRecord, PolicyKind, StartPlan};
-use wholearm::eval::{evaluate, evaluate_from, test_starts, Summary};
+use wholearm::eval::{Evaluation, Summary};
 use wholearm::scenario::Scenario;
 
 use crate::common::{engine, load_thesis_rewards, DUAL, SINGLE};
@@ -22,7 +22,14 @@ fn load(file: &str) -> Scenario {
 
 /// The base policy's evaluation of `sc` (one episode per test point, K = 1).
 fn base_eval(sc: &Scenario, threads: usize) -> Vec<EpisodeRecord> {
-    evaluate(sc, PolicyKind::Base, 0.0, 0, 1, threads).expect("evaluate")
+    Evaluation::new(sc)
+        .rotation(0.0)
+        .seed(0)
+        .envs_per_world(1)
+        .threads(threads)
+        .run(PolicyKind::Base)
+        .map(|e| e.records)
+        .expect("evaluate")
 }
 
 /// The single-arm base evaluation with the default hold test (shared by the tests).
@@ -58,9 +65,16 @@ fn holding_single_grasp() -> (Scenario, EpisodeRecord) {
 
 /// The base policy's episode from `r`'s start under `sc` (its random stream, K = 1).
 fn again(sc: &Scenario, r: &EpisodeRecord, k: usize, threads: usize) -> EpisodeRecord {
-    let mut starts = test_starts(sc, 0.0);
+    let mut starts = sc.test_region.starts(0.0);
     starts.truncate(r.env as usize + 1);
-    let (recs, _) = evaluate_from(sc, PolicyKind::Base, starts, 0, k, threads).unwrap();
+    let (recs, _) = Evaluation::new(sc)
+        .starts(starts)
+        .seed(0)
+        .envs_per_world(k)
+        .threads(threads)
+        .run(PolicyKind::Base)
+        .map(|e| (e.records, e.k))
+        .unwrap();
     recs[r.env as usize].clone()
 }
 
@@ -297,7 +311,7 @@ fn draining_mid_run_leaves_the_checks_alone() {
     // Draining after every tick gives the same records, checks included, as one drain
     // at the end (K = 4: the grasps of several envs of a world at once).
     let sc = load(SINGLE);
-    let starts = test_starts(&sc, 0.0)[..24].to_vec();
+    let starts = sc.test_region.starts(0.0)[..24].to_vec();
     let plan = || StartPlan::each_once(starts.clone());
     let mut whole = engine(&sc, PolicyKind::Base, plan(), 4, 2, 0);
     whole.run_until_idle(64, |_| {});
@@ -317,7 +331,7 @@ fn draining_mid_run_leaves_the_checks_alone() {
 fn training_episodes_get_their_quality_and_a_hold_test_only_when_rewarded() {
     let sc = load(SINGLE);
     let l = wholearm::train::new_learner(&sc, &sc.learner).unwrap();
-    let starts = vec![test_starts(&sc, 0.0)[..12].to_vec()];
+    let starts = vec![sc.test_region.starts(0.0)[..12].to_vec()];
     let (_, recs) = wholearm::train::train_pass(&sc, vec![l], &starts, 1, 0, 1).unwrap();
     assert!(recs.iter().all(|r| r.hold.is_none()));
     for r in &recs {
@@ -446,6 +460,13 @@ fn with_held_as_the_goal_a_closure_that_drops_is_a_step_and_the_episode_goes_on(
     assert_eq!(sa.closure_rate, sa.success_rate);
     assert!(goals > 0);
     // Packed K = 16 runs every env as alone, the judgement included.
-    let (c, _) = evaluate_from(&held, PolicyKind::Base, test_starts(&held, 0.0), 0, 16, 2).unwrap();
+    let (c, _) = Evaluation::new(&held)
+        .starts(held.test_region.starts(0.0))
+        .seed(0)
+        .envs_per_world(16)
+        .threads(2)
+        .run(PolicyKind::Base)
+        .map(|e| (e.records, e.k))
+        .unwrap();
     assert_eq!(c, b);
 }

@@ -5,7 +5,7 @@ use std::path::Path;
 
 use wholearm::batch::BatchEnv;
 use wholearm::engine::PolicyKind;
-use wholearm::eval::{evaluate, evaluate_repeated, test_starts};
+use wholearm::eval::Evaluation;
 use wholearm::scenario::{NoiseSpec, Scenario};
 
 use crate::common::{load, repo_root, DUAL, SINGLE};
@@ -25,19 +25,54 @@ fn a_section_that_draws_nothing_changes_nothing() {
         ..NoiseSpec::default()
     };
     assert!(zero.noise.is_off());
-    let a = evaluate(&sc, PolicyKind::Random, 0.0, 3, 16, 0).unwrap();
-    let b = evaluate(&zero, PolicyKind::Random, 0.0, 3, 16, 0).unwrap();
+    let a = Evaluation::new(&sc)
+        .rotation(0.0)
+        .seed(3)
+        .envs_per_world(16)
+        .threads(0)
+        .run(PolicyKind::Random)
+        .map(|e| e.records)
+        .unwrap();
+    let b = Evaluation::new(&zero)
+        .rotation(0.0)
+        .seed(3)
+        .envs_per_world(16)
+        .threads(0)
+        .run(PolicyKind::Random)
+        .map(|e| e.records)
+        .unwrap();
     assert_eq!(a, b);
 }
 
 #[test]
 fn noisy_runs_repeat_exactly_at_any_packing_and_thread_count() {
     let sc = moderate(&load(DUAL));
-    let one = evaluate(&sc, PolicyKind::Base, 0.0, 5, 1, 1).unwrap();
-    let packed = evaluate(&sc, PolicyKind::Base, 0.0, 5, 16, 2).unwrap();
+    let one = Evaluation::new(&sc)
+        .rotation(0.0)
+        .seed(5)
+        .envs_per_world(1)
+        .threads(1)
+        .run(PolicyKind::Base)
+        .map(|e| e.records)
+        .unwrap();
+    let packed = Evaluation::new(&sc)
+        .rotation(0.0)
+        .seed(5)
+        .envs_per_world(16)
+        .threads(2)
+        .run(PolicyKind::Base)
+        .map(|e| e.records)
+        .unwrap();
     assert_eq!(one, packed);
     // And the noise acts: the base policy's episodes are not those without noise.
-    let plain = evaluate(&load(DUAL), PolicyKind::Base, 0.0, 5, 16, 0).unwrap();
+    let plain = Evaluation::new(&load(DUAL))
+        .rotation(0.0)
+        .seed(5)
+        .envs_per_world(16)
+        .threads(0)
+        .run(PolicyKind::Base)
+        .map(|e| e.records)
+        .unwrap();
     let changed = one.iter().zip(&plain).filter(|(a, b)| a != b).count();
     assert_eq!(changed, one.len(), "every episode differs with noise");
 }
@@ -46,8 +81,16 @@ fn noisy_runs_repeat_exactly_at_any_packing_and_thread_count() {
 fn starts_move_within_two_sigma_and_repeats_draw_afresh() {
     let mut sc = load(DUAL);
     sc.noise.start = [0.01, 0.02, 0.05];
-    let points = test_starts(&sc, 0.0);
-    let (records, _) = evaluate_repeated(&sc, PolicyKind::Base, 0.0, 0, 16, 0, 3).unwrap();
+    let points = sc.test_region.starts(0.0);
+    let (records, _) = Evaluation::new(&sc)
+        .rotation(0.0)
+        .seed(0)
+        .envs_per_world(16)
+        .threads(0)
+        .repeats(3)
+        .run(PolicyKind::Base)
+        .map(|e| (e.records, e.k))
+        .unwrap();
     assert_eq!(records.len(), 3 * points.len());
     for r in &records {
         let p = points[r.env as usize % points.len()];
@@ -63,7 +106,14 @@ fn starts_move_within_two_sigma_and_repeats_draw_afresh() {
         "repeat 1 draws its own start"
     );
     // Repeat 0 is the plain evaluation's episode.
-    let plain = evaluate(&sc, PolicyKind::Base, 0.0, 0, 16, 0).unwrap();
+    let plain = Evaluation::new(&sc)
+        .rotation(0.0)
+        .seed(0)
+        .envs_per_world(16)
+        .threads(0)
+        .run(PolicyKind::Base)
+        .map(|e| e.records)
+        .unwrap();
     assert_eq!(&records[..n], &plain[..]);
 }
 
@@ -185,7 +235,14 @@ fn a_link_in_the_notch_of_a_non_convex_object_is_not_a_tunnelled_object() {
         !inside(centre_of_mass),
         "{centre_of_mass:?} is in the L's notch"
     );
-    let recs = evaluate(&sc, PolicyKind::Base, sc.test_region.rotation, 0, 16, 0).unwrap();
+    let recs = Evaluation::new(&sc)
+        .rotation(sc.test_region.rotation)
+        .seed(0)
+        .envs_per_world(16)
+        .threads(0)
+        .run(PolicyKind::Base)
+        .map(|e| e.records)
+        .unwrap();
     let broken = recs
         .iter()
         .filter(|r| r.outcome == wholearm::components::Outcome::NonFinite)

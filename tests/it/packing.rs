@@ -7,7 +7,7 @@ use crate::common;
 use common::{engine, env_states, load, DUAL, SINGLE};
 use wholearm::components::{Object, Phase};
 use wholearm::engine::{Engine, PolicyKind, StartPlan};
-use wholearm::eval::{evaluate, test_starts};
+use wholearm::eval::Evaluation;
 use wholearm::shard::{env_cell, env_offset, group_colour, ColliderTag, ShardPhysics};
 
 /// Every cell at the origin: the envs of a world overlap exactly.
@@ -27,9 +27,23 @@ fn envs_packed_on_top_of_each_other_run_as_if_alone() {
         let sc = overlapping(file);
         let rot = sc.test_region.rotation;
         for policy in [PolicyKind::Base, PolicyKind::Random] {
-            let alone = evaluate(&sc, policy, rot, 7, 1, 1).expect("evaluate");
+            let alone = Evaluation::new(&sc)
+                .rotation(rot)
+                .seed(7)
+                .envs_per_world(1)
+                .threads(1)
+                .run(policy)
+                .map(|e| e.records)
+                .expect("evaluate");
             for k in [4, 12] {
-                let packed = evaluate(&sc, policy, rot, 7, k, 1).expect("evaluate");
+                let packed = Evaluation::new(&sc)
+                    .rotation(rot)
+                    .seed(7)
+                    .envs_per_world(k)
+                    .threads(1)
+                    .run(policy)
+                    .map(|e| e.records)
+                    .expect("evaluate");
                 assert_eq!(
                     alone, packed,
                     "{file} {policy:?}: K = {k} differs from K = 1"
@@ -46,7 +60,7 @@ fn contacts_never_pair_colliders_of_two_envs() {
     for file in [SINGLE, DUAL] {
         let sc = overlapping(file);
         for k in [2, 9, 10, 16] {
-            let plan = StartPlan::cycle(test_starts(&sc, sc.test_region.rotation), k);
+            let plan = StartPlan::cycle(sc.test_region.starts(sc.test_region.rotation), k);
             let mut e = engine(&sc, PolicyKind::Base, plan, k, 1, 3);
             let mut pairs = 0;
             for _ in 0..400 {
@@ -90,7 +104,7 @@ fn retired_env_stays_put_and_leaves_its_neighbour_alone() {
     // it has alone.)
     for file in [SINGLE, DUAL] {
         let sc = overlapping(file);
-        let starts = test_starts(&sc, sc.test_region.rotation);
+        let starts = sc.test_region.starts(sc.test_region.rotation);
         // Each start alone: its episode's length in ticks and the object's speed at the end.
         let ends: Vec<(usize, f32)> = starts
             .iter()
@@ -262,7 +276,7 @@ fn every_bundled_scenario_runs_exactly_as_alone_at_the_default_k() {
     use wholearm::engine::EXACT_ENVS_PER_WORLD;
     for path in common::bundled_files() {
         let sc = wholearm::scenario::Scenario::load(&path).expect("bundled scenario");
-        let points = test_starts(&sc, sc.test_region.rotation);
+        let points = sc.test_region.starts(sc.test_region.rotation);
         let n = points.len() as u32;
         let plan = StartPlan {
             starts: points,

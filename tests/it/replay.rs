@@ -6,11 +6,11 @@ use std::sync::Arc;
 use wholearm::batch::BatchEnv;
 use wholearm::components::Outcome;
 use wholearm::engine::{EpisodeRecord, PolicyKind};
-use wholearm::eval::evaluate;
+use wholearm::eval::Evaluation;
 use wholearm::replay::{record_episode, Replay, ReplayOptions, ReplayPolicy, ReplayStart};
 use wholearm::scenario::{Scenario, TrainingCase};
 use wholearm::scene::Outline;
-use wholearm::train::{case_starts, evaluate_learners, new_learner, train_pass};
+use wholearm::train::{case_starts, new_learner, train_pass};
 
 use crate::common::{load, DUAL, SINGLE};
 
@@ -112,7 +112,14 @@ fn replays_of_base_and_random_make_evals_decisions() {
             (ReplayPolicy::Base, PolicyKind::Base, 0),
             (ReplayPolicy::Random, PolicyKind::Random, 7),
         ] {
-            let eval = evaluate(&sc, kind, sc.test_region.rotation, seed, 1, 0).unwrap();
+            let eval = Evaluation::new(&sc)
+                .rotation(sc.test_region.rotation)
+                .seed(seed)
+                .envs_per_world(1)
+                .threads(0)
+                .run(kind)
+                .map(|e| e.records)
+                .unwrap();
             for i in pushed(&eval, 3) {
                 let r = replay(&sc, policy.clone(), i, seed);
                 assert_eq!(r.point, Some(i));
@@ -127,7 +134,14 @@ fn a_random_replay_depends_on_its_seed_and_point() {
     // The comparison above can tell streams apart: another seed, or the stream of
     // another point, gives another episode where the object is pushed.
     let sc = load(SINGLE);
-    let eval = evaluate(&sc, PolicyKind::Random, 0.0, 7, 1, 0).unwrap();
+    let eval = Evaluation::new(&sc)
+        .rotation(0.0)
+        .seed(7)
+        .envs_per_world(1)
+        .threads(0)
+        .run(PolicyKind::Random)
+        .map(|e| e.records)
+        .unwrap();
     let i = pushed(&eval, 1)[0];
     let other_seed = replay(&sc, ReplayPolicy::Random, i, 8);
     assert_ne!(other_seed.record.final_pose, eval[i].final_pose);
@@ -150,7 +164,14 @@ fn a_random_replay_depends_on_its_seed_and_point() {
 fn a_replay_at_a_rotation_is_evals_episode_at_that_rotation() {
     let sc = load(DUAL);
     let rotation = 0.6;
-    let eval = evaluate(&sc, PolicyKind::Random, rotation, 3, 1, 0).unwrap();
+    let eval = Evaluation::new(&sc)
+        .rotation(rotation)
+        .seed(3)
+        .envs_per_world(1)
+        .threads(0)
+        .run(PolicyKind::Random)
+        .map(|e| e.records)
+        .unwrap();
     let r = record_episode(
         &sc,
         &ReplayOptions {
@@ -183,7 +204,12 @@ fn replays_of_a_learned_policy_make_evals_decisions() {
         learner = l.remove(0);
     }
     let learner = Arc::new(learner);
-    let eval = evaluate_learners(&sc, &[Arc::clone(&learner)], 0.0, 0, 0)
+    let eval = Evaluation::new(&sc)
+        .rotation(0.0)
+        .seed(0)
+        .threads(0)
+        .learners(&[Arc::clone(&learner)])
+        .map(|e| e.records)
         .unwrap()
         .remove(0);
     let mut actions = std::collections::BTreeSet::new();
@@ -274,7 +300,7 @@ fn batch_scene_frames_follow_the_env() {
     let mut env = BatchEnv::new(&sc, 3, 0, 1).unwrap();
     env.reset();
     let before = env.scene(1);
-    let start = wholearm::eval::test_starts(&sc, 0.0)[1];
+    let start = sc.test_region.starts(0.0)[1];
     assert_eq!(before.object, start);
     assert_eq!((before.step, before.action_number), (0, 0));
     assert!(!before.decision && before.action.is_none());

@@ -5,7 +5,7 @@ use crate::common;
 use common::{assert_record_sane, bundled_files, load, run_once, DUAL, SINGLE};
 use wholearm::components::Outcome;
 use wholearm::engine::PolicyKind;
-use wholearm::eval::{evaluate, test_starts, Summary};
+use wholearm::eval::{Evaluation, Summary};
 use wholearm::scenario::Scenario;
 
 /// A few test points of each scenario: two corners, the middle, the far corner.
@@ -18,7 +18,7 @@ fn every_bundled_scenario_runs_base_and_random_episodes() {
     for path in files {
         let name = path.file_name().unwrap().to_string_lossy().into_owned();
         let sc = Scenario::load(&path).unwrap_or_else(|e| panic!("{e}"));
-        let pts = test_starts(&sc, sc.test_region.rotation);
+        let pts = sc.test_region.starts(sc.test_region.rotation);
         assert_eq!(pts.len(), 100, "{name}: test points");
         let starts: Vec<[f32; 3]> = POINTS.iter().map(|&i| pts[i]).collect();
         for (policy, seed) in [(PolicyKind::Base, 0), (PolicyKind::Random, 11)] {
@@ -63,8 +63,14 @@ fn reference_base_policy_success_rates_are_honest() {
     for file in [SINGLE, DUAL] {
         let mut sc = load(file);
         sc.hold.goal = wholearm::scenario::GoalCondition::Closure;
-        let recs =
-            evaluate(&sc, PolicyKind::Base, sc.test_region.rotation, 0, 1, 0).expect("evaluate");
+        let recs = Evaluation::new(&sc)
+            .rotation(sc.test_region.rotation)
+            .seed(0)
+            .envs_per_world(1)
+            .threads(0)
+            .run(PolicyKind::Base)
+            .map(|e| e.records)
+            .expect("evaluate");
         assert_eq!(recs.len(), 100);
         for (i, r) in recs.iter().enumerate() {
             assert_eq!(r.env as usize, i, "{file}: records in test-point order");

@@ -10,14 +10,14 @@ use serde_json::{json, Value};
 
 use wholearm::components::Outcome;
 use wholearm::engine::PolicyKind;
-use wholearm::eval::evaluate;
+use wholearm::eval::Evaluation;
 use wholearm::learner::Sarsa;
 use wholearm::probe::Probe;
 use wholearm::replay::{record_episode, ReplayOptions, ReplayPolicy, ReplayStart};
 use wholearm::scenario::{Scenario, TrainingCase};
 use wholearm::serve::{Server, ServerPolicy};
 use wholearm::shard::{Layout, ShardPhysics};
-use wholearm::train::{case_starts, evaluate_learners, new_learner, train_pass};
+use wholearm::train::{case_starts, new_learner, train_pass};
 
 use crate::common::{load, DUAL, SINGLE};
 
@@ -84,7 +84,12 @@ fn a_client_drives_evals_episodes_through_the_server() {
         let sc = load(file);
         let (policy, replay_policy, eval) = if learned {
             let l = trained(&sc);
-            let eval = evaluate_learners(&sc, &[Arc::clone(&l)], 0.0, 0, 0)
+            let eval = Evaluation::new(&sc)
+                .rotation(0.0)
+                .seed(0)
+                .threads(0)
+                .learners(&[Arc::clone(&l)])
+                .map(|e| e.records)
                 .unwrap()
                 .remove(0);
             (
@@ -93,7 +98,14 @@ fn a_client_drives_evals_episodes_through_the_server() {
                 eval,
             )
         } else {
-            let eval = evaluate(&sc, PolicyKind::Base, sc.test_region.rotation, 0, 1, 0).unwrap();
+            let eval = Evaluation::new(&sc)
+                .rotation(sc.test_region.rotation)
+                .seed(0)
+                .envs_per_world(1)
+                .threads(0)
+                .run(PolicyKind::Base)
+                .map(|e| e.records)
+                .unwrap();
             (ServerPolicy::Base, ReplayPolicy::Base, eval)
         };
         let mut server = Server::new(&sc, policy, 0).unwrap();
@@ -204,7 +216,14 @@ fn states_are_judged_where_they_are_put() {
     assert_eq!(v.outcome, Some(Outcome::Timeout));
     // The goal frame of a base-policy grasp, judged at rest where the grasp left the
     // joints and the object: the same contact owners, in closure, a positive ε.
-    let eval = evaluate(&sc, PolicyKind::Base, 0.0, 0, 1, 0).unwrap();
+    let eval = Evaluation::new(&sc)
+        .rotation(0.0)
+        .seed(0)
+        .envs_per_world(1)
+        .threads(0)
+        .run(PolicyKind::Base)
+        .map(|e| e.records)
+        .unwrap();
     let point = eval
         .iter()
         .position(|r| r.outcome == Outcome::Goal)

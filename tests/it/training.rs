@@ -5,12 +5,11 @@ use std::path::Path;
 use std::sync::Arc;
 
 use wholearm::engine::PolicyKind;
-use wholearm::eval::evaluate;
+use wholearm::eval::Evaluation;
 use wholearm::learner::Sarsa;
 use wholearm::scenario::{Scenario, TrainingCase};
 use wholearm::train::{
-    case_starts, evaluate_learners, load_policy, new_learner, save_policy, train_pass, train_seeds,
-    TrainOptions,
+    case_starts, load_policy, new_learner, save_policy, train_pass, train_seeds, TrainOptions,
 };
 
 fn scenario(name: &str) -> Scenario {
@@ -48,7 +47,14 @@ fn mean_return(r: &[wholearm::engine::EpisodeRecord]) -> f32 {
 fn default_training_beats_the_base_policy() {
     // The scenario's own `train` defaults (region case, 50 passes, prior), seed 0.
     let sc = scenario("single_arm_small_box.ron");
-    let base = evaluate(&sc, PolicyKind::Base, 0.0, 0, 1, 0).unwrap();
+    let base = Evaluation::new(&sc)
+        .rotation(0.0)
+        .seed(0)
+        .envs_per_world(1)
+        .threads(0)
+        .run(PolicyKind::Base)
+        .map(|e| e.records)
+        .unwrap();
     let run = train_seeds(&sc, &[0], &TrainOptions::new(0, 0), &|_| {})
         .unwrap()
         .remove(0);
@@ -89,9 +95,21 @@ fn training_is_identical_at_one_and_two_threads() {
 #[test]
 fn a_fresh_learner_in_the_pipeline_is_the_base_policy() {
     let sc = scenario("dual_arm_large_box.ron");
-    let base = evaluate(&sc, PolicyKind::Base, 0.0, 0, 1, 0).unwrap();
+    let base = Evaluation::new(&sc)
+        .rotation(0.0)
+        .seed(0)
+        .envs_per_world(1)
+        .threads(0)
+        .run(PolicyKind::Base)
+        .map(|e| e.records)
+        .unwrap();
     let fresh = Arc::new(new_learner(&sc, &sc.learner).unwrap());
-    let greedy = evaluate_learners(&sc, &[fresh], 0.0, 0, 0)
+    let greedy = Evaluation::new(&sc)
+        .rotation(0.0)
+        .seed(0)
+        .threads(0)
+        .learners(&[fresh])
+        .map(|e| e.records)
         .unwrap()
         .remove(0);
     assert_eq!(base, greedy);

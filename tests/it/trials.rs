@@ -2,7 +2,7 @@
 //! run (or refused with a reason), without noise as `eval` would run it.
 
 use wholearm::engine::PolicyKind;
-use wholearm::eval::evaluate_from;
+use wholearm::eval::Evaluation;
 use wholearm::scenario::Scenario;
 use wholearm::trials::{run_trials, TrialFile, TrialPolicy};
 
@@ -50,8 +50,14 @@ fn bundled_trials_run_beside_the_thesis_columns() {
                         assert!((0.0..=1.0).contains(&r.success_probability));
                         assert!(r.hold_rate <= r.success_probability);
                         // Without noise the trial is eval's episode from that pose.
-                        let (alone, _) =
-                            evaluate_from(&sc, PolicyKind::Base, vec![r.start], 0, 1, 1).unwrap();
+                        let (alone, _) = Evaluation::new(&sc)
+                            .starts(vec![r.start])
+                            .seed(0)
+                            .envs_per_world(1)
+                            .threads(1)
+                            .run(PolicyKind::Base)
+                            .map(|e| (e.records, e.k))
+                            .unwrap();
                         assert_eq!(alone[0].outcome, rec.outcome, "trial {}", r.trial.trial);
                     }
                     other => panic!("trial {}: {other:?}", r.trial.trial),

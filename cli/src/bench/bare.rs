@@ -225,8 +225,7 @@ mod tests {
         // at rest. Nothing touches the objects in the first steps: they rest.
         for name in SCENARIOS {
             let sc = scenario(name);
-            let plan =
-                StartPlan::cycle(wholearm::eval::test_starts(&sc, sc.test_region.rotation), 8);
+            let plan = StartPlan::cycle(sc.test_region.starts(sc.test_region.rotation), 8);
             let mut bare = BareLoop::new(&sc, &plan, 4, 0);
             let pool = rayon::ThreadPoolBuilder::new()
                 .num_threads(1)

@@ -9,7 +9,6 @@ use super::procfs::{
 };
 use super::{BenchConfig, BenchReport, StageShare, Throughput};
 use wholearm::engine::{Engine, EngineConfig, LearnerPlan, PolicyKind, RunStats, StartPlan};
-use wholearm::eval::test_starts;
 use wholearm::scenario::Scenario;
 use wholearm::shard::ShardPhysics;
 use wholearm::step::PARALLEL_COLOUR_THRESHOLD;
@@ -63,7 +62,7 @@ pub fn run_bench(cfg: &BenchConfig) -> anyhow::Result<BenchReport> {
     let threads = wholearm::engine::resolve_threads(cfg.threads);
     let rounds = cfg.rounds.max(1);
     let sc = &cfg.scenario;
-    let plan = StartPlan::cycle(test_starts(sc, sc.test_region.rotation), cfg.envs);
+    let plan = StartPlan::cycle(sc.test_region.starts(sc.test_region.rotation), cfg.envs);
 
     // Pipeline: build and warm up, measuring resident memory around both.
     let load_before = load_average();

@@ -7,8 +7,7 @@ use std::time::Instant;
 use clap::Args;
 
 use wholearm::engine::EXACT_ENVS_PER_WORLD;
-use wholearm::eval::{evaluate_repeated, write_atomic, Summary, BASE_POLICY};
-use wholearm::train::evaluate_learners_repeated;
+use wholearm::eval::{write_atomic, Evaluation, Summary, BASE_POLICY};
 use wholearm_cli::report::{default_eval_out, saved_policy_label, write_results};
 
 use super::{
@@ -90,25 +89,23 @@ pub fn eval(a: EvalArgs) -> anyhow::Result<()> {
     prepare_out_dir(&out)?;
     let t0 = Instant::now();
     let (records, k) = match saved {
-        Err(policy) => evaluate_repeated(
-            &sc,
-            policy,
-            rotation,
-            a.streams.seed,
-            a.envs_per_world,
-            a.workers.threads,
-            a.repeats,
-        )?,
+        Err(policy) => Evaluation::new(&sc)
+            .rotation(rotation)
+            .seed(a.streams.seed)
+            .envs_per_world(a.envs_per_world)
+            .threads(a.workers.threads)
+            .repeats(a.repeats)
+            .run(policy)
+            .map(|e| (e.records, e.k))?,
         Ok((learner, _)) => {
-            let (mut r, k) = evaluate_learners_repeated(
-                &sc,
-                &[learner],
-                rotation,
-                a.streams.seed,
-                a.envs_per_world,
-                a.workers.threads,
-                a.repeats,
-            )?;
+            let (mut r, k) = Evaluation::new(&sc)
+                .rotation(rotation)
+                .seed(a.streams.seed)
+                .envs_per_world(a.envs_per_world)
+                .threads(a.workers.threads)
+                .repeats(a.repeats)
+                .learners(&[learner])
+                .map(|e| (e.records, e.k))?;
             (r.remove(0), k)
         }
     };

@@ -8,7 +8,6 @@ use clap::Args;
 use wholearm::engine::{
     Engine, EngineConfig, LearnerPlan, RunStats, StartPlan, EXACT_ENVS_PER_WORLD,
 };
-use wholearm::eval::test_starts;
 use wholearm::scenario::limits::MAX_RUN_EPISODES;
 use wholearm_cli::bench::resident_bytes;
 
@@ -60,7 +59,7 @@ pub fn run(a: RunArgs) -> anyhow::Result<()> {
     if let Some(p) = &a.json {
         check_out_file(p, "--json")?;
     }
-    let plan = StartPlan::cycle(test_starts(&sc, sc.test_region.rotation), a.envs);
+    let plan = StartPlan::cycle(sc.test_region.starts(sc.test_region.rotation), a.envs);
     let mut engine = Engine::new(
         &sc,
         EngineConfig {

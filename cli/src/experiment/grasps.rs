@@ -86,7 +86,7 @@ impl<'a> GraspMaps<'a> {
                 r.outcome.as_str(),
                 r.final_pose[0],
                 r.final_pose[1],
-                wholearm::eval::touchers_name(r.touchers)
+                wholearm::components::touchers_name(r.touchers)
             )?;
         }
         self.panels.push(OutcomePanel {
@@ -178,7 +178,7 @@ fn closing_sets(goals: &[&EpisodeRecord], k: f64) -> String {
         .map(|(m, c)| {
             format!(
                 "{} {:.0} %",
-                wholearm::eval::touchers_name(*m),
+                wholearm::components::touchers_name(*m),
                 100.0 * *c as f64 / k
             )
         })

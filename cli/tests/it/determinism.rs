@@ -8,7 +8,7 @@ use std::process::Command;
 
 use common::{engine, env_states, load, scenarios_dir, DUAL, SINGLE};
 use wholearm::engine::{Engine, EngineConfig, LearnerPlan, PolicyKind, StartPlan};
-use wholearm::eval::{evaluate, test_starts, Summary};
+use wholearm::eval::{Evaluation, Summary};
 use wholearm_cli::report::write_results;
 
 fn read(path: &Path) -> Vec<u8> {
@@ -20,20 +20,55 @@ fn evaluate_gives_identical_records_and_files_at_1_and_2_threads() {
     for file in [SINGLE, DUAL] {
         let sc = load(file);
         let rot = sc.test_region.rotation;
-        let one = evaluate(&sc, PolicyKind::Random, rot, 3, 1, 1).expect("evaluate");
-        let two = evaluate(&sc, PolicyKind::Random, rot, 3, 1, 2).expect("evaluate");
+        let one = Evaluation::new(&sc)
+            .rotation(rot)
+            .seed(3)
+            .envs_per_world(1)
+            .threads(1)
+            .run(PolicyKind::Random)
+            .map(|e| e.records)
+            .expect("evaluate");
+        let two = Evaluation::new(&sc)
+            .rotation(rot)
+            .seed(3)
+            .envs_per_world(1)
+            .threads(2)
+            .run(PolicyKind::Random)
+            .map(|e| e.records)
+            .expect("evaluate");
         assert_eq!(one.len(), 100);
         assert_eq!(one, two, "{file}: records differ between 1 and 2 threads");
         if file == SINGLE {
             // A different seed gives a different random run (the seed is used at all).
             // (In the dual-arm region every random episode from these points times out
             // untouched, whatever the seed.)
-            let other = evaluate(&sc, PolicyKind::Random, rot, 4, 1, 2).expect("evaluate");
+            let other = Evaluation::new(&sc)
+                .rotation(rot)
+                .seed(4)
+                .envs_per_world(1)
+                .threads(2)
+                .run(PolicyKind::Random)
+                .map(|e| e.records)
+                .expect("evaluate");
             assert_ne!(one, other, "{file}: seeds 3 and 4 gave the same run");
         }
         // The base policy's contact-rich episodes too.
-        let b1 = evaluate(&sc, PolicyKind::Base, rot, 3, 1, 1).expect("evaluate");
-        let b2 = evaluate(&sc, PolicyKind::Base, rot, 3, 1, 2).expect("evaluate");
+        let b1 = Evaluation::new(&sc)
+            .rotation(rot)
+            .seed(3)
+            .envs_per_world(1)
+            .threads(1)
+            .run(PolicyKind::Base)
+            .map(|e| e.records)
+            .expect("evaluate");
+        let b2 = Evaluation::new(&sc)
+            .rotation(rot)
+            .seed(3)
+            .envs_per_world(1)
+            .threads(2)
+            .run(PolicyKind::Base)
+            .map(|e| e.records)
+            .expect("evaluate");
         assert_eq!(
             b1, b2,
             "{file}: base-policy records differ between 1 and 2 threads"
@@ -71,7 +106,7 @@ fn packed_run_is_identical_at_1_and_2_threads() {
         let file = &format!("{file} {policy:?}");
         let sc = load(file.split(' ').next().unwrap());
         let run = |threads: usize| {
-            let plan = StartPlan::cycle(test_starts(&sc, sc.test_region.rotation), 16);
+            let plan = StartPlan::cycle(sc.test_region.starts(sc.test_region.rotation), 16);
             let mut e = engine(&sc, policy, plan, 8, threads, 9);
             assert_eq!(e.shards.len(), 2, "16 envs at K = 8");
             e.run_ticks(200);
@@ -140,7 +175,14 @@ fn cli_eval_files_are_identical_at_1_and_2_rayon_threads() {
     );
     // And it is the library's evaluation of the same problem.
     let sc = load(SINGLE);
-    let recs = evaluate(&sc, PolicyKind::Random, 0.0, 5, 1, 1).unwrap();
+    let recs = Evaluation::new(&sc)
+        .rotation(0.0)
+        .seed(5)
+        .envs_per_world(1)
+        .threads(1)
+        .run(PolicyKind::Random)
+        .map(|e| e.records)
+        .unwrap();
     let d = tempfile::tempdir().unwrap();
     write_results(
         d.path(),
