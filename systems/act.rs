@@ -4,15 +4,15 @@ use bevy_ecs::prelude::*;
 
 use super::learn::choose_first_actions;
 use super::tables::table_mut;
-use crate::sim::components::{Eligibility, EnvRng, EnvState, Link, Phase};
+use crate::sim::components::{Arm, Eligibility, EnvRng, EnvState, Link, Phase};
 use crate::sim::noise::perturb_targets;
 use crate::sim::plan::PolicyKind;
 use crate::sim::resources::{ActionBuffer, Learners, SimConfig};
 use crate::sim::step::StepParams;
 
 /// Gives every env in [`Phase::Decide`] its action: the learner's pending choice, the
-/// batch API's buffer, or the fixed policy; then sets its joint targets
-/// ([`StepParams::set_targets`]).
+/// batch API's buffer, or the fixed policy; then sets the joint targets of its active
+/// arms ([`StepParams::set_arm_targets`]) and clears their touch of the other arm.
 #[allow(clippy::too_many_arguments)] // one query per component table the stage reads
 pub fn apply_actions(
     cfg: Res<SimConfig>,
@@ -21,21 +21,24 @@ pub fn apply_actions(
     mut envs: Query<&mut EnvState>,
     mut rngs: Query<&mut EnvRng>,
     mut links: Query<&mut Link>,
+    mut arms: Query<&mut Arm>,
     mut learners: ResMut<Learners>,
     mut traces: Query<&mut Eligibility>,
 ) {
     table_mut!(envs, envs);
     table_mut!(rngs, rngs);
     table_mut!(links, links);
+    table_mut!(arms, arms);
     if !learners.0.is_empty() {
         table_mut!(traces, traces);
         choose_first_actions(&cfg, learners.bypass_change_detection(), envs, rngs, traces);
     }
     let actions = step.actions;
-    for (slot, ((env, rng), links)) in envs
+    for (slot, (((env, rng), links), arms)) in envs
         .iter_mut()
         .zip(rngs.iter_mut())
         .zip(links.chunks_mut(step.links_per_env()))
+        .zip(arms.chunks_mut(2))
         .enumerate()
     {
         if env.phase != Phase::Decide {
@@ -53,7 +56,10 @@ pub fn apply_actions(
         env.phase = Phase::Acting;
         env.steps_in_action = 0;
         env.arms_touched = false;
-        step.set_targets(links, a);
+        for arm in arms.iter_mut() {
+            arm.touching = false;
+        }
+        step.set_arm_targets(arms, links, a);
         perturb_targets(&cfg.scenario, &mut rng.0, links);
     }
 }

@@ -4,14 +4,15 @@
 use bevy_ecs::prelude::*;
 
 use super::tables::table_mut;
-use crate::sim::components::{EnvState, Link, Object, Phase, Side};
+use crate::sim::components::{Arm, EnvState, Link, Object, Phase, Side};
 use crate::sim::resources::{RunStats, SimConfig};
 use crate::sim::shard::{ColliderTag, ShardPhysics};
 use crate::sim::step::StepParams;
 use rapier2d::prelude::{ColliderHandle, Pose};
 
 /// Copies the measured state of every stepped env (acting, or being judged) into its
-/// components; arms touching is watched while acting.
+/// components; while acting, each arm's touch of the other ([`Arm::touching`]) is
+/// watched, and the env's arms have touched once one of them has.
 #[allow(clippy::too_many_arguments)] // one query per component table the stage reads
 pub fn sync_body_state(
     cfg: Res<SimConfig>,
@@ -20,21 +21,24 @@ pub fn sync_body_state(
     mut envs: Query<&mut EnvState>,
     mut links: Query<&mut Link>,
     mut objects: Query<&mut Object>,
+    mut arms: Query<&mut Arm>,
     mut stats: ResMut<RunStats>,
 ) {
     table_mut!(envs, envs);
     table_mut!(links, links);
     table_mut!(objects, objects);
+    table_mut!(arms, arms);
     let shard: &ShardPhysics = &shard;
     let l = cfg.links_per_env;
     let tol = step.contact_tolerance;
     if !shard.awake {
         return;
     }
-    for (slot, ((env, links), obj)) in envs
+    for (slot, (((env, links), obj), arms)) in envs
         .iter_mut()
         .zip(links.chunks_mut(l))
         .zip(objects.iter_mut())
+        .zip(arms.chunks_mut(2))
         .enumerate()
     {
         if !env.phase.is_stepped() {
@@ -59,18 +63,15 @@ pub fn sync_body_state(
         stats.tunnelled += tunnelled as u64;
         env.non_finite |= !finite || tunnelled;
         if env.phase == Phase::Acting && !env.arms_touched {
-            env.arms_touched = arms_touch(shard, slot as u32, links, tol);
+            // Touching is mutual: the right arm's links against the left arm's.
+            let right = links[arms[0].link_range()].iter().map(|l| l.collider);
+            let touching = right_touches_left(shard, slot as u32, right, tol);
+            for arm in arms.iter_mut() {
+                arm.touching |= touching;
+            }
+            env.arms_touched = arms.iter().any(|a| a.touching);
         }
     }
-}
-
-/// True when a right-arm link of env `slot` is within `tol` of a left-arm link.
-pub fn arms_touch(shard: &ShardPhysics, slot: u32, links: &[Link], tol: f32) -> bool {
-    let right = links
-        .iter()
-        .filter(|l| l.side == Side::Right)
-        .map(|l| l.collider);
-    right_touches_left(shard, slot, right, tol)
 }
 
 /// True when one of the `right` arm's colliders of env `slot` is within `tol` of a

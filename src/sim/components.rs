@@ -8,6 +8,7 @@
 //! |---|---|---|
 //! | env | [`EnvState`], [`EnvRng`], [`Eligibility`], [`crate::sim::hold::GraspCheck`] | environment |
 //! | link | [`Link`] | link (2 × links per env, right arm first) |
+//! | arm | [`Arm`] | arm (2 per env, right first): its run of link rows, action digits, touch |
 //! | object | [`Object`] | environment |
 //! | contact | [`Contact`] | contact slot (a fixed pool per env) |
 //!
@@ -214,6 +215,67 @@ impl Side {
             Side::Right => 1.0,
             Side::Left => -1.0,
         }
+    }
+}
+
+/// One arm of an env: its links (a run of the env's [`Link`] rows, upper arm first),
+/// whether the policy drives it, which digits of an action move its joints, and whether
+/// it touched the other arm during the current action. Every env has two, right then
+/// left, in env order (rows `2·slot` and `2·slot + 1` of the shard's arm table).
+#[derive(Component, Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Arm {
+    /// Its side.
+    pub side: Side,
+    /// Whether the policy moves it (`robot.active_arms`); an idle arm holds its pose.
+    pub active: bool,
+    /// Its first link among the env's links (the right arm's come first).
+    pub first_link: u8,
+    /// Its number of links.
+    pub links: u8,
+    /// The base-3 digit of an action (most significant first) that drives its first
+    /// joint; its joint j reads digit `first_digit + j`. A mirrored left arm reads the
+    /// right arm's digits (0), an independent one the digits after them.
+    pub first_digit: u8,
+    /// A link of it came within the contact tolerance of a link of the other arm during
+    /// the current action (the `arms_touch` failure).
+    pub touching: bool,
+}
+
+impl Arm {
+    /// The two arms of an env of `sc`, right then left.
+    pub fn pair(sc: &crate::scenario::Scenario) -> [Arm; 2] {
+        let n = sc.robot.links.len() as u8;
+        let both = sc.robot.active_arms == crate::scenario::ActiveArms::Both;
+        // Independent arms: the left arm's joints take the digits after the right's.
+        let left_digit = if sc.driven_joints() > usize::from(n) {
+            n
+        } else {
+            0
+        };
+        [
+            Arm {
+                side: Side::Right,
+                active: true,
+                first_link: 0,
+                links: n,
+                first_digit: 0,
+                touching: false,
+            },
+            Arm {
+                side: Side::Left,
+                active: both,
+                first_link: n,
+                links: n,
+                first_digit: left_digit,
+                touching: false,
+            },
+        ]
+    }
+
+    /// Its rows in the env's links.
+    pub fn link_range(&self) -> std::ops::Range<usize> {
+        let first = usize::from(self.first_link);
+        first..first + usize::from(self.links)
     }
 }
 

@@ -664,7 +664,7 @@ pub fn env_links<'a>(
         })
 }
 
-/// Spawns the links, object and contact slots of every env, kind by kind, in env order
+/// Spawns the links, arms, object and contact slots of every env, kind by kind, in env order
 /// (so that each kind's table is in env order).
 fn spawn_members(
     world: &mut World,
@@ -677,6 +677,12 @@ fn spawn_members(
     for h in &phys.envs {
         for link in env_links(sc, h) {
             world.spawn(link);
+        }
+    }
+    let arms = Arm::pair(sc);
+    for _ in &phys.envs {
+        for arm in arms {
+            world.spawn(arm);
         }
     }
     for ((h, &env), physics) in phys.envs.iter().zip(envs).zip(physics) {

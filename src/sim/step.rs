@@ -18,7 +18,7 @@ use rapier2d::prelude::{
 
 use crate::scenario::ObjectProps;
 use crate::scenario::{PhysicsSpec, Scenario};
-use crate::sim::components::Link;
+use crate::sim::components::{Arm, Link};
 use crate::sim::episode::TableFriction;
 
 /// The numbers of one physics step, one action and its end, from the scenario. Built
@@ -118,8 +118,13 @@ impl StepParams {
     /// left arm reads the right arm's digits.
     pub fn joint_delta(&self, action: usize, k: usize) -> f32 {
         let n = self.links_per_arm;
-        let pos = if self.driven_joints > n { k } else { k % n };
-        let place = 3usize.pow((self.driven_joints - 1 - pos) as u32);
+        self.digit_delta(action, if self.driven_joints > n { k } else { k % n })
+    }
+
+    /// The joint increment of base-3 digit `digit` of `action` (0 the most significant):
+    /// +Δ, 0 or −Δ for the digit 0, 1 or 2 ([`crate::sim::components::Arm::first_digit`]).
+    pub fn digit_delta(&self, action: usize, digit: usize) -> f32 {
+        let place = 3usize.pow((self.driven_joints - 1 - digit) as u32);
         match (action / place) % 3 {
             0 => self.delta,
             1 => 0.0,
@@ -143,6 +148,19 @@ impl StepParams {
             let d = self.joint_delta(action, k);
             link.target = (link.angle + d).clamp(link.limits[0], link.limits[1]);
             link.target_dirty = true;
+        }
+    }
+
+    /// Sets the targets of the links of one env's active `arms` for `action`: each joint's
+    /// measured angle plus its digit's increment ([`Self::digit_delta`]), clamped to its
+    /// limits, marked for [`drive_motors`]. The same targets as [`Self::set_targets`].
+    pub fn set_arm_targets(&self, arms: &[Arm], links: &mut [Link], action: usize) {
+        for arm in arms.iter().filter(|a| a.active) {
+            for (j, link) in links[arm.link_range()].iter_mut().enumerate() {
+                let d = self.digit_delta(action, usize::from(arm.first_digit) + j);
+                link.target = (link.angle + d).clamp(link.limits[0], link.limits[1]);
+                link.target_dirty = true;
+            }
         }
     }
 
@@ -284,6 +302,49 @@ mod tests {
         let (v, w) = t.slow(Vector::new(0.0, -1.0), -1.0).unwrap();
         assert!((v.y + 0.9).abs() < 1e-6 && v.x == 0.0);
         assert!((w + 0.8).abs() < 1e-6);
+    }
+
+    #[test]
+    fn an_arms_targets_are_the_link_by_link_targets_for_every_action_and_robot() {
+        use crate::scenario::ActiveArms;
+        use crate::sim::components::{Arm, Side};
+        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+        let dual = Scenario::load(dir.join("scenarios/dual_arm_large_box.ron")).unwrap();
+        let single = Scenario::load(dir.join("scenarios/single_arm_small_box.ron")).unwrap();
+        let mut independent = dual.clone();
+        independent.robot.mirrored = false;
+        for sc in [dual, single, independent] {
+            let p = StepParams::new(&sc, &crate::scenario::object_props(&sc));
+            let arms = Arm::pair(&sc);
+            let n = sc.robot.links.len();
+            let links: Vec<Link> = (0..2 * n)
+                .map(|k| Link {
+                    side: if k < n { Side::Right } else { Side::Left },
+                    index: (k % n) as u8,
+                    active: k < n || sc.robot.active_arms == ActiveArms::Both,
+                    body: RigidBodyHandle::invalid(),
+                    collider: rapier2d::prelude::ColliderHandle::invalid(),
+                    joint: rapier2d::prelude::ImpulseJointHandle::invalid(),
+                    half_length: 0.1,
+                    radius: 0.03,
+                    limits: [-0.3, 2.3],
+                    kp: 1.0,
+                    kd: 0.1,
+                    angle: 0.05 * k as f32 - 0.2,
+                    velocity: 0.0,
+                    target: 0.0,
+                    target_dirty: false,
+                })
+                .collect();
+            for a in 0..p.actions {
+                let (mut by_link, mut by_arm) = (links.clone(), links.clone());
+                p.set_targets(&mut by_link, a);
+                p.set_arm_targets(&arms, &mut by_arm, a);
+                for (x, y) in by_link.iter().zip(&by_arm) {
+                    assert_eq!((x.target, x.target_dirty), (y.target, y.target_dirty));
+                }
+            }
+        }
     }
 
     #[test]
