@@ -8,7 +8,7 @@ use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyString};
 use serde_json::{Map, Value};
 use wholearm::components::Outcome;
-use wholearm::scenario::{Scenario, ScenarioError, TimeoutMode};
+use wholearm::scenario::{FieldError, Scenario, ScenarioError, TimeoutMode};
 
 /// Outcome names by code: `OUTCOMES[code]`; code -1 means "no outcome" (the episode
 /// goes on).
@@ -66,7 +66,7 @@ pub fn scenario_arg(obj: &Bound<'_, PyAny>) -> PyResult<Scenario> {
         })?;
         let sc: Scenario = serde_json::from_str(&text)
             .map_err(|e| PyValueError::new_err(format!("scenario dict: {e}")))?;
-        sc.validate().map_err(|(field, reason)| {
+        sc.validate().map_err(|FieldError { field, reason }| {
             PyValueError::new_err(format!("scenario dict: field `{field}`: {reason}"))
         })?;
         return Ok(sc);
@@ -97,7 +97,7 @@ pub fn noise_arg(sc: &mut Scenario, noise: Option<&Bound<'_, PyAny>>) -> PyResul
             .map_err(|e| PyValueError::new_err(format!("noise dict: {e}")))?;
         let mut s = sc.clone();
         s.noise = spec;
-        s.validate().map_err(|(field, reason)| {
+        s.validate().map_err(|FieldError { field, reason }| {
             PyValueError::new_err(format!("noise dict: field `{field}`: {reason}"))
         })?;
         s
@@ -262,7 +262,7 @@ pub fn apply_overrides(sc: &Scenario, overrides: Option<&Bound<'_, PyDict>>) -> 
             .map_err(|e| PyValueError::new_err(format!("argument `{key}` ({path}): {e}")))?;
     }
     let out: Scenario = serde_json::from_value(tree).map_err(|e| value_error(e.into()))?;
-    out.validate().map_err(|(field, reason)| {
+    out.validate().map_err(|FieldError { field, reason }| {
         PyValueError::new_err(format!(
             "{}: field `{field}` (from the arguments): {reason}",
             sc.name

@@ -315,7 +315,7 @@ impl BatchEnv {
         joints: &[f32],
         object: [f32; 3],
         actions_taken: u32,
-    ) -> Result<(), crate::front::probe::StateError> {
+    ) -> Result<(), crate::scenario::FieldError> {
         assert!(env < self.num_envs(), "env {env} of {}", self.num_envs());
         let k = self.engine.config().k;
         let (shard, slot) = (env / k, env % k);

@@ -15,7 +15,7 @@
 //!
 //! The state is checked first ([`check_joints`], [`check_object`]); a state the
 //! simulator cannot take — a joint beyond its limits, a non-finite value, an object
-//! overlapping the robot — is a [`StateError`] naming the field.
+//! overlapping the robot — is a [`FieldError`] naming the field.
 
 use glam::Vec2;
 use rapier2d::prelude::CollisionPipeline;
@@ -24,7 +24,7 @@ use serde::Serialize;
 use crate::front::scene::{owner_name, SceneContact};
 use crate::grasp::closure::{is_force_closure, ContactPoint, MAX_CLOSURE_CONTACTS};
 use crate::scenario::{object_props, ObjectProps};
-use crate::scenario::{ActiveArms, Scenario, TimeoutMode};
+use crate::scenario::{ActiveArms, FieldError, Scenario, TimeoutMode};
 use crate::sim::components::{Contact, Outcome};
 use crate::sim::shard::{Layout, SameEnvOnly, ShardPhysics};
 use crate::sim::systems::{classify, fill_contacts, right_touches_left, robot_part, state_vector};
@@ -42,33 +42,13 @@ pub const OVERLAP_DEPTH: f32 = 0.01;
 /// measurement error, not a state (within it, beyond one reach, is the state "too far").
 pub const MAX_OBJECT_REACHES: f32 = 10.0;
 
-/// A state the simulator cannot take: the field (`joints[2]`, `object`, …) and why.
-#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
-#[error("{field}: {reason}")]
-pub struct StateError {
-    /// The field, as a request names it.
-    pub field: String,
-    /// Why it is refused.
-    pub reason: String,
-}
-
-impl StateError {
-    /// A refusal of `field`.
-    pub fn new(field: impl Into<String>, reason: impl Into<String>) -> StateError {
-        StateError {
-            field: field.into(),
-            reason: reason.into(),
-        }
-    }
-}
-
 /// Checks joint angles for `sc`: one per link (right arm from the shoulder, then the
 /// left), finite, within each joint's limits (hugging positive) up to
 /// [`JOINT_LIMIT_SLACK`].
-pub fn check_joints(sc: &Scenario, joints: &[f32]) -> Result<(), StateError> {
+pub fn check_joints(sc: &Scenario, joints: &[f32]) -> Result<(), FieldError> {
     let n = sc.robot.links.len();
     if joints.len() != 2 * n {
-        return Err(StateError::new(
+        return Err(FieldError::new(
             "joints",
             format!(
                 "expected {} angles (rad: the right arm's {n} from the shoulder, then the \
@@ -81,11 +61,11 @@ pub fn check_joints(sc: &Scenario, joints: &[f32]) -> Result<(), StateError> {
     for (k, &a) in joints.iter().enumerate() {
         let field = format!("joints[{k}]");
         if !a.is_finite() {
-            return Err(StateError::new(field, format!("{a} is not a finite angle")));
+            return Err(FieldError::new(field, format!("{a} is not a finite angle")));
         }
         let [lo, hi] = sc.robot.links[k % n].limits;
         if a < lo - JOINT_LIMIT_SLACK || a > hi + JOINT_LIMIT_SLACK {
-            return Err(StateError::new(
+            return Err(FieldError::new(
                 field,
                 format!("{a} rad is outside the joint's limits [{lo}, {hi}]"),
             ));
@@ -96,9 +76,9 @@ pub fn check_joints(sc: &Scenario, joints: &[f32]) -> Result<(), StateError> {
 
 /// Checks an object pose (x, y in m, θ in rad, torso frame): three finite numbers within
 /// [`MAX_OBJECT_REACHES`] reaches of the torso origin.
-pub fn check_object(sc: &Scenario, object: &[f32]) -> Result<[f32; 3], StateError> {
+pub fn check_object(sc: &Scenario, object: &[f32]) -> Result<[f32; 3], FieldError> {
     let pose: [f32; 3] = object.try_into().map_err(|_| {
-        StateError::new(
+        FieldError::new(
             "object",
             format!(
                 "expected [x, y, theta] (m, m, rad), got {} numbers",
@@ -107,7 +87,7 @@ pub fn check_object(sc: &Scenario, object: &[f32]) -> Result<[f32; 3], StateErro
         )
     })?;
     if let Some(k) = pose.iter().position(|v| !v.is_finite()) {
-        return Err(StateError::new(
+        return Err(FieldError::new(
             format!("object[{k}]"),
             format!("{} is not a finite number", pose[k]),
         ));
@@ -115,7 +95,7 @@ pub fn check_object(sc: &Scenario, object: &[f32]) -> Result<[f32; 3], StateErro
     let far = MAX_OBJECT_REACHES * sc.reach();
     let d = Vec2::new(pose[0], pose[1]).length();
     if d > far {
-        return Err(StateError::new(
+        return Err(FieldError::new(
             "object",
             format!(
                 "({}, {}) is {d} m from the torso, beyond {far} m",
@@ -168,7 +148,7 @@ impl Probe {
     /// A probe of `sc` (a validated scenario).
     pub fn new(sc: &Scenario) -> anyhow::Result<Probe> {
         sc.validate()
-            .map_err(|(field, reason)| anyhow::anyhow!("{field}: {reason}"))?;
+            .map_err(|FieldError { field, reason }| anyhow::anyhow!("{field}: {reason}"))?;
         let start = sc.test_region.points()[0];
         let start = [start[0], start[1], sc.test_region.rotation];
         Ok(Probe {
@@ -200,7 +180,7 @@ impl Probe {
         joints: &[f32],
         object: [f32; 3],
         actions_taken: u32,
-    ) -> Result<Verdict, StateError> {
+    ) -> Result<Verdict, FieldError> {
         check_joints(&self.sc, joints)?;
         check_object(&self.sc, &object)?;
         let w = &mut self.world;
@@ -217,7 +197,7 @@ impl Probe {
             &(),
         );
         if let Some((owner, depth)) = self.deepest_overlap() {
-            return Err(StateError::new(
+            return Err(FieldError::new(
                 "object",
                 format!(
                     "overlaps the robot ({owner}) by {:.1} mm (at most {} mm)",

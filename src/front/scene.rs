@@ -18,7 +18,7 @@ use bevy_ecs::prelude::*;
 use serde::Serialize;
 
 use crate::grasp::closure::{is_force_closure, ContactPoint, MAX_CLOSURE_CONTACTS};
-use crate::scenario::{object_parts, ActiveArms, Scenario};
+use crate::scenario::{object_parts, ActiveArms, FieldError, Scenario};
 use crate::sim::components::{
     touchers_name, Contact, EnvState, Link, Object, Outcome, Phase, Side, Toucher,
 };
@@ -88,7 +88,7 @@ impl SceneGeometry {
     /// The geometry of `sc`. A scenario that passed validation always has one.
     pub fn new(sc: &Scenario) -> anyhow::Result<SceneGeometry> {
         let parts = object_parts(&sc.object.shape)
-            .map_err(|(field, reason)| anyhow::anyhow!("{field}: {reason}"))?;
+            .map_err(|FieldError { field, reason }| anyhow::anyhow!("{field}: {reason}"))?;
         let mut object = Vec::with_capacity(parts.len());
         for part in &parts {
             let place = |p: glam::Vec2| {

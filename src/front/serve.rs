@@ -43,10 +43,11 @@ use std::sync::Arc;
 use serde_json::{json, Map, Value};
 
 use crate::front::batch::BatchEnv;
-use crate::front::probe::{Probe, StateError, Verdict};
+use crate::front::probe::{Probe, Verdict};
 use crate::front::scene::SceneFrame;
 use crate::learner::{Phi, Sarsa};
 use crate::scenario::object_props;
+use crate::scenario::FieldError;
 use crate::scenario::Scenario;
 use crate::sim::engine::StartPlan;
 use crate::sim::step::StepParams;
@@ -136,7 +137,7 @@ impl Server {
         let (id, result) = match serde_json::from_str::<Value>(line) {
             Err(e) => (
                 Value::Null,
-                Err(StateError::new("", format!("not JSON: {e}"))),
+                Err(FieldError::new("", format!("not JSON: {e}"))),
             ),
             Ok(Value::Object(req)) => {
                 let id = req.get("id").cloned().unwrap_or(Value::Null);
@@ -144,7 +145,7 @@ impl Server {
             }
             Ok(_) => (
                 Value::Null,
-                Err(StateError::new("", "a request is one JSON object a line")),
+                Err(FieldError::new("", "a request is one JSON object a line")),
             ),
         };
         let response = match result {
@@ -163,9 +164,9 @@ impl Server {
     }
 
     /// Answers one parsed request: the response's fields but `id` and `ok`.
-    pub fn handle(&mut self, req: &Map<String, Value>) -> Result<Map<String, Value>, StateError> {
+    pub fn handle(&mut self, req: &Map<String, Value>) -> Result<Map<String, Value>, FieldError> {
         if let Some(k) = req.keys().find(|k| !REQUEST_FIELDS.contains(&k.as_str())) {
-            return Err(StateError::new(
+            return Err(FieldError::new(
                 k.as_str(),
                 format!("unknown field; a request has {}", REQUEST_FIELDS.join(", ")),
             ));
@@ -174,13 +175,13 @@ impl Server {
             (Some(j), Some(o)) => Some((numbers(j, "joints")?, numbers(o, "object")?)),
             (None, None) => None,
             (Some(_), None) => {
-                return Err(StateError::new(
+                return Err(FieldError::new(
                     "object",
                     "missing: a state has joints and object",
                 ))
             }
             (None, Some(_)) => {
-                return Err(StateError::new(
+                return Err(FieldError::new(
                     "joints",
                     "missing: a state has joints and object",
                 ))
@@ -196,7 +197,7 @@ impl Server {
             Some(v) => {
                 let a = count(v, "step")?;
                 if a as usize >= self.step.actions {
-                    return Err(StateError::new(
+                    return Err(FieldError::new(
                         "step",
                         format!("action {a}: the actions are 0 to {}", self.step.actions - 1),
                     ));
@@ -206,13 +207,13 @@ impl Server {
         };
         let reset = req.get("reset");
         if reset.is_some() && (state.is_some() || step.is_some()) {
-            return Err(StateError::new(
+            return Err(FieldError::new(
                 "reset",
                 "a reset stands alone (no state, no step in the same request)",
             ));
         }
         if state.is_none() && reset.is_none() && step.is_none() {
-            return Err(StateError::new(
+            return Err(FieldError::new(
                 "",
                 "nothing to do: send a state (joints and object), reset or step",
             ));
@@ -238,7 +239,7 @@ impl Server {
                 // The probe refuses what the simulator cannot take (overlaps included).
                 let verdict = self.probe.judge(&joints, object, actions)?;
                 if verdict.terminal {
-                    return Err(StateError::new(
+                    return Err(FieldError::new(
                         "step",
                         format!(
                             "the state is terminal ({}): there is nothing to step",
@@ -258,13 +259,13 @@ impl Server {
             (None, Some(action)) => {
                 match &self.episode {
                     None => {
-                        return Err(StateError::new(
+                        return Err(FieldError::new(
                             "step",
                             "no episode: send reset (or a state with the step) first",
                         ))
                     }
                     Some(ep) if ep.done => {
-                        return Err(StateError::new(
+                        return Err(FieldError::new(
                             "step",
                             format!(
                                 "the episode ended ({}): send reset or a state",
@@ -281,13 +282,13 @@ impl Server {
     }
 
     /// Starts the simulator's episode at test point `r` or pose `r`.
-    fn reset(&mut self, r: &Value) -> Result<Map<String, Value>, StateError> {
+    fn reset(&mut self, r: &Value) -> Result<Map<String, Value>, FieldError> {
         let (start, stream) = match r {
             Value::Number(_) => {
                 let i = count(r, "reset")? as usize;
                 let starts = self.sc.test_region.starts(self.sc.test_region.rotation);
                 let start = *starts.get(i).ok_or_else(|| {
-                    StateError::new(
+                    FieldError::new(
                         "reset",
                         format!(
                             "test point {i}: the test points are 0 to {}",
@@ -300,14 +301,14 @@ impl Server {
             Value::Array(_) => {
                 let p = numbers(r, "reset")?;
                 let pose = crate::front::probe::check_object(&self.sc, &p)
-                    .map_err(|e| StateError::new("reset", e.reason))?;
+                    .map_err(|e| FieldError::new("reset", e.reason))?;
                 self.sc
                     .check_start_pose(pose)
-                    .map_err(|reason| StateError::new("reset", reason))?;
+                    .map_err(|reason| FieldError::new("reset", reason))?;
                 (pose, 0)
             }
             _ => {
-                return Err(StateError::new(
+                return Err(FieldError::new(
                     "reset",
                     "expected a test point (an integer) or a pose [x, y, theta]",
                 ))
@@ -316,13 +317,13 @@ impl Server {
         let mut plan = StartPlan::each_once(vec![start]);
         plan.streams = vec![(self.seed, stream)];
         let env = BatchEnv::with_plan(&self.sc, plan, self.seed, 1)
-            .map_err(|e| StateError::new("reset", e.to_string()))?;
+            .map_err(|e| FieldError::new("reset", e.to_string()))?;
         self.episode = Some(Episode::new(env));
         self.answer_episode(None)
     }
 
     /// The simulator, built at the first test point if there is none yet.
-    fn episode_for_state(&mut self) -> Result<&mut Episode, StateError> {
+    fn episode_for_state(&mut self) -> Result<&mut Episode, FieldError> {
         if self.episode.is_none() {
             let starts = self.sc.test_region.starts(self.sc.test_region.rotation);
             let env = BatchEnv::with_plan(
@@ -331,14 +332,14 @@ impl Server {
                 self.seed,
                 1,
             )
-            .map_err(|e| StateError::new("", e.to_string()))?;
+            .map_err(|e| FieldError::new("", e.to_string()))?;
             self.episode = Some(Episode::new(env));
         }
         Ok(self.episode.as_mut().expect("just built"))
     }
 
     /// Steps the simulator by `action` (the policy's when `None`) to its next decision.
-    fn step_episode(&mut self, action: Option<u16>) -> Result<Map<String, Value>, StateError> {
+    fn step_episode(&mut self, action: Option<u16>) -> Result<Map<String, Value>, FieldError> {
         let obs = {
             let ep = self.episode.as_ref().expect("an episode");
             ep.env.obs_of(0).to_vec()
@@ -367,7 +368,7 @@ impl Server {
     }
 
     /// The response of the simulator's current state.
-    fn answer_episode(&mut self, stepped: Option<u16>) -> Result<Map<String, Value>, StateError> {
+    fn answer_episode(&mut self, stepped: Option<u16>) -> Result<Map<String, Value>, FieldError> {
         let ep = self.episode.as_mut().expect("an episode");
         let frame = ep.env.scene(0);
         let obs = ep.env.obs_of(0).to_vec();
@@ -560,12 +561,12 @@ fn verdict_json(v: &Verdict) -> Value {
 }
 
 /// A JSON array of finite numbers.
-fn numbers(v: &Value, field: &str) -> Result<Vec<f32>, StateError> {
+fn numbers(v: &Value, field: &str) -> Result<Vec<f32>, FieldError> {
     let items = v
         .as_array()
-        .ok_or_else(|| StateError::new(field, "expected an array of numbers"))?;
+        .ok_or_else(|| FieldError::new(field, "expected an array of numbers"))?;
     if items.len() > 64 {
-        return Err(StateError::new(
+        return Err(FieldError::new(
             field,
             format!("{} numbers: far too many", items.len()),
         ));
@@ -576,10 +577,10 @@ fn numbers(v: &Value, field: &str) -> Result<Vec<f32>, StateError> {
         .map(|(k, x)| {
             let f = x
                 .as_f64()
-                .ok_or_else(|| StateError::new(format!("{field}[{k}]"), "expected a number"))?;
+                .ok_or_else(|| FieldError::new(format!("{field}[{k}]"), "expected a number"))?;
             let g = f as f32;
             if !g.is_finite() {
-                return Err(StateError::new(
+                return Err(FieldError::new(
                     format!("{field}[{k}]"),
                     format!("{f} is not a finite 32-bit number"),
                 ));
@@ -590,8 +591,8 @@ fn numbers(v: &Value, field: &str) -> Result<Vec<f32>, StateError> {
 }
 
 /// A non-negative integer below 2³².
-fn count(v: &Value, field: &str) -> Result<u32, StateError> {
+fn count(v: &Value, field: &str) -> Result<u32, FieldError> {
     v.as_u64()
         .and_then(|n| u32::try_from(n).ok())
-        .ok_or_else(|| StateError::new(field, format!("expected a non-negative integer, got {v}")))
+        .ok_or_else(|| FieldError::new(field, format!("expected a non-negative integer, got {v}")))
 }

@@ -16,7 +16,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::learner::Sarsa;
 use crate::run::eval::Evaluation;
-use crate::scenario::{NoiseSpec, Scenario, ScenarioError};
+use crate::scenario::{FieldError, NoiseSpec, Scenario, ScenarioError};
 use crate::sim::components::Outcome;
 use crate::sim::engine::{EpisodeRecord, PolicyKind};
 
@@ -179,9 +179,9 @@ pub fn run_trials(
     quiet.noise = NoiseSpec::default();
     let mut noisy = sc.clone();
     noisy.noise = noise.clone();
-    noisy
-        .validate()
-        .map_err(|(field, reason)| anyhow::anyhow!("noise: field `{field}`: {reason}"))?;
+    noisy.validate().map_err(|FieldError { field, reason }| {
+        anyhow::anyhow!("noise: field `{field}`: {reason}")
+    })?;
     let run = |s: &Scenario, starts: Vec<[f32; 3]>| -> anyhow::Result<Vec<EpisodeRecord>> {
         Ok(match policy {
             TrialPolicy::Base => {

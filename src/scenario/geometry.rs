@@ -6,7 +6,7 @@ use glam::Vec2;
 use parry2d::math::{Pose, Vector};
 use parry2d::shape::SharedShape;
 
-use super::{ConvexPart, Scenario, Shape};
+use super::{ConvexPart, FieldError, Scenario, Shape};
 
 /// One convex piece of the object, placed in the object's frame.
 #[derive(Debug, Clone)]
@@ -23,7 +23,7 @@ pub struct ObjectPart {
 /// them (`SharedShape::convex_polyline`: consecutive edges within ~1.5° of collinear are
 /// merged). A polygon with fewer than three distinct directions is refused with the
 /// field it came from and the reason.
-pub fn object_parts(shape: &Shape) -> Result<Vec<ObjectPart>, (String, String)> {
+pub fn object_parts(shape: &Shape) -> Result<Vec<ObjectPart>, FieldError> {
     let polygon = |name: String, at: String, vertices: &[[f32; 2]]| {
         let points = vertices.iter().map(|v| Vector::new(v[0], v[1])).collect();
         match SharedShape::convex_polyline(points) {
@@ -32,7 +32,7 @@ pub fn object_parts(shape: &Shape) -> Result<Vec<ObjectPart>, (String, String)> 
                 pose: Pose::IDENTITY,
                 shape,
             }),
-            None => Err((at, "degenerate polygon".to_string())),
+            None => Err(FieldError::new(at, "degenerate polygon")),
         }
     };
     let part = |name: &str, pose: Pose, shape: SharedShape| ObjectPart {
@@ -104,7 +104,7 @@ mod tests {
                 vertices: vec![[0.0, 0.0], [0.1, 0.0], [0.2, 0.0]],
             }],
         };
-        let (field, reason) = object_parts(&line).unwrap_err();
+        let FieldError { field, reason } = object_parts(&line).unwrap_err();
         assert_eq!(field, "object.shape.parts[0].vertices");
         assert_eq!(reason, "degenerate polygon");
     }

@@ -8,6 +8,7 @@
 //!
 //! [`Scenario::validate`]: super::Scenario::validate
 
+use super::FieldError;
 use crate::learner::FeatureKind;
 
 /// Longest scenario `name`, characters (it names output folders and heads every report).
@@ -97,17 +98,10 @@ pub const MAX_RUN_EPISODES: u64 = 1_000_000_000_000;
 /// Most seeds of one `sweep` or `experiment` (`--seeds`).
 pub const MAX_SEEDS: usize = 10_000;
 
-/// A learner size over a limit: the learner setting at fault and why.
-#[derive(Debug, Clone, PartialEq, Eq)]
-pub struct SizeError {
-    /// The setting to change: `tiles`, `tilings` or `hash_size`.
-    pub field: &'static str,
-    /// Why, with the sizes and the limit.
-    pub reason: String,
-}
-
-fn too_big(field: &'static str, reason: String) -> Result<u64, SizeError> {
-    Err(SizeError { field, reason })
+/// A learner size over a limit: the learner setting at fault (`tiles`, `tilings` or
+/// `hash_size`) and why, with the sizes and the limit.
+fn too_big(field: &'static str, reason: String) -> Result<u64, FieldError> {
+    Err(FieldError::new(field, reason))
 }
 
 /// Bytes as a short figure (`4.3 GB`, `512 MiB` style: decimal units, one decimal).
@@ -134,7 +128,7 @@ pub fn learner_size(
     hash_size: Option<usize>,
     dims: usize,
     actions: usize,
-) -> Result<u64, SizeError> {
+) -> Result<u64, FieldError> {
     if n == 0 {
         return too_big("tiles", "must be ≥ 1, got 0".into());
     }

@@ -9,6 +9,7 @@
 //! [`Scenario::load`] parses and validates; nothing runs on a scenario that did not pass
 //! [`Scenario::validate`].
 
+mod field;
 mod geometry;
 mod learner;
 pub mod limits;
@@ -21,6 +22,7 @@ use std::path::Path;
 use serde::{Deserialize, Serialize};
 
 pub use crate::learner::{Epsilon, FeatureKind, SarsaConfig, TraceKind};
+pub use field::FieldError;
 pub use geometry::{
     object_parts, object_parts_or_dot, object_props, part_centres, ObjectPart, ObjectProps,
 };
@@ -584,7 +586,7 @@ impl Scenario {
         })?;
         scenario
             .validate()
-            .map_err(|(field, reason)| ScenarioError::Invalid {
+            .map_err(|FieldError { field, reason }| ScenarioError::Invalid {
                 file: file.to_path_buf(),
                 field,
                 reason,
@@ -614,7 +616,7 @@ impl Scenario {
             }
         };
         sc.validate()
-            .map_err(|(field, reason)| ScenarioError::Invalid {
+            .map_err(|FieldError { field, reason }| ScenarioError::Invalid {
                 file: noise.unwrap_or(file).to_path_buf(),
                 field,
                 reason,

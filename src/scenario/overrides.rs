@@ -2,7 +2,9 @@
 //! `sweep`), applied and checked by the same rules as the file.
 
 use super::validate::check_learner;
-use super::{Epsilon, FeatureKind, LearnerSpec, Scenario, TimeoutMode, TraceKind, TrainingCase};
+use super::{
+    Epsilon, FeatureKind, FieldError, LearnerSpec, Scenario, TimeoutMode, TraceKind, TrainingCase,
+};
 
 /// Settings that replace a scenario's; `None` keeps the scenario's value.
 ///
@@ -60,7 +62,7 @@ impl LearnerSpec {
     /// and its bound. On error the spec is unchanged; the error is the dotted field
     /// (`learner.tilings`) and the reason. Sizes that depend on the rest of the scenario
     /// (weights = features × actions) are checked by [`Scenario::apply_overrides`].
-    pub fn apply(&mut self, o: &LearnerOverrides) -> Result<(), (String, String)> {
+    pub fn apply(&mut self, o: &LearnerOverrides) -> Result<(), FieldError> {
         let mut spec = self.clone();
         set(&mut spec.case, &o.case);
         set(&mut spec.episodes, &o.episodes);
@@ -89,7 +91,7 @@ impl Scenario {
     /// `training.region`, `control.timeout`, `features.time_left`) and validates the
     /// whole scenario, as [`Scenario::validate`] does a file. On error the scenario is
     /// unchanged.
-    pub fn apply_overrides(&mut self, o: &LearnerOverrides) -> Result<(), (String, String)> {
+    pub fn apply_overrides(&mut self, o: &LearnerOverrides) -> Result<(), FieldError> {
         let mut sc = self.clone();
         sc.learner.apply(o)?;
         set(&mut sc.training.region, &o.region_starts);

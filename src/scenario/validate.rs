@@ -18,9 +18,9 @@ use super::limits::{
     MAX_TEST_GRID, MAX_TILINGS, MAX_TRAINING_EPISODES, MIN_DT,
 };
 use super::{
-    ControlSpec, ConvexPart, Epsilon, FeatureSpec, HoldSpec, LearnerSpec, LinkSpec, NoiseSpec,
-    ObjectSpec, PhysicsSpec, RewardSpec, RobotSpec, Scenario, Shape, TestRegion, TrainingCase,
-    TrainingSpec,
+    ControlSpec, ConvexPart, Epsilon, FeatureSpec, FieldError, HoldSpec, LearnerSpec, LinkSpec,
+    NoiseSpec, ObjectSpec, PhysicsSpec, RewardSpec, RobotSpec, Scenario, Shape, TestRegion,
+    TrainingCase, TrainingSpec,
 };
 
 /// Why a scenario file was refused.
@@ -71,7 +71,7 @@ pub fn io_reason(e: &std::io::Error) -> String {
 }
 
 /// The first problem found: dotted field path and reason.
-type Problem = (String, String);
+type Problem = FieldError;
 /// The outcome of one check.
 type Check = Result<(), Problem>;
 
@@ -85,7 +85,7 @@ const TOUCH_SLACK: f32 = 1e-6;
 impl Scenario {
     /// Checks every field; returns the dotted field path and the reason of the first
     /// problem found.
-    pub fn validate(&self) -> Result<(), (String, String)> {
+    pub fn validate(&self) -> Result<(), FieldError> {
         check_name(&self.name)?;
         check_robot(&self.robot)?;
         check_object(&self.object)?;
@@ -115,7 +115,7 @@ impl Scenario {
         if !start.iter().all(|v| v.is_finite()) {
             return Err("the pose must be finite".into());
         }
-        let object = object_parts(&self.object.shape).map_err(|(f, r)| format!("{f}: {r}"))?;
+        let object = object_parts(&self.object.shape).map_err(|e| e.to_string())?;
         let robot = robot_parts(&self.robot);
         let mut s = self.clone();
         s.test_region.rotation = start[2];
@@ -127,7 +127,7 @@ impl Scenario {
 // Scalar helpers
 
 fn refuse(field: impl Into<String>, reason: impl Into<String>) -> Check {
-    Err((field.into(), reason.into()))
+    Err(FieldError::new(field, reason))
 }
 
 /// `Ok` if `ok`, else the field and the reason (built only when needed).
@@ -587,7 +587,7 @@ fn check_learner_size(s: &Scenario) -> Check {
         s.action_count(),
     )
     .map(|_| ())
-    .map_err(|e| (format!("learner.{}", e.field), e.reason))
+    .map_err(|e| FieldError::new(format!("learner.{}", e.field), e.reason))
 }
 
 /// Every training episode of a run is kept: passes × episodes per pass within
@@ -658,7 +658,7 @@ fn check_starts(s: &Scenario) -> Check {
     let robot = robot_parts(&s.robot);
     let check = |field: &str, what: &str, [x, y]: [f32; 2]| -> Check {
         check_start(s, &object, &robot, [x, y])
-            .map_err(|reason| (field.into(), format!("{what} ({x:.4}, {y:.4}): {reason}")))
+            .map_err(|reason| FieldError::new(field, format!("{what} ({x:.4}, {y:.4}): {reason}")))
     };
     let region = &s.test_region;
     check("test_region.center", "the centre", region.center)?;
@@ -732,7 +732,7 @@ fn check_training_rotations(s: &Scenario) -> Check {
     for (i, &r) in rotations.iter().enumerate() {
         for (what, at) in &starts {
             check_start_turned(s, &object, &robot, *at, r).map_err(|reason| {
-                (
+                FieldError::new(
                     format!("training.rotations[{i}]"),
                     format!("{what} turned to {r} rad: {reason}"),
                 )
@@ -782,8 +782,8 @@ fn check_noisy_starts(s: &Scenario) -> Check {
             let at = [x + sign(0) * sx, y + sign(1) * sy];
             let turned = theta + sign(2) * st;
             check_start_turned(s, &object, &robot, at, turned).map_err(|reason| {
-                (
-                    "noise.start".to_string(),
+                FieldError::new(
+                    "noise.start",
                     format!(
                         "{what} moved by 2σ to ({:.4}, {:.4}, {turned:.4}): {reason}",
                         at[0], at[1]

@@ -25,7 +25,7 @@ use std::sync::Arc;
 use crate::learner::Sarsa;
 
 use crate::scenario::object_props;
-use crate::scenario::{ActiveArms, Scenario};
+use crate::scenario::{ActiveArms, FieldError, Scenario};
 use crate::sim::components::*;
 use crate::sim::episode::{EpisodePhysics, TableFriction};
 use crate::sim::hold::GraspCheck;
@@ -280,7 +280,7 @@ impl Engine {
             .build()?;
         let n_links = scenario.robot.links.len();
         let parts = crate::scenario::object_parts(&scenario.object.shape)
-            .map_err(|(field, reason)| anyhow::anyhow!("{field}: {reason}"))?
+            .map_err(|FieldError { field, reason }| anyhow::anyhow!("{field}: {reason}"))?
             .len();
         let sim = SimConfig {
             scenario: scenario.clone(),

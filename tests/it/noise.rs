@@ -6,7 +6,7 @@ use std::path::Path;
 use wholearm::batch::BatchEnv;
 use wholearm::engine::PolicyKind;
 use wholearm::eval::Evaluation;
-use wholearm::scenario::{NoiseSpec, Scenario};
+use wholearm::scenario::{FieldError, NoiseSpec, Scenario};
 
 use crate::common::{load, repo_root, DUAL, SINGLE};
 
@@ -181,7 +181,7 @@ fn bad_noise_is_refused_naming_the_field() {
     let refuse = |edit: &dyn Fn(&mut NoiseSpec), field: &str| {
         let mut s = sc.clone();
         edit(&mut s.noise);
-        let (f, reason) = s.validate().unwrap_err();
+        let FieldError { field: f, reason } = s.validate().unwrap_err();
         assert_eq!(f, field, "{reason}");
     };
     refuse(&|n| n.start = [-0.1, 0.0, 0.0], "noise.start.x");

@@ -8,7 +8,7 @@ use std::fs;
 use std::path::{Path, PathBuf};
 
 use wholearm::scenario::{
-    limits, parse_epsilon, LearnerOverrides, Scenario, ScenarioError, TimeoutMode,
+    limits, parse_epsilon, FieldError, LearnerOverrides, Scenario, ScenarioError, TimeoutMode,
 };
 
 /// The name the edited texts are parsed under; every error message must carry it.
@@ -631,7 +631,7 @@ fn training_too_long_to_keep_is_refused() {
 fn overrides_are_checked_like_the_file_and_leave_the_scenario_unchanged_on_error() {
     let sc = Scenario::load(scenarios_dir().join("dual_arm_large_box.ron")).unwrap();
     let mut s = sc.clone();
-    let (field, reason) = s
+    let FieldError { field, reason } = s
         .apply_overrides(&LearnerOverrides {
             tilings: Some(100_000_000),
             ..Default::default()
@@ -639,7 +639,7 @@ fn overrides_are_checked_like_the_file_and_leave_the_scenario_unchanged_on_error
         .unwrap_err();
     assert_eq!(field, "learner.tilings", "{reason}");
     assert_eq!(s, sc, "a refused override changed the scenario");
-    let (field, reason) = s
+    let FieldError { field, reason } = s
         .apply_overrides(&LearnerOverrides {
             hash_size: Some(1_000_000_000),
             ..Default::default()
@@ -649,7 +649,7 @@ fn overrides_are_checked_like_the_file_and_leave_the_scenario_unchanged_on_error
     assert_eq!(s, sc);
     // The learner spec alone checks its own values.
     let mut spec = sc.learner.clone();
-    let (field, _) = spec
+    let FieldError { field, .. } = spec
         .apply(&LearnerOverrides {
             gamma: Some(1.5),
             ..Default::default()

@@ -4,7 +4,7 @@
 
 use wholearm::engine::{Engine, EngineConfig, EpisodeRecord, LearnerPlan, PolicyKind, StartPlan};
 use wholearm::learner::Sarsa;
-use wholearm::scenario::{Scenario, TrainingCase};
+use wholearm::scenario::{FieldError, Scenario, TrainingCase};
 use wholearm::train::{case_starts, new_learner, pass_starts, train_seeds, TrainOptions};
 
 use crate::common::load as scenario;
@@ -172,7 +172,7 @@ fn the_envs_of_a_learner_are_checked() {
     for (envs, why) in [(0, "must be ≥ 1"), (1_000_000, "at most")] {
         let mut sc = scenario("dual_arm_large_box.ron");
         sc.learner.envs = envs;
-        let (field, reason) = sc.validate().expect_err("envs accepted");
+        let FieldError { field, reason } = sc.validate().expect_err("envs accepted");
         assert!(
             field == "learner.envs" && reason.contains(why),
             "envs {envs}: {field}: {reason}"

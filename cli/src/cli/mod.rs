@@ -24,7 +24,7 @@ use indicatif::{ProgressBar, ProgressStyle};
 
 use wholearm::engine::PolicyKind;
 use wholearm::scenario::limits::{MAX_ENVS, MAX_ENVS_PER_WORLD, MAX_SEEDS, MAX_THREADS};
-use wholearm::scenario::Scenario;
+use wholearm::scenario::{FieldError, Scenario};
 
 pub use args::{NoiseArg, ScenarioArg, SeedArg, StreamSeedArg, ThreadsArg, TrainWorldsArg};
 pub use bench::{bench, BenchArgs};
@@ -84,7 +84,7 @@ fn set_rotation(sc: &mut Scenario, r: f32, file: &Path) -> anyhow::Result<()> {
         "--rotation {r}: must be a finite angle (rad)"
     );
     sc.test_region.rotation = r;
-    sc.validate().map_err(|(field, reason)| {
+    sc.validate().map_err(|FieldError { field, reason }| {
         anyhow::anyhow!(
             "{}: --rotation {r}: field `{field}`: {reason}",
             file.display()

@@ -6,7 +6,9 @@ use std::path::Path;
 use clap::{Args, ValueEnum};
 
 use wholearm::learner::{FeatureKind, TraceKind};
-use wholearm::scenario::{parse_epsilon, LearnerOverrides, Scenario, TimeoutMode, TrainingCase};
+use wholearm::scenario::{
+    parse_epsilon, FieldError, LearnerOverrides, Scenario, TimeoutMode, TrainingCase,
+};
 
 use super::NoiseArg;
 
@@ -212,12 +214,13 @@ impl Overrides {
     /// (`file` names it in errors).
     pub fn apply(&self, sc: &mut Scenario, file: &Path) -> anyhow::Result<()> {
         let o = self.to_learner_overrides()?;
-        sc.apply_overrides(&o).map_err(|(field, reason)| {
-            anyhow::anyhow!(
-                "{}: field `{field}` (from the command line): {reason}",
-                file.display()
-            )
-        })?;
+        sc.apply_overrides(&o)
+            .map_err(|FieldError { field, reason }| {
+                anyhow::anyhow!(
+                    "{}: field `{field}` (from the command line): {reason}",
+                    file.display()
+                )
+            })?;
         if let Some(t) = self.test_rotation {
             if sc.training.rotations.is_empty() {
                 sc.training.rotations = vec![sc.test_region.rotation];
@@ -228,7 +231,7 @@ impl Overrides {
             sc.training.rotations = r.clone();
         }
         if self.test_rotation.is_some() || self.rotations.is_some() {
-            sc.validate().map_err(|(field, reason)| {
+            sc.validate().map_err(|FieldError { field, reason }| {
                 anyhow::anyhow!(
                     "{}: field `{field}` (from --rotations or --test-rotation): {reason}",
                     file.display()
