@@ -239,7 +239,7 @@ fn warm_engine_k(sc: &Scenario, policy: PolicyKind, k: usize, envs: usize, share
             learners: if matches!(policy, PolicyKind::Learner { .. }) {
                 let mut spec = sc.learner.clone();
                 spec.hash_size = Some(4096);
-                let l = wholearm::train::new_learner(sc, &spec).unwrap();
+                let l = spec.build(sc).unwrap();
                 if shared {
                     wholearm::engine::LearnerPlan::Shared {
                         learners: vec![l],

@@ -290,10 +290,22 @@ impl<'a> Evaluation<'a> {
     /// in start order.
     pub fn run(&self, policy: PolicyKind) -> anyhow::Result<Evaluated<Vec<EpisodeRecord>>> {
         let starts = self.all_starts()?;
+        let streams = (0..starts.len() as u64).map(|j| (self.seed, j)).collect();
+        let (records, k) = self.episodes(starts, streams, policy, LearnerPlan::None)?;
+        Ok(Evaluated { records, k })
+    }
+
+    /// One episode from each of `starts` (env j with the random stream `streams[j]`):
+    /// the records in env order and the K used.
+    fn episodes(
+        &self,
+        starts: Vec<[f32; 3]>,
+        streams: Vec<(u64, u64)>,
+        policy: PolicyKind,
+        learners: LearnerPlan,
+    ) -> anyhow::Result<(Vec<EpisodeRecord>, usize)> {
         let mut plan = StartPlan::each_once(starts);
-        plan.streams = (0..plan.starts.len() as u64)
-            .map(|j| (self.seed, j))
-            .collect();
+        plan.streams = streams;
         let mut engine = Engine::new(
             self.sc,
             EngineConfig {
@@ -303,15 +315,15 @@ impl<'a> Evaluation<'a> {
                 policy,
                 plan,
                 record_episodes: true,
-                learners: LearnerPlan::None,
+                learners,
             },
         )?;
         engine.set_hold_test(self.hold);
-        engine.run_until_idle(64, |_| {});
+        engine.run_until_idle(256, |_| {});
         let k = engine.config().k;
         let mut records = engine.drain_episodes();
         records.sort_by_key(|r| r.env);
-        Ok(Evaluated { records, k })
+        Ok((records, k))
     }
 
     /// The base policy (action 0 always), with its summary (policy name `base`, seed 0).
@@ -347,31 +359,16 @@ impl<'a> Evaluation<'a> {
             starts.extend_from_slice(&points);
             of_env.extend(std::iter::repeat_n(i as u32, p));
         }
-        let mut plan = StartPlan::each_once(starts);
-        plan.streams = seeds
+        let streams = seeds
             .iter()
             .flat_map(|&seed| (0..p as u64).map(move |j| (seed, j)))
             .collect();
-        let mut engine = Engine::new(
-            self.sc,
-            EngineConfig {
-                envs_per_world: self.envs_per_world,
-                seed: 0,
-                threads: self.threads,
-                policy: PolicyKind::Learner { train: false },
-                plan,
-                record_episodes: true,
-                learners: LearnerPlan::Frozen {
-                    learners: learners.to_vec(),
-                    of_env,
-                },
-            },
-        )?;
-        engine.set_hold_test(self.hold);
-        engine.run_until_idle(256, |_| {});
-        let k = engine.config().k;
-        let mut records = engine.drain_episodes();
-        records.sort_by_key(|r| r.env);
+        let frozen = LearnerPlan::Frozen {
+            learners: learners.to_vec(),
+            of_env,
+        };
+        let policy = PolicyKind::Learner { train: false };
+        let (records, k) = self.episodes(starts, streams, policy, frozen)?;
         let mut out: Vec<Vec<EpisodeRecord>> = vec![Vec::with_capacity(p); learners.len()];
         for mut r in records {
             let i = r.env as usize / p;

@@ -18,7 +18,7 @@ use serde::{Deserialize, Serialize};
 use crate::learner::{splitmix64, Divisions, FeatureMap, Sarsa, SarsaMeta};
 use crate::run::eval::{write_atomic, Evaluation, Summary};
 use crate::scenario::limits::{learner_size, shorten};
-use crate::scenario::{LearnerSpec, Scenario, TrainingCase};
+use crate::scenario::{Scenario, TrainingCase};
 use crate::sim::engine::{
     Engine, EngineConfig, EpisodeRecord, LearnerPlan, PolicyKind, StageTimes, StartPlan,
 };
@@ -26,22 +26,6 @@ use crate::sim::engine::{
 /// Policy file format version.
 pub const POLICY_FORMAT: u32 = 1;
 const MAGIC: &[u8] = b"WHOLEARM-POLICY 1\n";
-
-/// A fresh learner for `sc` with the learner settings `spec`. Its size is checked
-/// against [`crate::scenario::limits`] before anything is allocated.
-pub fn new_learner(sc: &Scenario, spec: &LearnerSpec) -> anyhow::Result<Sarsa> {
-    learner_size(
-        spec.features,
-        spec.tiles,
-        spec.tilings,
-        spec.hash_size,
-        sc.state_dim(),
-        sc.action_count(),
-    )
-    .map_err(|e| anyhow::anyhow!("learner.{}: {}", e.field, e.reason))?;
-    let features = FeatureMap::from_layout(&spec.feature_layout(sc.state_bounds()))?;
-    Ok(Sarsa::new(spec.sarsa.clone(), features, sc.action_count())?)
-}
 
 /// Trains `learners` (one env each, envs in a thread pool of `threads`) for one pass
 /// over each learner's start list, episodes in order; returns the learners and the
@@ -410,7 +394,7 @@ pub fn train_seeds(
     let case = sc.learner.case;
     let fresh = match &opts.init {
         Some(l) => l.clone(),
-        None => new_learner(sc, &sc.learner)?,
+        None => sc.learner.build(sc)?,
     };
     let mut learners = vec![fresh; n];
     let passes = sc.learner.episodes;
@@ -789,7 +773,7 @@ mod tests {
     #[test]
     fn a_diverged_learner_is_not_saved_and_the_message_says_which_weight() {
         let sc = small_box();
-        let mut learner = new_learner(&sc, &sc.learner).unwrap();
+        let mut learner = sc.learner.build(&sc).unwrap();
         let dir = tempfile::tempdir().unwrap();
         let path = dir.path().join("policy.bin");
         save_policy(&path, &sc, &learner).unwrap();
@@ -813,7 +797,7 @@ mod tests {
         let sc = small_box();
         let mut spec = sc.learner.clone();
         spec.hash_size = Some(1 << 40);
-        let message = new_learner(&sc, &spec).unwrap_err().to_string();
+        let message = spec.build(&sc).unwrap_err().to_string();
         assert!(message.contains("learner.hash_size") && message.contains("4 GiB"));
     }
 }

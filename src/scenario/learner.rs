@@ -84,6 +84,29 @@ impl LearnerSpec {
         }
     }
 
+    /// A fresh learner with these settings for `sc`'s state box and actions: weights 0,
+    /// α = `alpha`, no decisions. Its size is checked against
+    /// [`crate::scenario::limits`] before anything is allocated; the error names the
+    /// setting (`learner.tiles: …`).
+    pub fn build(&self, sc: &super::Scenario) -> anyhow::Result<crate::learner::Sarsa> {
+        super::limits::learner_size(
+            self.features,
+            self.tiles,
+            self.tilings,
+            self.hash_size,
+            sc.state_dim(),
+            sc.action_count(),
+        )
+        .map_err(|e| anyhow::anyhow!("learner.{}: {}", e.field, e.reason))?;
+        let features =
+            crate::learner::FeatureMap::from_layout(&self.feature_layout(sc.state_bounds()))?;
+        Ok(crate::learner::Sarsa::new(
+            self.sarsa.clone(),
+            features,
+            sc.action_count(),
+        )?)
+    }
+
     /// Features per action over a state box of `bounds`, counted without allocating
     /// the map (see [`FeatureLayout::num_features`]); the weight table is this times
     /// the action count.

@@ -330,7 +330,7 @@ fn draining_mid_run_leaves_the_checks_alone() {
 #[test]
 fn training_episodes_get_their_quality_and_a_hold_test_only_when_rewarded() {
     let sc = load(SINGLE);
-    let l = wholearm::train::new_learner(&sc, &sc.learner).unwrap();
+    let l = sc.learner.build(&sc).unwrap();
     let starts = vec![sc.test_region.starts(0.0)[..12].to_vec()];
     let (_, recs) = wholearm::train::train_pass(&sc, vec![l], &starts, 1, 0, 1).unwrap();
     assert!(recs.iter().all(|r| r.hold.is_none()));
@@ -340,7 +340,7 @@ fn training_episodes_get_their_quality_and_a_hold_test_only_when_rewarded() {
     // When the reward depends on the verdict, training goals are judged.
     let mut judged = sc.clone();
     judged.rewards.dropped = Some(0.0);
-    let l = wholearm::train::new_learner(&judged, &judged.learner).unwrap();
+    let l = judged.learner.build(&judged).unwrap();
     let (_, recs) = wholearm::train::train_pass(&judged, vec![l], &starts, 1, 0, 1).unwrap();
     assert!(recs.iter().any(|r| r.outcome == Outcome::Goal));
     for r in &recs {

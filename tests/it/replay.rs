@@ -10,7 +10,7 @@ use wholearm::eval::Evaluation;
 use wholearm::replay::{record_episode, Replay, ReplayOptions, ReplayPolicy, ReplayStart};
 use wholearm::scenario::{Scenario, TrainingCase};
 use wholearm::scene::Outline;
-use wholearm::train::{case_starts, new_learner, train_pass};
+use wholearm::train::{case_starts, train_pass};
 
 use crate::common::{load, DUAL, SINGLE};
 
@@ -190,7 +190,7 @@ fn a_replay_at_a_rotation_is_evals_episode_at_that_rotation() {
 fn replays_of_a_learned_policy_make_evals_decisions() {
     let sc = load(SINGLE);
     let starts = case_starts(&sc, TrainingCase::Multiple);
-    let mut learner = new_learner(&sc, &sc.learner).unwrap();
+    let mut learner = sc.learner.build(&sc).unwrap();
     for pass in 0..3 {
         let (mut l, _) = train_pass(
             &sc,

@@ -17,7 +17,7 @@ use wholearm::replay::{record_episode, ReplayOptions, ReplayPolicy, ReplayStart}
 use wholearm::scenario::{Scenario, TrainingCase};
 use wholearm::serve::{Server, ServerPolicy};
 use wholearm::shard::{Layout, ShardPhysics};
-use wholearm::train::{case_starts, new_learner, train_pass};
+use wholearm::train::{case_starts, train_pass};
 
 use crate::common::{load, DUAL, SINGLE};
 
@@ -42,7 +42,7 @@ fn field(v: &Value) -> String {
 /// A learner trained for a few passes: a policy that does not take action 0 throughout.
 fn trained(sc: &Scenario) -> Arc<Sarsa> {
     let starts = case_starts(sc, TrainingCase::Multiple);
-    let mut learner = new_learner(sc, &sc.learner).unwrap();
+    let mut learner = sc.learner.build(sc).unwrap();
     for pass in 0..3 {
         let (mut l, _) =
             train_pass(sc, vec![learner], std::slice::from_ref(&starts), 1, pass, 1).unwrap();

@@ -5,7 +5,7 @@
 use wholearm::engine::{Engine, EngineConfig, EpisodeRecord, LearnerPlan, PolicyKind, StartPlan};
 use wholearm::learner::Sarsa;
 use wholearm::scenario::{FieldError, Scenario, TrainingCase};
-use wholearm::train::{case_starts, new_learner, pass_starts, train_seeds, TrainOptions};
+use wholearm::train::{case_starts, pass_starts, train_seeds, TrainOptions};
 
 use crate::common::load as scenario;
 
@@ -64,7 +64,7 @@ fn same_records(a: &[EpisodeRecord], b: &[EpisodeRecord]) -> bool {
 #[test]
 fn a_shared_learner_of_one_env_each_is_the_owned_learner_bit_for_bit() {
     let sc = scenario("dual_arm_large_box.ron");
-    let fresh = new_learner(&sc, &sc.learner).unwrap();
+    let fresh = sc.learner.build(&sc).unwrap();
     let envs = 4;
     let (owned, owned_records) = run(
         &sc,
@@ -100,7 +100,7 @@ fn a_shared_learner_of_one_env_each_is_the_owned_learner_bit_for_bit() {
 #[test]
 fn envs_sharing_a_learner_give_the_same_learner_at_any_thread_count_and_packing() {
     let sc = scenario("single_arm_small_box.ron");
-    let fresh = new_learner(&sc, &sc.learner).unwrap();
+    let fresh = sc.learner.build(&sc).unwrap();
     let plan = || LearnerPlan::Shared {
         learners: vec![fresh.clone(); 2],
         of_env: vec![0, 1, 0, 1, 0, 1, 0, 1],

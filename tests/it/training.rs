@@ -9,7 +9,7 @@ use wholearm::eval::Evaluation;
 use wholearm::learner::Sarsa;
 use wholearm::scenario::{Scenario, TrainingCase};
 use wholearm::train::{
-    case_starts, load_policy, new_learner, save_policy, train_pass, train_seeds, TrainOptions,
+    case_starts, load_policy, save_policy, train_pass, train_seeds, TrainOptions,
 };
 
 fn scenario(name: &str) -> Scenario {
@@ -23,7 +23,7 @@ fn scenario(name: &str) -> Scenario {
 
 fn trained(sc: &Scenario, passes: u32, threads: usize) -> Sarsa {
     let starts = case_starts(sc, TrainingCase::Multiple);
-    let mut learner = new_learner(sc, &sc.learner).unwrap();
+    let mut learner = sc.learner.build(sc).unwrap();
     for pass in 0..passes {
         let (mut l, _) = train_pass(
             sc,
@@ -103,7 +103,7 @@ fn a_fresh_learner_in_the_pipeline_is_the_base_policy() {
         .run(PolicyKind::Base)
         .map(|e| e.records)
         .unwrap();
-    let fresh = Arc::new(new_learner(&sc, &sc.learner).unwrap());
+    let fresh = Arc::new(sc.learner.build(&sc).unwrap());
     let greedy = Evaluation::new(&sc)
         .rotation(0.0)
         .seed(0)

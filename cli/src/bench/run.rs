@@ -36,7 +36,7 @@ fn bench_learners(
     spec.hash_size = Some(BENCH_HASH_SIZE);
     // Random actions, as in the bare loop, with every SARSA(λ) update still applied.
     spec.epsilon = wholearm::learner::Epsilon::Constant(1.0);
-    let l = wholearm::train::new_learner(sc, &spec)?;
+    let l = spec.build(sc)?;
     Ok(if shared {
         LearnerPlan::Shared {
             learners: vec![l],

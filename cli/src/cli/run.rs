@@ -3,18 +3,45 @@
 use std::path::PathBuf;
 use std::time::Instant;
 
-use clap::Args;
+use clap::{Args, ValueEnum};
 
 use wholearm::engine::{
-    Engine, EngineConfig, LearnerPlan, RunStats, StartPlan, EXACT_ENVS_PER_WORLD,
+    Engine, EngineConfig, LearnerPlan, PolicyKind, RunStats, StartPlan, EXACT_ENVS_PER_WORLD,
 };
 use wholearm::scenario::limits::MAX_RUN_EPISODES;
 use wholearm_cli::bench::resident_bytes;
 
 use super::{
-    check_envs, check_envs_per_world, check_out_file, exactness_note, fixed_policy, load, outln,
-    progress, ScenarioArg, SeedArg, ThreadsArg,
+    check_envs, check_envs_per_world, check_out_file, exactness_note, load, outln, progress,
+    ScenarioArg, SeedArg, ThreadsArg,
 };
+
+/// The fixed policies `run` runs.
+#[derive(ValueEnum, Debug, Clone, Copy, PartialEq, Eq)]
+pub enum RunPolicy {
+    /// Action 0 at every decision.
+    Base,
+    /// A uniformly random action at every decision.
+    Random,
+}
+
+impl RunPolicy {
+    /// The engine's policy.
+    fn kind(self) -> PolicyKind {
+        match self {
+            RunPolicy::Base => PolicyKind::Base,
+            RunPolicy::Random => PolicyKind::Random,
+        }
+    }
+
+    /// Its spelling on the command line.
+    fn name(self) -> &'static str {
+        match self {
+            RunPolicy::Base => "base",
+            RunPolicy::Random => "random",
+        }
+    }
+}
 
 /// `run` arguments.
 #[derive(Args, Debug)]
@@ -29,8 +56,8 @@ pub struct RunArgs {
     pub episodes: u64,
     /// Policy: `base` or `random` (no learner runs: `bench` measures the learning
     /// pipeline).
-    #[arg(long, default_value = "random")]
-    pub policy: String,
+    #[arg(long, value_enum, default_value_t = RunPolicy::Random)]
+    pub policy: RunPolicy,
     /// Environments per physics world (default 16, the most at which every env runs bit
     /// for bit as alone; larger K couples envs and says so).
     #[arg(long, default_value_t = EXACT_ENVS_PER_WORLD)]
@@ -47,7 +74,7 @@ pub struct RunArgs {
 /// `wholearm run`.
 pub fn run(a: RunArgs) -> anyhow::Result<()> {
     let sc = load(&a.scenario.path)?;
-    let policy = fixed_policy(&a.policy)?;
+    let policy = a.policy.kind();
     check_envs(a.envs)?;
     check_envs_per_world(a.envs_per_world)?;
     a.workers.check()?;
@@ -108,7 +135,7 @@ pub fn run(a: RunArgs) -> anyhow::Result<()> {
         "{} envs (K = {}), policy {} (no learner), {} episodes in {:.2} s\n  env physics steps/s   {:.0}\n  decisions (actions)/s {:.0}\n  episodes/s            {:.0}\n  outcomes: goal {}, too_far {}, arms_touch {}, timeout {}, non_finite {} (tunnelled steps {})\n  resident memory: built {:.1} MiB, warm (10% of the run) {:.1} MiB, end {:.1} MiB ({:.1} KiB per env)",
         a.envs,
         engine.config().k,
-        a.policy,
+        a.policy.name(),
         s.episodes,
         secs,
         s.env_steps as f64 / secs,

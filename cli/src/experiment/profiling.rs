@@ -9,7 +9,7 @@ use wholearm::eval::write_atomic;
 use wholearm::learner::FeatureKind;
 use wholearm::scenario::{Scenario, TrainingCase};
 use wholearm::systems::Stage;
-use wholearm::train::{case_starts, new_learner, train_pass_timed};
+use wholearm::train::{case_starts, train_pass_timed};
 
 use super::groups::{load, table_grids, thesis_problem};
 use super::report::verdict;
@@ -90,7 +90,7 @@ fn episode_time(
     spec.tiles = n;
     spec.tilings = 1;
     spec.hash_size = None;
-    let learner = new_learner(sc, &spec)?;
+    let learner = spec.build(sc)?;
     let starts = vec![case_starts(sc, TrainingCase::Single)];
     let t0 = Instant::now();
     let (_, rec, times) = train_pass_timed(sc, vec![learner], &starts, episodes, 7, 1)?;

@@ -412,7 +412,7 @@ fn small_policy(scenario: &str) -> Vec<u8> {
     let mut spec = sc.learner.clone();
     spec.tiles = 2;
     spec.tilings = 1;
-    let mut learner = wholearm::train::new_learner(&sc, &spec).unwrap();
+    let mut learner = spec.build(&sc).unwrap();
     learner.weights_mut()[3] = 0.5;
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("policy.bin");
@@ -555,6 +555,17 @@ fn every_subcommand_bounds_threads_and_env_counts() {
 fn run_with_zero_episodes_is_refused() {
     let o = wholearm(&["run", SMALL_BOX, "--episodes", "0"], &[]);
     refused_cleanly(&o, &["--episodes 0"]);
+}
+
+#[test]
+fn run_names_the_policies_it_takes() {
+    // A usage error (clap's exit status 2) that lists the spellings.
+    let o = wholearm(&["run", SMALL_BOX, "--policy", "walk"], &[]);
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{stderr}");
+    for n in ["--policy", "walk", "base", "random"] {
+        assert!(stderr.contains(n), "no {n:?} in {stderr}");
+    }
 }
 
 #[test]

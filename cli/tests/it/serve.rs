@@ -79,7 +79,7 @@ fn serve_answers_json_lines_on_stdin_and_goes_on_after_errors() {
 fn a_saved_policy_is_served_with_the_scenario_beside_it() {
     let dir = tempfile::tempdir().unwrap();
     let sc = wholearm::scenario::Scenario::load(format!("{ROOT}/{DUAL}")).unwrap();
-    let learner = wholearm::train::new_learner(&sc, &sc.learner).unwrap();
+    let learner = sc.learner.build(&sc).unwrap();
     let policy = dir.path().join("policy.bin");
     wholearm::train::save_policy(&policy, &sc, &learner).unwrap();
     let p = policy.to_str().unwrap();
