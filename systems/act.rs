@@ -7,10 +7,11 @@ use super::tables::table_mut;
 use crate::sim::components::{Arm, Eligibility, EnvRng, EnvState, Link, Phase};
 use crate::sim::noise::perturb_targets;
 use crate::sim::plan::PolicyKind;
-use crate::sim::resources::{ActionBuffer, Learners, SimConfig};
+use crate::sim::resources::{ActionBuffer, BatchCommand, Learners, SimConfig};
 use crate::sim::step::StepParams;
 
-/// Gives every env in [`Phase::Decide`] its action: the learner's pending choice, the
+/// First carries out the batch API's [`BatchCommand`] (envs released from waiting, or
+/// sent to their next episode). Then gives every env in [`Phase::Decide`] its action: the learner's pending choice, the
 /// batch API's buffer, or the fixed policy; then sets the joint targets of its active
 /// arms ([`StepParams::set_arm_targets`]) and clears their touch of the other arm.
 #[allow(clippy::too_many_arguments)] // one query per component table the stage reads
@@ -18,6 +19,7 @@ pub fn apply_actions(
     cfg: Res<SimConfig>,
     step: Res<StepParams>,
     buffer: Res<ActionBuffer>,
+    mut command: ResMut<BatchCommand>,
     mut envs: Query<&mut EnvState>,
     mut rngs: Query<&mut EnvRng>,
     mut links: Query<&mut Link>,
@@ -29,6 +31,18 @@ pub fn apply_actions(
     table_mut!(rngs, rngs);
     table_mut!(links, links);
     table_mut!(arms, arms);
+    let command = std::mem::take(command.bypass_change_detection());
+    if command != BatchCommand::None {
+        for env in envs.iter_mut() {
+            env.phase = match (command, env.phase) {
+                (_, Phase::Idle) => Phase::Idle,
+                (BatchCommand::ResetAll, _) => Phase::Reset,
+                (_, Phase::Waiting) => Phase::Decide,
+                (_, Phase::Ended(_)) => Phase::Reset,
+                (_, phase) => phase,
+            };
+        }
+    }
     if !learners.0.is_empty() {
         table_mut!(traces, traces);
         choose_first_actions(&cfg, learners.bypass_change_detection(), envs, rngs, traces);

@@ -52,7 +52,8 @@ use crate::front::scene::{capture, SceneFrame, SceneGeometry};
 use crate::scenario::Scenario;
 use crate::sim::components::{EnvState, Link, Object, Outcome, Phase};
 use crate::sim::engine::{
-    ActionBuffer, Engine, EngineConfig, LearnerPlan, PolicyKind, ShardInfo, SimConfig, StartPlan,
+    ActionBuffer, BatchCommand, Engine, EngineConfig, LearnerPlan, PolicyKind, ShardInfo,
+    SimConfig, StartPlan,
 };
 use crate::sim::shard::ShardPhysics;
 use crate::sim::systems::{begin_episode, state_vector};
@@ -227,12 +228,8 @@ impl BatchEnv {
             self.gather();
             return &self.obs;
         }
-        for (shard, q) in self.engine.shards.iter_mut().zip(&mut self.queries) {
-            for mut e in q.iter_mut(&mut shard.world) {
-                if e.phase != Phase::Idle {
-                    e.phase = Phase::Reset;
-                }
-            }
+        for shard in &mut self.engine.shards {
+            *shard.world.resource_mut::<BatchCommand>() = BatchCommand::ResetAll;
         }
         self.engine.tick();
         self.gather();
@@ -247,20 +244,14 @@ impl BatchEnv {
         assert_eq!(actions.len(), self.num_envs(), "one action per env");
         self.fresh = false;
         let n_actions = self.num_actions() as u16;
-        for (shard, q) in self.engine.shards.iter_mut().zip(&mut self.queries) {
+        for shard in &mut self.engine.shards {
             let first = shard.world.resource::<ShardInfo>().first_env as usize;
             let len = shard.world.resource::<ShardInfo>().len as usize;
             shard.world.resource_mut::<ActionBuffer>().0[..len]
                 .iter_mut()
                 .zip(&actions[first..first + len])
                 .for_each(|(b, &a)| *b = a.min(n_actions - 1));
-            for mut e in q.iter_mut(&mut shard.world) {
-                match e.phase {
-                    Phase::Waiting => e.phase = Phase::Decide,
-                    Phase::Ended(_) => e.phase = Phase::Reset,
-                    _ => {}
-                }
-            }
+            *shard.world.resource_mut::<BatchCommand>() = BatchCommand::Release;
         }
         let busy = |w: &World, q: &QueryState<&'static mut EnvState>| {
             q.iter_manual(w).any(|e| {
@@ -276,6 +267,9 @@ impl BatchEnv {
                 )
             })
         };
+        // The first tick releases the envs (the act stage); then every env runs to its
+        // next decision.
+        self.engine.run_ticks(1);
         loop {
             let any = self
                 .engine

@@ -429,6 +429,7 @@ impl Engine {
             world.insert_resource(step);
             world.insert_resource(Starts(cfg.plan.clone()));
             world.insert_resource(ActionBuffer(vec![0; count]));
+            world.insert_resource(BatchCommand::None);
             world.insert_resource(EpisodeLog {
                 enabled: cfg.record_episodes,
                 records: Vec::with_capacity(log_capacity),

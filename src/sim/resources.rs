@@ -61,6 +61,21 @@ pub struct SimConfig {
 #[derive(Resource, Debug, Clone, Default)]
 pub struct ActionBuffer(pub Vec<u16>);
 
+/// What the batch API asks of a shard's envs at the next tick; the act stage carries it
+/// out first thing, and it is then spent. The phase machine is the stages' alone: the
+/// batch API says what it wants, it does not set phases.
+#[derive(Resource, Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub enum BatchCommand {
+    /// Nothing asked.
+    #[default]
+    None,
+    /// `step`: envs waiting at a decision take their buffered action (`Waiting` →
+    /// `Decide`); envs whose episode ended begin their next one (`Ended` → `Reset`).
+    Release,
+    /// `reset`: every env that is not idle begins its next episode (→ `Reset`).
+    ResetAll,
+}
+
 /// The start plan as a resource.
 #[derive(Resource, Debug, Clone)]
 pub struct Starts(pub StartPlan);
