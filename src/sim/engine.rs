@@ -283,11 +283,10 @@ impl Engine {
             .map_err(|FieldError { field, reason }| anyhow::anyhow!("{field}: {reason}"))?
             .len();
         let sim = SimConfig {
-            scenario: scenario.clone(),
+            scenario: Arc::new(scenario.clone()),
             k,
             layout: Layout::for_envs_per_world(k),
             envs,
-            links_per_arm: n_links,
             links_per_env: 2 * n_links,
             contact_slots: ((2 * n_links + 1) * parts * 2)
                 .min(crate::grasp::closure::MAX_CLOSURE_CONTACTS),

@@ -19,16 +19,14 @@ pub struct Learners(pub Vec<LearnerSlot>);
 /// ([`StepParams`](crate::sim::step::StepParams), a resource of its own), derived once.
 #[derive(Resource, Debug, Clone)]
 pub struct SimConfig {
-    /// The scenario.
-    pub scenario: Scenario,
+    /// The scenario, shared by every shard of the engine (one copy, not one per shard).
+    pub scenario: std::sync::Arc<Scenario>,
     /// Envs per world.
     pub k: usize,
     /// How the envs of a world are placed ([`Layout::for_envs_per_world`] of `k`).
     pub layout: crate::sim::shard::Layout,
     /// Number of envs.
     pub envs: usize,
-    /// Links per arm.
-    pub links_per_arm: usize,
     /// Links per env (both arms).
     pub links_per_env: usize,
     /// Contact slots per env.
