@@ -614,12 +614,10 @@ fn closure_on_a_compound_object_agrees_with_its_convex_hull_where_the_contacts_d
     // then random arm configurations and object poses.
     let eval = Evaluation::new(&compound)
         .rotation(0.0)
-        .seed(0)
         .envs_per_world(16)
-        .threads(0)
         .run(wholearm::engine::PolicyKind::Base)
-        .map(|e| e.records)
-        .unwrap();
+        .unwrap()
+        .records;
     let mut states: Vec<(Vec<f32>, [f32; 3])> = Vec::new();
     for (i, _) in eval
         .iter()

@@ -234,12 +234,11 @@ fn single_arm_goal() -> &'static EpisodeRecord {
         let sc = load_thesis_rewards(SINGLE);
         let recs = Evaluation::new(&sc)
             .rotation(0.0)
-            .seed(0)
             .envs_per_world(1)
             .threads(1)
             .run(PolicyKind::Base)
-            .map(|e| e.records)
-            .expect("evaluate");
+            .expect("evaluate")
+            .records;
         assert_eq!(recs.len(), 100);
         for r in recs.iter().filter(|r| r.outcome == Outcome::Timeout) {
             assert_eq!(r.steps, sc.control.action_cap, "{r:?}");

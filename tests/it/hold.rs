@@ -24,12 +24,11 @@ fn load(file: &str) -> Scenario {
 fn base_eval(sc: &Scenario, threads: usize) -> Vec<EpisodeRecord> {
     Evaluation::new(sc)
         .rotation(0.0)
-        .seed(0)
         .envs_per_world(1)
         .threads(threads)
         .run(PolicyKind::Base)
-        .map(|e| e.records)
         .expect("evaluate")
+        .records
 }
 
 /// The single-arm base evaluation with the default hold test (shared by the tests).
@@ -69,7 +68,6 @@ fn again(sc: &Scenario, r: &EpisodeRecord, k: usize, threads: usize) -> EpisodeR
     starts.truncate(r.env as usize + 1);
     let (recs, _) = Evaluation::new(sc)
         .starts(starts)
-        .seed(0)
         .envs_per_world(k)
         .threads(threads)
         .run(PolicyKind::Base)
@@ -462,7 +460,6 @@ fn with_held_as_the_goal_a_closure_that_drops_is_a_step_and_the_episode_goes_on(
     // Packed K = 16 runs every env as alone, the judgement included.
     let (c, _) = Evaluation::new(&held)
         .starts(held.test_region.starts(0.0))
-        .seed(0)
         .envs_per_world(16)
         .threads(2)
         .run(PolicyKind::Base)

@@ -29,18 +29,16 @@ fn a_section_that_draws_nothing_changes_nothing() {
         .rotation(0.0)
         .seed(3)
         .envs_per_world(16)
-        .threads(0)
         .run(PolicyKind::Random)
-        .map(|e| e.records)
-        .unwrap();
+        .unwrap()
+        .records;
     let b = Evaluation::new(&zero)
         .rotation(0.0)
         .seed(3)
         .envs_per_world(16)
-        .threads(0)
         .run(PolicyKind::Random)
-        .map(|e| e.records)
-        .unwrap();
+        .unwrap()
+        .records;
     assert_eq!(a, b);
 }
 
@@ -53,26 +51,25 @@ fn noisy_runs_repeat_exactly_at_any_packing_and_thread_count() {
         .envs_per_world(1)
         .threads(1)
         .run(PolicyKind::Base)
-        .map(|e| e.records)
-        .unwrap();
+        .unwrap()
+        .records;
     let packed = Evaluation::new(&sc)
         .rotation(0.0)
         .seed(5)
         .envs_per_world(16)
         .threads(2)
         .run(PolicyKind::Base)
-        .map(|e| e.records)
-        .unwrap();
+        .unwrap()
+        .records;
     assert_eq!(one, packed);
     // And the noise acts: the base policy's episodes are not those without noise.
     let plain = Evaluation::new(&load(DUAL))
         .rotation(0.0)
         .seed(5)
         .envs_per_world(16)
-        .threads(0)
         .run(PolicyKind::Base)
-        .map(|e| e.records)
-        .unwrap();
+        .unwrap()
+        .records;
     let changed = one.iter().zip(&plain).filter(|(a, b)| a != b).count();
     assert_eq!(changed, one.len(), "every episode differs with noise");
 }
@@ -84,9 +81,7 @@ fn starts_move_within_two_sigma_and_repeats_draw_afresh() {
     let points = sc.test_region.starts(0.0);
     let (records, _) = Evaluation::new(&sc)
         .rotation(0.0)
-        .seed(0)
         .envs_per_world(16)
-        .threads(0)
         .repeats(3)
         .run(PolicyKind::Base)
         .map(|e| (e.records, e.k))
@@ -108,12 +103,10 @@ fn starts_move_within_two_sigma_and_repeats_draw_afresh() {
     // Repeat 0 is the plain evaluation's episode.
     let plain = Evaluation::new(&sc)
         .rotation(0.0)
-        .seed(0)
         .envs_per_world(16)
-        .threads(0)
         .run(PolicyKind::Base)
-        .map(|e| e.records)
-        .unwrap();
+        .unwrap()
+        .records;
     assert_eq!(&records[..n], &plain[..]);
 }
 
@@ -237,12 +230,10 @@ fn a_link_in_the_notch_of_a_non_convex_object_is_not_a_tunnelled_object() {
     );
     let recs = Evaluation::new(&sc)
         .rotation(sc.test_region.rotation)
-        .seed(0)
         .envs_per_world(16)
-        .threads(0)
         .run(PolicyKind::Base)
-        .map(|e| e.records)
-        .unwrap();
+        .unwrap()
+        .records;
     let broken = recs
         .iter()
         .filter(|r| r.outcome == wholearm::components::Outcome::NonFinite)

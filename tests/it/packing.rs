@@ -33,8 +33,8 @@ fn envs_packed_on_top_of_each_other_run_as_if_alone() {
                 .envs_per_world(1)
                 .threads(1)
                 .run(policy)
-                .map(|e| e.records)
-                .expect("evaluate");
+                .expect("evaluate")
+                .records;
             for k in [4, 12] {
                 let packed = Evaluation::new(&sc)
                     .rotation(rot)
@@ -42,8 +42,8 @@ fn envs_packed_on_top_of_each_other_run_as_if_alone() {
                     .envs_per_world(k)
                     .threads(1)
                     .run(policy)
-                    .map(|e| e.records)
-                    .expect("evaluate");
+                    .expect("evaluate")
+                    .records;
                 assert_eq!(
                     alone, packed,
                     "{file} {policy:?}: K = {k} differs from K = 1"

@@ -116,10 +116,9 @@ fn replays_of_base_and_random_make_evals_decisions() {
                 .rotation(sc.test_region.rotation)
                 .seed(seed)
                 .envs_per_world(1)
-                .threads(0)
                 .run(kind)
-                .map(|e| e.records)
-                .unwrap();
+                .unwrap()
+                .records;
             for i in pushed(&eval, 3) {
                 let r = replay(&sc, policy.clone(), i, seed);
                 assert_eq!(r.point, Some(i));
@@ -138,10 +137,9 @@ fn a_random_replay_depends_on_its_seed_and_point() {
         .rotation(0.0)
         .seed(7)
         .envs_per_world(1)
-        .threads(0)
         .run(PolicyKind::Random)
-        .map(|e| e.records)
-        .unwrap();
+        .unwrap()
+        .records;
     let i = pushed(&eval, 1)[0];
     let other_seed = replay(&sc, ReplayPolicy::Random, i, 8);
     assert_ne!(other_seed.record.final_pose, eval[i].final_pose);
@@ -168,10 +166,9 @@ fn a_replay_at_a_rotation_is_evals_episode_at_that_rotation() {
         .rotation(rotation)
         .seed(3)
         .envs_per_world(1)
-        .threads(0)
         .run(PolicyKind::Random)
-        .map(|e| e.records)
-        .unwrap();
+        .unwrap()
+        .records;
     let r = record_episode(
         &sc,
         &ReplayOptions {
@@ -206,11 +203,9 @@ fn replays_of_a_learned_policy_make_evals_decisions() {
     let learner = Arc::new(learner);
     let eval = Evaluation::new(&sc)
         .rotation(0.0)
-        .seed(0)
-        .threads(0)
         .learners(&[Arc::clone(&learner)])
-        .map(|e| e.records)
         .unwrap()
+        .records
         .remove(0);
     let mut actions = std::collections::BTreeSet::new();
     for i in [0usize, 21, 55, 99] {

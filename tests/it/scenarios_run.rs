@@ -65,12 +65,10 @@ fn reference_base_policy_success_rates_are_honest() {
         sc.hold.goal = wholearm::scenario::GoalCondition::Closure;
         let recs = Evaluation::new(&sc)
             .rotation(sc.test_region.rotation)
-            .seed(0)
             .envs_per_world(1)
-            .threads(0)
             .run(PolicyKind::Base)
-            .map(|e| e.records)
-            .expect("evaluate");
+            .expect("evaluate")
+            .records;
         assert_eq!(recs.len(), 100);
         for (i, r) in recs.iter().enumerate() {
             assert_eq!(r.env as usize, i, "{file}: records in test-point order");

@@ -86,11 +86,9 @@ fn a_client_drives_evals_episodes_through_the_server() {
             let l = trained(&sc);
             let eval = Evaluation::new(&sc)
                 .rotation(0.0)
-                .seed(0)
-                .threads(0)
                 .learners(&[Arc::clone(&l)])
-                .map(|e| e.records)
                 .unwrap()
+                .records
                 .remove(0);
             (
                 ServerPolicy::Learner(Arc::clone(&l)),
@@ -100,12 +98,10 @@ fn a_client_drives_evals_episodes_through_the_server() {
         } else {
             let eval = Evaluation::new(&sc)
                 .rotation(sc.test_region.rotation)
-                .seed(0)
                 .envs_per_world(1)
-                .threads(0)
                 .run(PolicyKind::Base)
-                .map(|e| e.records)
-                .unwrap();
+                .unwrap()
+                .records;
             (ServerPolicy::Base, ReplayPolicy::Base, eval)
         };
         let mut server = Server::new(&sc, policy, 0).unwrap();
@@ -218,12 +214,10 @@ fn states_are_judged_where_they_are_put() {
     // joints and the object: the same contact owners, in closure, a positive ε.
     let eval = Evaluation::new(&sc)
         .rotation(0.0)
-        .seed(0)
         .envs_per_world(1)
-        .threads(0)
         .run(PolicyKind::Base)
-        .map(|e| e.records)
-        .unwrap();
+        .unwrap()
+        .records;
     let point = eval
         .iter()
         .position(|r| r.outcome == Outcome::Goal)

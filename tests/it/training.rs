@@ -49,12 +49,10 @@ fn default_training_beats_the_base_policy() {
     let sc = scenario("single_arm_small_box.ron");
     let base = Evaluation::new(&sc)
         .rotation(0.0)
-        .seed(0)
         .envs_per_world(1)
-        .threads(0)
         .run(PolicyKind::Base)
-        .map(|e| e.records)
-        .unwrap();
+        .unwrap()
+        .records;
     let run = train_seeds(&sc, &[0], &TrainOptions::new(0, 0), &|_| {})
         .unwrap()
         .remove(0);
@@ -97,20 +95,16 @@ fn a_fresh_learner_in_the_pipeline_is_the_base_policy() {
     let sc = scenario("dual_arm_large_box.ron");
     let base = Evaluation::new(&sc)
         .rotation(0.0)
-        .seed(0)
         .envs_per_world(1)
-        .threads(0)
         .run(PolicyKind::Base)
-        .map(|e| e.records)
-        .unwrap();
+        .unwrap()
+        .records;
     let fresh = Arc::new(sc.learner.build(&sc).unwrap());
     let greedy = Evaluation::new(&sc)
         .rotation(0.0)
-        .seed(0)
-        .threads(0)
         .learners(&[fresh])
-        .map(|e| e.records)
         .unwrap()
+        .records
         .remove(0);
     assert_eq!(base, greedy);
 }

@@ -52,7 +52,6 @@ fn bundled_trials_run_beside_the_thesis_columns() {
                         // Without noise the trial is eval's episode from that pose.
                         let (alone, _) = Evaluation::new(&sc)
                             .starts(vec![r.start])
-                            .seed(0)
                             .envs_per_world(1)
                             .threads(1)
                             .run(PolicyKind::Base)

@@ -26,16 +26,16 @@ fn evaluate_gives_identical_records_and_files_at_1_and_2_threads() {
             .envs_per_world(1)
             .threads(1)
             .run(PolicyKind::Random)
-            .map(|e| e.records)
-            .expect("evaluate");
+            .expect("evaluate")
+            .records;
         let two = Evaluation::new(&sc)
             .rotation(rot)
             .seed(3)
             .envs_per_world(1)
             .threads(2)
             .run(PolicyKind::Random)
-            .map(|e| e.records)
-            .expect("evaluate");
+            .expect("evaluate")
+            .records;
         assert_eq!(one.len(), 100);
         assert_eq!(one, two, "{file}: records differ between 1 and 2 threads");
         if file == SINGLE {
@@ -48,8 +48,8 @@ fn evaluate_gives_identical_records_and_files_at_1_and_2_threads() {
                 .envs_per_world(1)
                 .threads(2)
                 .run(PolicyKind::Random)
-                .map(|e| e.records)
-                .expect("evaluate");
+                .expect("evaluate")
+                .records;
             assert_ne!(one, other, "{file}: seeds 3 and 4 gave the same run");
         }
         // The base policy's contact-rich episodes too.
@@ -59,16 +59,16 @@ fn evaluate_gives_identical_records_and_files_at_1_and_2_threads() {
             .envs_per_world(1)
             .threads(1)
             .run(PolicyKind::Base)
-            .map(|e| e.records)
-            .expect("evaluate");
+            .expect("evaluate")
+            .records;
         let b2 = Evaluation::new(&sc)
             .rotation(rot)
             .seed(3)
             .envs_per_world(1)
             .threads(2)
             .run(PolicyKind::Base)
-            .map(|e| e.records)
-            .expect("evaluate");
+            .expect("evaluate")
+            .records;
         assert_eq!(
             b1, b2,
             "{file}: base-policy records differ between 1 and 2 threads"
@@ -181,8 +181,8 @@ fn cli_eval_files_are_identical_at_1_and_2_rayon_threads() {
         .envs_per_world(1)
         .threads(1)
         .run(PolicyKind::Random)
-        .map(|e| e.records)
-        .unwrap();
+        .unwrap()
+        .records;
     let d = tempfile::tempdir().unwrap();
     write_results(
         d.path(),
