@@ -3,7 +3,7 @@
 use bevy_ecs::prelude::*;
 
 use super::learn::choose_first_actions;
-use super::tables::table_mut;
+use super::tables::{table_mut, table_ref};
 use crate::sim::components::{Arm, Eligibility, EnvRng, EnvState, Link, Phase};
 use crate::sim::noise::perturb_targets;
 use crate::sim::plan::PolicyKind;
@@ -13,7 +13,7 @@ use crate::sim::step::StepParams;
 /// First carries out the batch API's [`BatchCommand`] (envs released from waiting, or
 /// sent to their next episode). Then gives every env in [`Phase::Decide`] its action: the learner's pending choice, the
 /// batch API's buffer, or the fixed policy; then sets the joint targets of its active
-/// arms ([`StepParams::set_arm_targets`]) and clears their touch of the other arm.
+/// arms ([`StepParams::set_arm_targets`]).
 #[allow(clippy::too_many_arguments)] // one query per component table the stage reads
 pub fn apply_actions(
     cfg: Res<SimConfig>,
@@ -23,14 +23,14 @@ pub fn apply_actions(
     mut envs: Query<&mut EnvState>,
     mut rngs: Query<&mut EnvRng>,
     mut links: Query<&mut Link>,
-    mut arms: Query<&mut Arm>,
+    arms: Query<&Arm>,
     mut learners: ResMut<Learners>,
     mut traces: Query<&mut Eligibility>,
 ) {
     table_mut!(envs, envs);
     table_mut!(rngs, rngs);
     table_mut!(links, links);
-    table_mut!(arms, arms);
+    table_ref!(arms, arms);
     let command = std::mem::take(command.bypass_change_detection());
     if command != BatchCommand::None {
         for env in envs.iter_mut() {
@@ -52,7 +52,7 @@ pub fn apply_actions(
         .iter_mut()
         .zip(rngs.iter_mut())
         .zip(links.chunks_mut(step.links_per_env()))
-        .zip(arms.chunks_mut(2))
+        .zip(arms.chunks(2))
         .enumerate()
     {
         if env.phase != Phase::Decide {
@@ -70,9 +70,6 @@ pub fn apply_actions(
         env.phase = Phase::Acting;
         env.steps_in_action = 0;
         env.arms_touched = false;
-        for arm in arms.iter_mut() {
-            arm.touching = false;
-        }
         step.set_arm_targets(arms, links, a);
         perturb_targets(&cfg.scenario, &mut rng.0, links);
     }

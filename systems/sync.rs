@@ -3,7 +3,7 @@
 
 use bevy_ecs::prelude::*;
 
-use super::tables::table_mut;
+use super::tables::{table_mut, table_ref};
 use crate::sim::components::{Arm, EnvState, Link, Object, Phase, Side};
 use crate::sim::resources::{RunStats, SimConfig};
 use crate::sim::shard::{ColliderTag, ShardPhysics};
@@ -11,8 +11,8 @@ use crate::sim::step::StepParams;
 use rapier2d::prelude::{ColliderHandle, Pose};
 
 /// Copies the measured state of every stepped env (acting, or being judged) into its
-/// components; while acting, each arm's touch of the other ([`Arm::touching`]) is
-/// watched, and the env's arms have touched once one of them has.
+/// components; while acting, whether the right arm's links (its [`Arm`]'s rows) touch
+/// the left arm's is watched.
 #[allow(clippy::too_many_arguments)] // one query per component table the stage reads
 pub fn sync_body_state(
     cfg: Res<SimConfig>,
@@ -21,13 +21,13 @@ pub fn sync_body_state(
     mut envs: Query<&mut EnvState>,
     mut links: Query<&mut Link>,
     mut objects: Query<&mut Object>,
-    mut arms: Query<&mut Arm>,
+    arms: Query<&Arm>,
     mut stats: ResMut<RunStats>,
 ) {
     table_mut!(envs, envs);
     table_mut!(links, links);
     table_mut!(objects, objects);
-    table_mut!(arms, arms);
+    table_ref!(arms, arms);
     let shard: &ShardPhysics = &shard;
     let l = cfg.links_per_env;
     let tol = step.contact_tolerance;
@@ -38,7 +38,7 @@ pub fn sync_body_state(
         .iter_mut()
         .zip(links.chunks_mut(l))
         .zip(objects.iter_mut())
-        .zip(arms.chunks_mut(2))
+        .zip(arms.chunks(2))
         .enumerate()
     {
         if !env.phase.is_stepped() {
@@ -65,11 +65,7 @@ pub fn sync_body_state(
         if env.phase == Phase::Acting && !env.arms_touched {
             // Touching is mutual: the right arm's links against the left arm's.
             let right = links[arms[0].link_range()].iter().map(|l| l.collider);
-            let touching = right_touches_left(shard, slot as u32, right, tol);
-            for arm in arms.iter_mut() {
-                arm.touching |= touching;
-            }
-            env.arms_touched = arms.iter().any(|a| a.touching);
+            env.arms_touched = right_touches_left(shard, slot as u32, right, tol);
         }
     }
 }

@@ -14,7 +14,7 @@ use crate::plot::{line_chart, Series};
 use crate::report::{write_curve, write_results};
 use crate::stats::{Estimate, SignTest};
 use wholearm::engine::EpisodeRecord;
-use wholearm::eval::{evaluate_base, write_atomic, Summary};
+use wholearm::eval::{evaluate_base, remove_stale, write_atomic, Summary};
 use wholearm::scenario::Scenario;
 use wholearm::train::{save_policy, train_seeds, Divergence, TrainOptions, TrainRun};
 
@@ -318,16 +318,6 @@ impl Sweep {
             )?;
         }
         Ok(s)
-    }
-}
-
-/// Removes `path` if a previous run left it there.
-fn remove_stale(path: &Path) -> anyhow::Result<()> {
-    match std::fs::remove_file(path) {
-        Err(e) if e.kind() != std::io::ErrorKind::NotFound => {
-            Err(e).with_context(|| format!("removing {}", path.display()))
-        }
-        _ => Ok(()),
     }
 }
 

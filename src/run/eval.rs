@@ -393,6 +393,17 @@ pub fn evaluate_base(
         .base()
 }
 
+/// Removes `path` if an earlier run left it there (a file this run does not write, such
+/// as the policy of a learner that diverged); a missing file is no error.
+pub fn remove_stale(path: &Path) -> anyhow::Result<()> {
+    match std::fs::remove_file(path) {
+        Err(e) if e.kind() != std::io::ErrorKind::NotFound => {
+            Err(e).with_context(|| format!("removing {}", path.display()))
+        }
+        _ => Ok(()),
+    }
+}
+
 /// Writes `bytes` to `path` through a temporary file in the same folder and a rename,
 /// so a crash never leaves a half-written file.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> anyhow::Result<()> {

@@ -8,7 +8,7 @@
 //! |---|---|---|
 //! | env | [`EnvState`], [`EnvRng`], [`Eligibility`], [`crate::sim::hold::GraspCheck`] | environment |
 //! | link | [`Link`] | link (2 × links per env, right arm first) |
-//! | arm | [`Arm`] | arm (2 per env, right first): its run of link rows, action digits, touch |
+//! | arm | [`Arm`] | arm (2 per env, right first): its run of link rows, action digits |
 //! | object | [`Object`] | environment |
 //! | contact | [`Contact`] | contact slot (a fixed pool per env) |
 //!
@@ -219,8 +219,8 @@ impl Side {
 }
 
 /// One arm of an env: its links (a run of the env's [`Link`] rows, upper arm first),
-/// whether the policy drives it, which digits of an action move its joints, and whether
-/// it touched the other arm during the current action. Every env has two, right then
+/// whether the policy drives it, and which digits of an action move its joints. Every
+/// env has two, right then
 /// left, in env order (rows `2·slot` and `2·slot + 1` of the shard's arm table).
 #[derive(Component, Debug, Clone, Copy, PartialEq, Eq)]
 pub struct Arm {
@@ -236,9 +236,6 @@ pub struct Arm {
     /// joint; its joint j reads digit `first_digit + j`. A mirrored left arm reads the
     /// right arm's digits (0), an independent one the digits after them.
     pub first_digit: u8,
-    /// A link of it came within the contact tolerance of a link of the other arm during
-    /// the current action (the `arms_touch` failure).
-    pub touching: bool,
 }
 
 impl Arm {
@@ -259,7 +256,6 @@ impl Arm {
                 first_link: 0,
                 links: n,
                 first_digit: 0,
-                touching: false,
             },
             Arm {
                 side: Side::Left,
@@ -267,7 +263,6 @@ impl Arm {
                 first_link: n,
                 links: n,
                 first_digit: left_digit,
-                touching: false,
             },
         ]
     }

@@ -137,23 +137,10 @@ impl StepParams {
         rng.random_range(0..self.actions)
     }
 
-    /// Sets the targets of one env's `links` for `action`: each active joint's measured
-    /// angle plus its [`joint_delta`](Self::joint_delta), clamped to its limits, marked
-    /// for [`drive_motors`].
-    pub fn set_targets(&self, links: &mut [Link], action: usize) {
-        for (k, link) in links.iter_mut().enumerate() {
-            if !link.active {
-                continue;
-            }
-            let d = self.joint_delta(action, k);
-            link.target = (link.angle + d).clamp(link.limits[0], link.limits[1]);
-            link.target_dirty = true;
-        }
-    }
-
     /// Sets the targets of the links of one env's active `arms` for `action`: each joint's
     /// measured angle plus its digit's increment ([`Self::digit_delta`]), clamped to its
-    /// limits, marked for [`drive_motors`]. The same targets as [`Self::set_targets`].
+    /// limits, marked for [`drive_motors`]: link k of the env moves by
+    /// [`Self::joint_delta`]`(action, k)` if its arm is active.
     pub fn set_arm_targets(&self, arms: &[Arm], links: &mut [Link], action: usize) {
         for arm in arms.iter().filter(|a| a.active) {
             for (j, link) in links[arm.link_range()].iter_mut().enumerate() {
@@ -337,11 +324,17 @@ mod tests {
                 })
                 .collect();
             for a in 0..p.actions {
-                let (mut by_link, mut by_arm) = (links.clone(), links.clone());
-                p.set_targets(&mut by_link, a);
+                let mut by_arm = links.clone();
                 p.set_arm_targets(&arms, &mut by_arm, a);
-                for (x, y) in by_link.iter().zip(&by_arm) {
-                    assert_eq!((x.target, x.target_dirty), (y.target, y.target_dirty));
+                for (k, (before, after)) in links.iter().zip(&by_arm).enumerate() {
+                    // Link by link: an active joint moves by its digit, an idle one not.
+                    let expected = if before.active {
+                        let t = before.angle + p.joint_delta(a, k);
+                        (t.clamp(before.limits[0], before.limits[1]), true)
+                    } else {
+                        (before.target, false)
+                    };
+                    assert_eq!((after.target, after.target_dirty), expected, "{a} {k}");
                 }
             }
         }

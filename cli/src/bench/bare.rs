@@ -3,7 +3,7 @@
 //!
 //! Every rule it applies is the pipeline's own function, called on the same [`Link`]
 //! values with the same [`StepParams`]: the random action ([`StepParams::random_action`]
-//! from the env's stream [`env_rng`]), its joint targets ([`StepParams::set_targets`]),
+//! from the env's stream [`env_rng`]), its joint targets ([`StepParams::set_arm_targets`]),
 //! the motors ([`drive_motors`]), the table friction ([`TableFriction::apply`], which
 //! leaves objects at rest unmodified), the end of an action ([`StepParams::settled`] or
 //! the step cap) and the reset ([`ShardPhysics::reset_env`]) after `action_cap` actions.
@@ -18,7 +18,7 @@ use rand_chacha::ChaCha8Rng;
 use rapier2d::prelude::RigidBodyHandle;
 use rayon::prelude::*;
 
-use wholearm::components::Link;
+use wholearm::components::{Arm, Link};
 use wholearm::engine::{env_links, env_rng, StartPlan};
 use wholearm::scenario::object_props;
 use wholearm::scenario::Scenario;
@@ -55,6 +55,8 @@ struct BareParams {
     sc: Scenario,
     plan: StartPlan,
     step: StepParams,
+    /// The arms of every env (the same for all).
+    arms: [Arm; 2],
 }
 
 /// The bare rapier loop: every shard of the packing, and what they read.
@@ -72,6 +74,7 @@ impl BareLoop {
             sc: sc.clone(),
             plan: plan.clone(),
             step: StepParams::new(sc, &object_props(sc)),
+            arms: Arm::pair(sc),
         };
         let shards = (0..envs.div_ceil(k))
             .map(|sh| {
@@ -147,7 +150,7 @@ impl BareShard {
                 env.need_action = false;
                 env.steps_in_action = 0;
                 let a = p.step.random_action(&mut env.rng);
-                p.step.set_targets(links, a);
+                p.step.set_arm_targets(&p.arms, links, a);
             }
         }
         drive_motors(&mut self.phys.joints, &mut self.links);

@@ -88,12 +88,7 @@ pub fn train(a: TrainArgs) -> anyhow::Result<()> {
     let learner = run.learner.as_ref().context("train keeps its learner")?;
     if let Some(d) = run.diverged {
         // A policy.bin of an earlier run in the folder is not this run's.
-        match std::fs::remove_file(out.join("policy.bin")) {
-            Err(e) if e.kind() != std::io::ErrorKind::NotFound => {
-                return Err(e).context(format!("removing {}", out.join("policy.bin").display()))
-            }
-            _ => {}
-        }
+        wholearm::eval::remove_stale(&out.join("policy.bin"))?;
         anyhow::bail!(
             "the learner of seed {} {d}: no policy saved; the curve, episodes and summary \
              are in {} (a smaller step size, --alpha, or fewer envs, --envs, keeps it finite)",
