@@ -27,9 +27,20 @@ use crate::sim::engine::{
 pub const POLICY_FORMAT: u32 = 1;
 const MAGIC: &[u8] = b"WHOLEARM-POLICY 1\n";
 
-/// Trains `learners` (one env each, envs in a thread pool of `threads`) for one pass
-/// over each learner's start list, episodes in order; returns the learners and the
-/// training episodes in (learner, episode) order.
+/// What one [`train_pass`] gives back.
+#[derive(Debug)]
+pub struct TrainedPass {
+    /// The learners, in the order given.
+    pub learners: Vec<Sarsa>,
+    /// The training episodes in (learner, episode) order.
+    pub records: Vec<EpisodeRecord>,
+    /// The pipeline's per-stage thread time.
+    pub times: StageTimes,
+}
+
+/// Trains `learners` (one env each, envs in a thread pool of `threads`, packed at the
+/// exact K) for `passes` passes over each learner's start list, episodes in order:
+/// learner i draws from the random stream `(seed, i)`.
 pub fn train_pass(
     sc: &Scenario,
     learners: Vec<Sarsa>,
@@ -37,44 +48,21 @@ pub fn train_pass(
     passes: u32,
     seed: u64,
     threads: usize,
-) -> anyhow::Result<(Vec<Sarsa>, Vec<EpisodeRecord>)> {
-    let (l, r, _) = train_pass_timed(sc, learners, starts, passes, seed, threads)?;
-    Ok((l, r))
-}
-
-/// [`train_pass`], also returning the pipeline's per-stage thread time.
-pub fn train_pass_timed(
-    sc: &Scenario,
-    learners: Vec<Sarsa>,
-    starts: &[Vec<[f32; 3]>],
-    passes: u32,
-    seed: u64,
-    threads: usize,
-) -> anyhow::Result<(Vec<Sarsa>, Vec<EpisodeRecord>, StageTimes)> {
-    train_pass_shared(sc, learners, starts, passes, seed, 1, threads)
-}
-
-/// [`train_pass_timed`] with `envs` envs per learner ([`training_batch`]): learner i's
-/// env j draws from the stream `(seed, i·N′ + j)`, N′ = its envs.
-pub fn train_pass_shared(
-    sc: &Scenario,
-    learners: Vec<Sarsa>,
-    starts: &[Vec<[f32; 3]>],
-    passes: u32,
-    seed: u64,
-    envs: usize,
-    threads: usize,
-) -> anyhow::Result<(Vec<Sarsa>, Vec<EpisodeRecord>, StageTimes)> {
+) -> anyhow::Result<TrainedPass> {
     let streams = (0..learners.len() as u64).map(|i| (seed, i)).collect();
-    let k = crate::sim::engine::EXACT_ENVS_PER_WORLD;
     let batch = Batch {
         passes,
         streams,
-        envs,
-        k,
+        envs: 1,
+        k: crate::sim::engine::EXACT_ENVS_PER_WORLD,
         threads,
     };
-    training_batch(sc, learners, starts, &batch)
+    let (learners, records, times) = training_batch(sc, learners, starts, &batch)?;
+    Ok(TrainedPass {
+        learners,
+        records,
+        times,
+    })
 }
 
 /// How one batch of training episodes runs ([`training_batch`]).

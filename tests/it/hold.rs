@@ -330,7 +330,9 @@ fn training_episodes_get_their_quality_and_a_hold_test_only_when_rewarded() {
     let sc = load(SINGLE);
     let l = sc.learner.build(&sc).unwrap();
     let starts = vec![sc.test_region.starts(0.0)[..12].to_vec()];
-    let (_, recs) = wholearm::train::train_pass(&sc, vec![l], &starts, 1, 0, 1).unwrap();
+    let recs = wholearm::train::train_pass(&sc, vec![l], &starts, 1, 0, 1)
+        .unwrap()
+        .records;
     assert!(recs.iter().all(|r| r.hold.is_none()));
     for r in &recs {
         assert_eq!(r.epsilon.is_some(), r.outcome == Outcome::Goal, "{r:?}");
@@ -339,7 +341,9 @@ fn training_episodes_get_their_quality_and_a_hold_test_only_when_rewarded() {
     let mut judged = sc.clone();
     judged.rewards.dropped = Some(0.0);
     let l = judged.learner.build(&judged).unwrap();
-    let (_, recs) = wholearm::train::train_pass(&judged, vec![l], &starts, 1, 0, 1).unwrap();
+    let recs = wholearm::train::train_pass(&judged, vec![l], &starts, 1, 0, 1)
+        .unwrap()
+        .records;
     assert!(recs.iter().any(|r| r.outcome == Outcome::Goal));
     for r in &recs {
         assert_eq!(r.hold.is_some(), r.outcome == Outcome::Goal, "{r:?}");

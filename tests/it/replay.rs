@@ -189,7 +189,7 @@ fn replays_of_a_learned_policy_make_evals_decisions() {
     let starts = case_starts(&sc, TrainingCase::Multiple);
     let mut learner = sc.learner.build(&sc).unwrap();
     for pass in 0..3 {
-        let (mut l, _) = train_pass(
+        let mut l = train_pass(
             &sc,
             vec![learner],
             std::slice::from_ref(&starts),
@@ -197,7 +197,8 @@ fn replays_of_a_learned_policy_make_evals_decisions() {
             pass,
             1,
         )
-        .unwrap();
+        .unwrap()
+        .learners;
         learner = l.remove(0);
     }
     let learner = Arc::new(learner);

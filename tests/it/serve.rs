@@ -44,8 +44,9 @@ fn trained(sc: &Scenario) -> Arc<Sarsa> {
     let starts = case_starts(sc, TrainingCase::Multiple);
     let mut learner = sc.learner.build(sc).unwrap();
     for pass in 0..3 {
-        let (mut l, _) =
-            train_pass(sc, vec![learner], std::slice::from_ref(&starts), 1, pass, 1).unwrap();
+        let mut l = train_pass(sc, vec![learner], std::slice::from_ref(&starts), 1, pass, 1)
+            .unwrap()
+            .learners;
         learner = l.remove(0);
     }
     Arc::new(learner)

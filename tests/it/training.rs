@@ -25,7 +25,7 @@ fn trained(sc: &Scenario, passes: u32, threads: usize) -> Sarsa {
     let starts = case_starts(sc, TrainingCase::Multiple);
     let mut learner = sc.learner.build(sc).unwrap();
     for pass in 0..passes {
-        let (mut l, _) = train_pass(
+        let mut l = train_pass(
             sc,
             vec![learner],
             std::slice::from_ref(&starts),
@@ -33,7 +33,8 @@ fn trained(sc: &Scenario, passes: u32, threads: usize) -> Sarsa {
             100 + pass as u64,
             threads,
         )
-        .unwrap();
+        .unwrap()
+        .learners;
         learner = l.remove(0);
     }
     learner

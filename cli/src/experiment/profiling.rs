@@ -9,7 +9,7 @@ use wholearm::eval::write_atomic;
 use wholearm::learner::FeatureKind;
 use wholearm::scenario::{Scenario, TrainingCase};
 use wholearm::systems::Stage;
-use wholearm::train::{case_starts, train_pass_timed};
+use wholearm::train::{case_starts, train_pass};
 
 use super::groups::{load, table_grids, thesis_problem};
 use super::report::verdict;
@@ -93,8 +93,9 @@ fn episode_time(
     let learner = spec.build(sc)?;
     let starts = vec![case_starts(sc, TrainingCase::Single)];
     let t0 = Instant::now();
-    let (_, rec, times) = train_pass_timed(sc, vec![learner], &starts, episodes, 7, 1)?;
-    let n = rec.len().max(1) as f64;
-    let learner = times.0[Stage::Act as usize] + times.0[Stage::Learn as usize];
+    let pass = train_pass(sc, vec![learner], &starts, episodes, 7, 1)?;
+    let n = pass.records.len().max(1) as f64;
+    let times = &pass.times.0;
+    let learner = times[Stage::Act as usize] + times[Stage::Learn as usize];
     Ok((t0.elapsed().as_secs_f64() / n, learner.as_secs_f64() / n))
 }
