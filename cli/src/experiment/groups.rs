@@ -147,7 +147,8 @@ pub(super) fn map_grid(sc: &Scenario, grids: &[usize]) -> usize {
     }
 }
 
-/// Trains every group of one scenario.
+/// Trains every thesis-configuration group of one scenario (the wholearm group is
+/// [`train_wholearm`]).
 pub(super) fn train_groups(
     sc: &Scenario,
     grids: &[usize],
@@ -179,7 +180,6 @@ pub(super) fn train_groups(
             });
         }
     }
-    groups.push(train_wholearm(sc, cfg, on_pass)?);
     Ok(groups)
 }
 

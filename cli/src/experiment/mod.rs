@@ -45,7 +45,7 @@ use anyhow::Context;
 use wholearm::eval::write_atomic;
 
 pub use config::{default_out, ThesisConfig};
-use groups::{load, table_grids, train_groups, train_long_rectangle, OnPass};
+use groups::{load, table_grids, train_groups, train_long_rectangle, train_wholearm, OnPass};
 
 /// Object rotations of the rotated test, rad (the thesis's Tables 4.2/4.3).
 pub const ROTATIONS: [f32; 3] = [0.0, FRAC_PI_4, FRAC_PI_2];
@@ -84,6 +84,7 @@ pub fn run_thesis(
     let mut claims = Vec::new();
     report::write_intro(cfg, &mut report)?;
     let mut rotated = String::from(rotations::CSV_HEADER);
+    let mut parts = report::Parts::default();
     for (label, path) in [("dual", &cfg.dual), ("single", &cfg.single)] {
         reference_scenario(
             label,
@@ -93,23 +94,30 @@ pub fn run_thesis(
             &mut report,
             &mut claims,
             &mut rotated,
+            &mut parts,
         )?;
     }
+    let t = Instant::now();
     let sc = load(&cfg.long_rectangle, cfg)?;
     let groups = train_long_rectangle(&sc, cfg, on_pass)?;
     rotations::rotated_rows(&sc, &groups, cfg, &mut rotated)?;
     write_atomic(&cfg.out.join("rotations.csv"), rotated.as_bytes())?;
     rotations::rotation_section(&rotated, &mut report, &mut claims)?;
+    parts.lap("long rectangle: both groups and the rotated test", t);
+    let t = Instant::now();
     profiling::rbf_section(cfg, &mut report, &mut claims)?;
+    parts.lap("RBF against tiles (Fig 4-1)", t);
     report::write_claims(&claims, &mut report)?;
-    report::write_wall_time(wall, cfg, &mut report)?;
+    report::write_wall_time(wall, cfg, &parts, &mut report)?;
     let path = cfg.out.join("REPORT.md");
     write_atomic(&path, report.as_bytes())?;
     Ok(path)
 }
 
 /// One reference scenario (`label` `dual` or `single`): its groups trained, its section
-/// of the report and its files, its rows of `rotations.csv`.
+/// of the report and its files, its rows of `rotations.csv`; the time of each part in
+/// `parts`.
+#[allow(clippy::too_many_arguments)] // the report's parts, each written in turn
 fn reference_scenario(
     label: &str,
     path: &std::path::Path,
@@ -118,11 +126,20 @@ fn reference_scenario(
     report: &mut String,
     claims: &mut Vec<String>,
     rotated: &mut String,
+    parts: &mut report::Parts,
 ) -> anyhow::Result<()> {
     let sc = load(path, cfg)?;
     let grids = cfg.grids.clone().unwrap_or_else(|| table_grids(&sc));
     anyhow::ensure!(!grids.is_empty(), "--grids: at least one grid");
-    let groups = train_groups(&sc, &grids, cfg, on_pass)?;
+    let t = Instant::now();
+    let mut groups = train_groups(&sc, &grids, cfg, on_pass)?;
+    parts.lap(&format!("{label}: thesis-configuration groups"), t);
+    let t = Instant::now();
+    groups.push(train_wholearm(&sc, cfg, on_pass)?);
+    parts.lap(&format!("{label}: wholearm's defaults"), t);
+    let t = Instant::now();
     tables::scenario_section(&sc, label, &grids, &groups, cfg, report, claims)?;
-    rotations::rotated_rows(&sc, &groups, cfg, rotated)
+    rotations::rotated_rows(&sc, &groups, cfg, rotated)?;
+    parts.lap(&format!("{label}: tables, maps and the rotated test"), t);
+    Ok(())
 }

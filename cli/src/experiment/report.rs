@@ -51,6 +51,7 @@ pub(super) fn write_claims(claims: &[String], out: &mut String) -> anyhow::Resul
 pub(super) fn write_wall_time(
     wall: Instant,
     cfg: &ThesisConfig,
+    parts: &Parts,
     out: &mut String,
 ) -> anyhow::Result<()> {
     writeln!(
@@ -59,7 +60,25 @@ pub(super) fn write_wall_time(
         wall.elapsed().as_secs_f64(),
         wholearm::engine::resolve_threads(cfg.threads)
     )?;
+    if !parts.0.is_empty() {
+        writeln!(out, "\n| part of the run | wall time |\n|---|---|")?;
+        for (name, secs) in &parts.0 {
+            writeln!(out, "| {name} | {secs:.1} s |")?;
+        }
+    }
     Ok(())
+}
+
+/// The wall time of each part of the run, in order.
+#[derive(Debug, Default)]
+pub(super) struct Parts(Vec<(String, f64)>);
+
+impl Parts {
+    /// Records part `name`, begun at `since`.
+    pub(super) fn lap(&mut self, name: &str, since: Instant) {
+        self.0
+            .push((name.to_string(), since.elapsed().as_secs_f64()));
+    }
 }
 
 /// `mean ± ci95`, both scaled, with `digits` decimals.
