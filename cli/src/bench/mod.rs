@@ -35,7 +35,7 @@ mod report;
 mod run;
 
 pub use procfs::{cpu_model, cpu_seconds, git_commit, load_average, resident_bytes};
-pub use report::{k_table, BenchReport, StageShare, Throughput};
+pub use report::{flatness, k_table, BenchReport, FlatRow, StageShare, Throughput};
 pub use run::{run_bench, BENCH_HASH_SIZE};
 
 use anyhow::Context;

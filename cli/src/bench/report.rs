@@ -274,3 +274,79 @@ impl BenchReport {
         })
     }
 }
+
+/// One row of a flatness check: envs, K and the pipeline's env steps per CPU-second.
+pub type FlatRow = (usize, usize, f64);
+
+/// The `bench --flat MIN` check: for every K, each row's env steps per CPU-second
+/// against the row with the fewest envs at that K. Returns the lines to print and
+/// whether every row is at least `min` of its baseline (a K measured at one count only
+/// has nothing to compare and passes; a NaN rate counts as none).
+pub fn flatness(rows: &[FlatRow], min: f64) -> (String, bool) {
+    use std::fmt::Write;
+    let mut ks: Vec<usize> = rows.iter().map(|r| r.1).collect();
+    ks.sort_unstable();
+    ks.dedup();
+    let mut s = String::new();
+    let mut ok = true;
+    for k in ks {
+        let at_k: Vec<&FlatRow> = rows.iter().filter(|r| r.1 == k).collect();
+        let Some(base) = at_k.iter().min_by_key(|r| r.0) else {
+            continue;
+        };
+        let (worst, worst_envs) = at_k
+            .iter()
+            .map(|r| ((r.2 / base.2.max(1e-12)).max(0.0), r.0))
+            .fold(
+                (f64::INFINITY, base.0),
+                |a, b| if b.0 < a.0 { b } else { a },
+            );
+        let most = at_k.iter().map(|r| r.0).max().unwrap_or(base.0);
+        let pass = worst >= min;
+        ok &= pass;
+        let _ = writeln!(
+            s,
+            "  flat at K = {k}: {} → {most} envs, lowest {worst:.3} of {} envs' steps per \
+             CPU-second (at {worst_envs} envs; at least {min:.2}): {}",
+            base.0,
+            base.0,
+            if pass { "ok" } else { "NOT FLAT" }
+        );
+    }
+    (s, ok)
+}
+
+#[cfg(test)]
+mod flat_tests {
+    use super::flatness;
+
+    #[test]
+    fn each_k_is_held_to_its_fewest_envs() {
+        let rows = [
+            (256, 16, 100.0),
+            (4096, 16, 85.0),
+            (16384, 16, 81.0),
+            (256, 1, 50.0),
+            (16384, 1, 30.0),
+        ];
+        let (text, ok) = flatness(&rows, 0.8);
+        assert!(!ok, "K = 1 falls to 0.6: {text}");
+        assert!(
+            text.contains("flat at K = 16: 256 → 16384 envs, lowest 0.810"),
+            "{text}"
+        );
+        assert!(
+            text.contains("K = 1") && text.contains("NOT FLAT"),
+            "{text}"
+        );
+        let (text, ok) = flatness(&rows[..3], 0.8);
+        assert!(ok, "{text}");
+        assert!(!flatness(&rows[..3], 0.85).1);
+    }
+
+    #[test]
+    fn a_k_measured_once_passes_and_nan_fails() {
+        assert!(flatness(&[(1024, 16, 10.0)], 0.8).1);
+        assert!(!flatness(&[(16, 16, 10.0), (64, 16, f64::NAN)], 0.8).1);
+    }
+}

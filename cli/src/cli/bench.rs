@@ -40,6 +40,11 @@ pub struct BenchArgs {
     /// Write the figures as JSON (an array, one entry per scenario).
     #[arg(long)]
     pub json: Option<PathBuf>,
+    /// Check that the cost stays flat as envs grow: fail (after printing every figure)
+    /// when, at some K, a count's env steps per CPU-second fall below MIN × those of the
+    /// fewest envs measured at that K (e.g. `--envs 256,16384 --no-learning --flat 0.8`).
+    #[arg(long, value_name = "MIN")]
+    pub flat: Option<f64>,
 }
 
 /// Longest measurement, s.
@@ -67,6 +72,13 @@ pub fn bench(a: BenchArgs) -> anyhow::Result<()> {
     if let Some(p) = &a.json {
         check_out_file(p, "--json")?;
     }
+    if let Some(m) = a.flat {
+        anyhow::ensure!(
+            m.is_finite() && m > 0.0 && m <= 1.0,
+            "--flat {m}: a share of the fewest envs' rate, more than 0 and at most 1"
+        );
+    }
+    let mut flat_ok = true;
     let scenarios = if a.scenarios.is_empty() {
         vec![
             PathBuf::from("scenarios/dual_arm_large_box.ron"),
@@ -114,6 +126,20 @@ pub fn bench(a: BenchArgs) -> anyhow::Result<()> {
             out!("{}", wholearm_cli::bench::k_table(&reports))?;
             outln!()?;
         }
+        if let Some(min) = a.flat {
+            let rows: Vec<wholearm_cli::bench::FlatRow> = reports
+                .iter()
+                .map(|r| (r.envs, r.k, r.pipeline.env_steps_per_cpu_s))
+                .collect();
+            let (text, ok) = wholearm_cli::bench::flatness(&rows, min);
+            out!("{text}")?;
+            outln!()?;
+            flat_ok &= ok;
+        }
     }
+    anyhow::ensure!(
+        flat_ok,
+        "--flat: the env steps per CPU-second fell below the share asked for (above)"
+    );
     Ok(())
 }

@@ -552,6 +552,15 @@ fn every_subcommand_bounds_threads_and_env_counts() {
 }
 
 #[test]
+fn bench_refuses_a_flatness_share_outside_0_to_1() {
+    for bad in ["1.5", "0", "NaN"] {
+        let o = wholearm(&["bench", SMALL_BOX, "--flat", bad], &[]);
+        refused_cleanly(&o, &["--flat"]);
+        assert!(o.stdout.is_empty(), "{bad}: measured before refusing");
+    }
+}
+
+#[test]
 fn run_with_zero_episodes_is_refused() {
     let o = wholearm(&["run", SMALL_BOX, "--episodes", "0"], &[]);
     refused_cleanly(&o, &["--episodes 0"]);
