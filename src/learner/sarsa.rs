@@ -56,7 +56,12 @@ pub struct UpdateReport {
 /// ([`Sarsa::weight_index`]), so the Q-values of all actions at one tile are contiguous.
 /// Weights start at 0. Nothing inside depends on threads; the caller fixes the order of
 /// updates.
-#[derive(Clone)]
+///
+/// A clone is bit for bit the original, but copies only the blocks of weights that are
+/// not all zero into a fresh zeroed table: the OS commits a zeroed table page by page as
+/// it is written, and most tiles of a large layout are never visited, so a clone (a
+/// curve evaluation's frozen copy, a warm start for many seeds) costs the memory the
+/// learner has touched, not the table's size.
 pub struct Sarsa {
     config: SarsaConfig,
     features: FeatureMap,
@@ -67,6 +72,35 @@ pub struct Sarsa {
     /// The decision count at the first update whose TD error was not finite, saturated
     /// at `u32::MAX`; 0: none (an update follows a decision, so the count is at least 1).
     diverged_at: u32,
+}
+
+/// Weights per block of [`sparse_copy`]: one 4 KiB page.
+const COPY_BLOCK: usize = 1024;
+
+/// `w` copied into a fresh zeroed vector, skipping the blocks whose every bit is zero
+/// (they already are in the copy; a `-0.0` is copied).
+fn sparse_copy(w: &[f32]) -> Vec<f32> {
+    let mut out = vec![0.0f32; w.len()];
+    for (dst, src) in out.chunks_mut(COPY_BLOCK).zip(w.chunks(COPY_BLOCK)) {
+        if src.iter().any(|x| x.to_bits() != 0) {
+            dst.copy_from_slice(src);
+        }
+    }
+    out
+}
+
+impl Clone for Sarsa {
+    fn clone(&self) -> Self {
+        Self {
+            config: self.config.clone(),
+            features: self.features.clone(),
+            n_actions: self.n_actions,
+            weights: sparse_copy(&self.weights),
+            alpha: self.alpha,
+            decisions: self.decisions,
+            diverged_at: self.diverged_at,
+        }
+    }
 }
 
 impl fmt::Debug for Sarsa {
@@ -531,6 +565,26 @@ mod tests {
         };
         let fm = FeatureMap::tiles(vec![[0.0, 1.0]; 2], 4, tilings, None).unwrap();
         Sarsa::new(cfg, fm, 3).unwrap()
+    }
+
+    #[test]
+    fn a_clone_is_bit_for_bit_the_learner_though_it_skips_zero_blocks() {
+        // 8 tilings of 10³ tiles × 27 actions = 216 000 weights: 211 blocks.
+        let fm = FeatureMap::tiles(vec![[0.0, 1.0]; 3], 9, 8, None).unwrap();
+        let mut l = Sarsa::new(SarsaConfig::default(), fm, 27).unwrap();
+        let n = l.weights.len();
+        assert!(n > 3 * COPY_BLOCK, "{n} weights");
+        l.weights[5] = 1.5;
+        l.weights[COPY_BLOCK + 7] = -0.0; // a block whose only non-zero bits are a sign
+        l.weights[n - 1] = f32::MIN_POSITIVE;
+        l.decisions = 12;
+        l.diverged_at = 3;
+        let c = l.clone();
+        let bits = |w: &[f32]| w.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+        assert_eq!(bits(&c.weights), bits(&l.weights));
+        assert_eq!(c.weights[COPY_BLOCK + 7].to_bits(), (-0.0f32).to_bits());
+        assert_eq!((c.decisions, c.diverged_at, c.alpha), (12, 3, l.alpha));
+        assert_eq!(c.meta(), l.meta());
     }
 
     #[test]

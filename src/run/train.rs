@@ -380,11 +380,16 @@ pub fn train_seeds(
     let envs = n * sc.learner.envs.max(1);
     let k_train = opts.envs_per_world.min(envs.div_ceil(workers)).max(1);
     let case = sc.learner.case;
-    let fresh = match &opts.init {
-        Some(l) => l.clone(),
-        None => sc.learner.build(sc)?,
+    // Each seed's learner is built on its own rather than cloned from one: a fresh
+    // weight table is zeroed memory the OS commits page by page as tiles are visited,
+    // while a clone copies (and commits) every page of it — the dual box's 844 MB table
+    // twenty times over in a 20-seed sweep.
+    let mut learners = match &opts.init {
+        Some(l) => vec![l.clone(); n],
+        None => (0..n)
+            .map(|_| sc.learner.build(sc))
+            .collect::<anyhow::Result<Vec<_>>>()?,
     };
-    let mut learners = vec![fresh; n];
     let passes = sc.learner.episodes;
     let rotation = sc.test_region.rotation;
     let label = format!("sarsa-{}", case.name());
