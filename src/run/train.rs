@@ -23,6 +23,11 @@ use crate::sim::engine::{
     Engine, EngineConfig, EpisodeRecord, LearnerPlan, PolicyKind, StageTimes, StartPlan,
 };
 
+/// Training batches are split into at least this many worlds when they have the envs
+/// (`train_seeds`), whatever the thread count, so that the packing, and with it every
+/// result, is the same on every machine.
+pub const TRAINING_WORLDS: usize = 2;
+
 /// Policy file format version.
 pub const POLICY_FORMAT: u32 = 1;
 const MAGIC: &[u8] = b"WHOLEARM-POLICY 1\n";
@@ -374,11 +379,17 @@ pub fn train_seeds(
     ensure!(!seeds.is_empty(), "no seeds to train");
     let n = seeds.len();
     let threads = opts.threads;
-    // Training worlds small enough that every thread gets one.
     let workers = crate::sim::engine::resolve_threads(threads);
     ensure!(opts.envs_per_world > 0, "envs per world must be at least 1");
     let envs = n * sc.learner.envs.max(1);
-    let k_train = opts.envs_per_world.min(envs.div_ceil(workers)).max(1);
+    // Training worlds small enough that two threads get one each — two, not the thread
+    // count: packed worlds are not always exact (a long shared-learner run at K = 16 can
+    // differ from K = 8 in its last bits, ARCHITECTURE.md "Packed worlds that stay
+    // exact"), so K must not follow the machine.
+    let k_train = opts
+        .envs_per_world
+        .min(envs.div_ceil(TRAINING_WORLDS))
+        .max(1);
     let case = sc.learner.case;
     // Each seed's learner is built on its own rather than cloned from one: a fresh
     // weight table is zeroed memory the OS commits page by page as tiles are visited,
