@@ -71,6 +71,6 @@ pub fn apply_actions(
         env.steps_in_action = 0;
         env.arms_touched = false;
         step.set_arm_targets(arms, links, a);
-        perturb_targets(&cfg.scenario, &mut rng.0, links);
+        perturb_targets(&cfg.scenario, &mut rng.0, arms, links);
     }
 }

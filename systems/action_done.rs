@@ -3,7 +3,7 @@
 use bevy_ecs::prelude::*;
 
 use super::tables::{table_mut, table_ref};
-use crate::sim::components::{EnvState, Link, Phase};
+use crate::sim::components::{Arm, EnvState, Link, Phase};
 use crate::sim::resources::RunStats;
 use crate::sim::step::StepParams;
 
@@ -15,17 +15,27 @@ pub fn finish_actions(
     mut stats: ResMut<RunStats>,
     mut envs: Query<&mut EnvState>,
     links: Query<&Link>,
+    arms: Query<&Arm>,
 ) {
     table_mut!(envs, envs);
     table_ref!(links, links);
+    table_ref!(arms, arms);
     let cap = step.step_cap;
     let mut decided = 0;
-    for (env, links) in envs.iter_mut().zip(links.chunks(step.links_per_env())) {
+    for ((env, links), arms) in envs
+        .iter_mut()
+        .zip(links.chunks(step.links_per_env()))
+        .zip(arms.chunks(2))
+    {
         if env.phase != Phase::Acting {
             continue;
         }
         env.steps_in_action += 1;
-        if step.settled(links) || env.steps_in_action >= cap || env.arms_touched || env.non_finite {
+        if step.settled(arms, links)
+            || env.steps_in_action >= cap
+            || env.arms_touched
+            || env.non_finite
+        {
             env.phase = Phase::Deciding { outcome: None };
             decided += 1;
         }

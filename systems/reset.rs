@@ -4,7 +4,7 @@ use bevy_ecs::prelude::*;
 
 use super::tables::{table_mut, table_ref};
 use crate::sim::components::start_state;
-use crate::sim::components::{Contact, EnvRng, EnvState, Link, Object, Outcome, Phase};
+use crate::sim::components::{Arm, Contact, EnvRng, EnvState, Link, Object, Outcome, Phase};
 use crate::sim::episode::TableFriction;
 use crate::sim::hold::{begin_squeeze, GraspCheck, GraspState};
 use crate::sim::noise::{draw_episode, perturb_state};
@@ -26,6 +26,7 @@ pub fn reset_finished_envs(
     mut shard: ResMut<ShardPhysics>,
     mut envs: Query<&mut EnvState>,
     mut links: Query<&mut Link>,
+    arms: Query<&Arm>,
     mut objects: Query<&mut Object>,
     contacts: Query<&Contact>,
     mut rngs: Query<&mut EnvRng>,
@@ -33,6 +34,7 @@ pub fn reset_finished_envs(
 ) {
     table_mut!(envs, envs);
     table_mut!(links, links);
+    table_ref!(arms, arms);
     table_mut!(objects, objects);
     table_ref!(contacts, contacts);
     table_mut!(rngs, rngs);
@@ -41,9 +43,10 @@ pub fn reset_finished_envs(
     let sc = &cfg.scenario;
     let plan = &starts.0;
     let l = cfg.links_per_env;
-    for (slot, (((((env, links), obj), pool), rng), check)) in envs
+    for (slot, ((((((env, links), arms), obj), pool), rng), check)) in envs
         .iter_mut()
         .zip(links.chunks_mut(l))
+        .zip(arms.chunks(2))
         .zip(objects.iter_mut())
         .zip(contacts.chunks(cfg.contact_slots))
         .zip(rngs.iter_mut())
@@ -51,7 +54,7 @@ pub fn reset_finished_envs(
         .enumerate()
     {
         if env.phase == Phase::Squeeze {
-            begin_squeeze(sc, check, links, obj.pose, obj.com);
+            begin_squeeze(sc, check, arms, links, obj.pose, obj.com);
             env.phase = Phase::Judging { part: 0, step: 0 };
             continue;
         }

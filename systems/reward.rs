@@ -7,7 +7,7 @@ use crate::grasp::closure::{ContactPoint, MAX_CLOSURE_CONTACTS};
 use crate::grasp::quality::QualityScratch;
 use crate::scenario::{GoalCondition, RewardSpec, Scenario, TimeoutMode};
 use crate::sim::components::{
-    Contact, EnvRng, EnvState, Link, Object, Outcome, Phase, StateVec, MAX_STATE,
+    Arm, Contact, EnvRng, EnvState, Link, Object, Outcome, Phase, StateVec, MAX_STATE,
 };
 use crate::sim::hold::GraspCheck;
 use crate::sim::noise::perturb_state;
@@ -18,8 +18,14 @@ use glam::Vec2;
 /// The state vector: active joint angles (right arm first), object x, y and θ wrapped
 /// into the orientation period (omitted when the period is `None`), then, with
 /// `features.time_left`, 1 − actions/action_cap.
-pub fn observe(sc: &Scenario, links: &[Link], obj: &Object, actions_taken: u32) -> StateVec {
-    let active = links.iter().filter(|l| l.active).map(|l| l.angle);
+pub fn observe(
+    sc: &Scenario,
+    arms: &[Arm],
+    links: &[Link],
+    obj: &Object,
+    actions_taken: u32,
+) -> StateVec {
+    let active = Arm::active_links(arms, links).map(|l| l.angle);
     state_vector(sc, active, obj.pose, actions_taken)
 }
 
@@ -103,6 +109,7 @@ pub fn score_transitions(
     step: Res<StepParams>,
     mut envs: Query<&mut EnvState>,
     links: Query<&Link>,
+    arms: Query<&Arm>,
     objects: Query<&Object>,
     contacts: Query<&Contact>,
     mut rngs: Query<&mut EnvRng>,
@@ -111,6 +118,7 @@ pub fn score_transitions(
 ) {
     table_mut!(envs, envs);
     table_ref!(links, links);
+    table_ref!(arms, arms);
     table_ref!(objects, objects);
     table_ref!(contacts, contacts);
     table_mut!(rngs, rngs);
@@ -119,9 +127,10 @@ pub fn score_transitions(
     let (reach, gamma) = (cfg.reach, cfg.gamma);
     let cap = step.action_cap;
     let truncate = sc.control.timeout == TimeoutMode::Truncate;
-    for (((((env, links), obj), pool), rng), check) in envs
+    for ((((((env, links), arms), obj), pool), rng), check) in envs
         .iter_mut()
         .zip(links.chunks(cfg.links_per_env))
+        .zip(arms.chunks(2))
         .zip(objects.iter())
         .zip(contacts.chunks(cfg.contact_slots))
         .zip(rngs.iter_mut())
@@ -154,7 +163,7 @@ pub fn score_transitions(
             Phase::Deciding { .. } => {
                 env.prev_obs = env.obs;
                 env.actions_taken += 1;
-                env.obs = observe(sc, links, obj, env.actions_taken);
+                env.obs = observe(sc, arms, links, obj, env.actions_taken);
                 perturb_state(sc, &mut rng.0, &mut env.obs);
                 let (r, outcome) = classify(
                     &sc.rewards,

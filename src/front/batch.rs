@@ -50,7 +50,7 @@ use rapier2d::prelude::Pose;
 
 use crate::front::scene::{capture, SceneFrame, SceneGeometry};
 use crate::scenario::Scenario;
-use crate::sim::components::{EnvState, Link, Object, Outcome, Phase};
+use crate::sim::components::{Arm, EnvState, Link, Object, Outcome, Phase};
 use crate::sim::engine::{
     ActionBuffer, BatchCommand, Engine, EngineConfig, LearnerPlan, PolicyKind, ShardInfo,
     SimConfig, StartPlan,
@@ -347,13 +347,21 @@ impl BatchEnv {
             obj.speed = 0.0;
         }
         let active: Vec<f32> = {
+            let arms: Vec<Arm> = world
+                .query::<&Arm>()
+                .iter(world)
+                .skip(2 * slot)
+                .take(2)
+                .cloned()
+                .collect();
             let mut links = world.query::<&Link>();
             links
                 .iter(world)
                 .skip(slot * per_env)
                 .take(per_env)
-                .filter(|l| l.active)
-                .map(|l| l.angle)
+                .enumerate()
+                .filter(|&(k, _)| Arm::drives(&arms, k))
+                .map(|(_, l)| l.angle)
                 .collect()
         };
         let obs = state_vector(&sc, active.into_iter(), object, actions_taken);

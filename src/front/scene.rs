@@ -20,7 +20,7 @@ use serde::Serialize;
 use crate::grasp::closure::{is_force_closure, ContactPoint, MAX_CLOSURE_CONTACTS};
 use crate::scenario::{object_parts, ActiveArms, FieldError, Scenario};
 use crate::sim::components::{
-    touchers_name, Contact, EnvState, Link, Object, Outcome, Phase, Side, Toucher,
+    touchers_name, Arm, Contact, EnvState, Link, Object, Outcome, Phase, Side, Toucher,
 };
 use crate::sim::engine::SimConfig;
 use crate::sim::shard::ShardPhysics;
@@ -265,6 +265,13 @@ pub fn capture(world: &mut World, slot: usize, step: u32) -> SceneFrame {
         .take(per_env)
         .cloned()
         .collect();
+    let arms: Vec<Arm> = world
+        .query::<&Arm>()
+        .iter(world)
+        .skip(2 * slot)
+        .take(2)
+        .cloned()
+        .collect();
     let cfg = world.resource::<SimConfig>();
     let step_params = world.resource::<StepParams>();
     let shard = world.resource::<ShardPhysics>();
@@ -364,11 +371,9 @@ pub fn capture(world: &mut World, slot: usize, step: u32) -> SceneFrame {
         env.actions_taken
     };
     let deltas = if started {
-        links
-            .iter()
-            .enumerate()
-            .map(|(k, l)| {
-                if !l.active {
+        (0..links.len())
+            .map(|k| {
+                if !Arm::drives(&arms, k) {
                     return 0;
                 }
                 let d = step_params.joint_delta(env.action as usize, k);

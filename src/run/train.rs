@@ -15,7 +15,7 @@ use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
-use crate::learner::{splitmix64, Divisions, FeatureMap, Sarsa, SarsaMeta};
+use crate::learner::{splitmix64, FeatureMap, Sarsa, SarsaMeta};
 use crate::run::eval::{write_atomic, Evaluation, Summary};
 use crate::scenario::limits::{learner_size, shorten};
 use crate::scenario::{Scenario, TrainingCase};
@@ -716,25 +716,9 @@ pub fn load_policy(path: &Path, sc: &Scenario) -> anyhow::Result<Sarsa> {
         sc.action_count()
     );
     // Sizes first, in checked arithmetic: nothing is built from an oversized header.
-    // A per-dimension grid is bounded by its largest n (an upper bound on its size).
-    let n_max = match &layout.n {
-        Divisions::Uniform(n) => *n,
-        Divisions::PerDim(n) => n.iter().copied().max().unwrap_or(0),
-    };
-    let declared = learner_size(
-        layout.kind,
-        n_max,
-        layout.tilings,
-        layout.hash_size,
-        layout.bounds.len(),
-        header.learner.n_actions,
-    )
-    .map_err(|e| anyhow::anyhow!("{p}: declared {}: {}", e.field, e.reason))?;
-    let len = layout
-        .num_features()
-        .ok()
-        .and_then(|f| f.checked_mul(header.learner.n_actions))
-        .filter(|&l| l as u64 <= declared)
+    let declared = learner_size(layout, header.learner.n_actions)
+        .map_err(|e| anyhow::anyhow!("{p}: declared {}: {}", e.field, e.reason))?;
+    let len = usize::try_from(declared)
         .with_context(|| format!("{p}: feature layout disagrees with its declared size"))?;
     ensure!(
         n <= len,

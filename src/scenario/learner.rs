@@ -89,17 +89,10 @@ impl LearnerSpec {
     /// [`crate::scenario::limits`] before anything is allocated; the error names the
     /// setting (`learner.tiles: …`).
     pub fn build(&self, sc: &super::Scenario) -> anyhow::Result<crate::learner::Sarsa> {
-        super::limits::learner_size(
-            self.features,
-            self.tiles,
-            self.tilings,
-            self.hash_size,
-            sc.state_dim(),
-            sc.action_count(),
-        )
-        .map_err(|e| anyhow::anyhow!("learner.{}: {}", e.field, e.reason))?;
-        let features =
-            crate::learner::FeatureMap::from_layout(&self.feature_layout(sc.state_bounds()))?;
+        let layout = self.feature_layout(sc.state_bounds());
+        super::limits::learner_size(&layout, sc.action_count())
+            .map_err(|e| anyhow::anyhow!("learner.{}: {}", e.field, e.reason))?;
+        let features = crate::learner::FeatureMap::from_layout(&layout)?;
         Ok(crate::learner::Sarsa::new(
             self.sarsa.clone(),
             features,

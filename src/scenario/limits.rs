@@ -9,7 +9,7 @@
 //! [`Scenario::validate`]: super::Scenario::validate
 
 use super::FieldError;
-use crate::learner::FeatureKind;
+use crate::learner::{FeatureKind, FeatureLayout, LearnerError};
 
 /// Longest scenario `name`, characters (it names output folders and heads every report).
 pub const MAX_NAME_CHARS: usize = 256;
@@ -113,27 +113,26 @@ fn bytes(b: u128) -> String {
     }
 }
 
-/// Checks a learner's feature layout against the limits before anything is built, with
-/// checked arithmetic throughout; returns the weight count (features × actions).
+/// Checks a learner's feature `layout` against the limits before anything is built;
+/// returns the weight count (features × `actions`). The features are the layout's own
+/// count ([`FeatureLayout::num_features`]: no allocation, O(d)); this adds the limits
+/// and names the setting to change.
 ///
-/// Tiles: `tilings` in 1..=[`MAX_TILINGS`], the tile index `divisions^dims` (divisions =
-/// `n`, or `n + 1` with several tilings) within 64 bits, and without hashing
-/// `divisions^dims × tilings` features. RBFs: `n^dims` ≤ [`MAX_RBF_FEATURES`] (tilings
-/// and hashing do not apply). Both: features × `actions` × 4 bytes ≤ [`MAX_WEIGHT_BYTES`].
-/// Zero sizes are refused too.
-pub fn learner_size(
-    kind: FeatureKind,
-    n: usize,
-    tilings: usize,
-    hash_size: Option<usize>,
-    dims: usize,
-    actions: usize,
-) -> Result<u64, FieldError> {
-    if n == 0 {
-        return too_big("tiles", "must be ≥ 1, got 0".into());
-    }
+/// Tiles: `tilings` in 1..=[`MAX_TILINGS`] and a tile index within 64 bits. RBFs:
+/// `n^dims` ≤ [`MAX_RBF_FEATURES`]. Both: features × `actions` × 4 bytes ≤
+/// [`MAX_WEIGHT_BYTES`]. Zero sizes are refused too.
+pub fn learner_size(layout: &FeatureLayout, actions: usize) -> Result<u64, FieldError> {
+    let dims = layout.bounds.len();
     let d = u32::try_from(dims).unwrap_or(u32::MAX);
-    let features: u64 = match kind {
+    let hash_size = layout.hash_size;
+    match layout.n.check(dims) {
+        Ok(()) => {}
+        Err(LearnerError::ZeroDivisions) => return too_big("tiles", "must be ≥ 1, got 0".into()),
+        Err(e) => return too_big("tiles", e.to_string()),
+    }
+    let n = (0..dims).map(|i| layout.n.get(i)).max().unwrap_or(0);
+    let tilings = layout.tilings;
+    match layout.kind {
         FeatureKind::Tiles => {
             if !(1..=MAX_TILINGS).contains(&tilings) {
                 return too_big(
@@ -141,54 +140,44 @@ pub fn learner_size(
                     format!("{tilings} tilings: must lie in 1..={MAX_TILINGS} (MAX_TILINGS)"),
                 );
             }
-            let divisions = if tilings == 1 { n as u64 } else { n as u64 + 1 };
-            let Some(per_tiling) = divisions.checked_pow(d) else {
-                return too_big(
-                    "tiles",
-                    format!(
-                        "{divisions}^{dims} tiles per tiling overflow the 64-bit tile index; \
-                         lower tiles"
-                    ),
-                );
-            };
-            match hash_size {
-                Some(0) => return too_big("hash_size", "must be ≥ 1, got 0".into()),
-                Some(m) => m as u64,
-                None => match per_tiling.checked_mul(tilings as u64) {
-                    Some(f) => f,
-                    None => {
-                        return too_big(
-                            "tiles",
-                            format!(
-                                "{tilings} tilings of {divisions}^{dims} tiles overflow 64 bits; \
-                                 lower tiles or tilings, or set hash_size"
-                            ),
-                        )
-                    }
-                },
+            if hash_size == Some(0) {
+                return too_big("hash_size", "must be ≥ 1, got 0".into());
             }
         }
         FeatureKind::Rbf => {
-            let f = (n as u64).checked_pow(d).filter(|&f| f <= MAX_RBF_FEATURES);
-            match f {
-                Some(f) => f,
-                None => {
-                    return too_big(
-                        "tiles",
-                        format!(
-                            "{n}^{dims} RBF centres: more than {MAX_RBF_FEATURES} \
-                             (MAX_RBF_FEATURES; every decision evaluates them all)"
-                        ),
-                    )
-                }
+            if (n as u64)
+                .checked_pow(d)
+                .is_none_or(|f| f > MAX_RBF_FEATURES)
+            {
+                return too_big(
+                    "tiles",
+                    format!(
+                        "{n}^{dims} RBF centres: more than {MAX_RBF_FEATURES} \
+                         (MAX_RBF_FEATURES; every decision evaluates them all)"
+                    ),
+                );
             }
+        }
+    }
+    let features = match layout.num_features() {
+        Ok(f) => f as u64,
+        Err(e) => {
+            let (field, fix) = match (layout.kind, hash_size) {
+                (FeatureKind::Tiles, None) => ("tiles", "lower tiles or tilings, or set hash_size"),
+                (FeatureKind::Tiles, Some(_)) => ("tiles", "lower tiles"),
+                (FeatureKind::Rbf, _) => ("tiles", "lower tiles"),
+            };
+            return too_big(
+                field,
+                format!("{e}: the tile index must fit 64 bits; {fix}"),
+            );
         }
     };
     let weights = u128::from(features) * actions as u128;
     let need = weights * 4;
     if need > u128::from(MAX_WEIGHT_BYTES) || actions == 0 {
         let most = MAX_WEIGHT_BYTES / 4 / actions.max(1) as u64;
-        let (field, what, fix) = match (kind, hash_size) {
+        let (field, what, fix) = match (layout.kind, hash_size) {
             (FeatureKind::Tiles, Some(_)) => (
                 "hash_size",
                 format!("hash_size {features}"),
@@ -236,24 +225,50 @@ mod tests {
     #[test]
     fn reference_learners_fit_and_oversized_ones_name_their_setting() {
         // Dual-arm box: 9 state dims, 27 actions, 4 tilings of n = 4.
+        let size = |kind, n, tilings, hash_size, dims: usize, actions| {
+            let layout = FeatureLayout {
+                kind,
+                n: crate::learner::Divisions::Uniform(n),
+                tilings,
+                hash_size,
+                origin: None,
+                bounds: vec![[0.0, 1.0]; dims],
+            };
+            learner_size(&layout, actions)
+        };
         assert_eq!(
-            learner_size(FeatureKind::Tiles, 4, 4, None, 9, 27),
+            size(FeatureKind::Tiles, 4, 4, None, 9, 27),
             Ok(5u64.pow(9) * 4 * 27)
         );
-        let e = learner_size(FeatureKind::Tiles, 4, 4, Some(1_000_000_000), 9, 27).unwrap_err();
+        let e = size(FeatureKind::Tiles, 4, 4, Some(1_000_000_000), 9, 27).unwrap_err();
         assert_eq!(e.field, "hash_size");
         assert!(e.reason.contains("4 GiB") && e.reason.contains("at most 39768215"));
-        let e = learner_size(FeatureKind::Tiles, 4, 100_000_000, None, 9, 27).unwrap_err();
+        let e = size(FeatureKind::Tiles, 4, 100_000_000, None, 9, 27).unwrap_err();
         assert_eq!(e.field, "tilings");
-        let e = learner_size(FeatureKind::Tiles, 4, usize::MAX, Some(16), 9, 27).unwrap_err();
+        let e = size(FeatureKind::Tiles, 4, usize::MAX, Some(16), 9, 27).unwrap_err();
         assert_eq!(e.field, "tilings");
-        let e = learner_size(FeatureKind::Tiles, 1 << 40, 1, Some(16), 9, 27).unwrap_err();
-        assert!(e.reason.contains("64-bit"), "{}", e.reason);
-        let e = learner_size(FeatureKind::Rbf, 100, 1, None, 9, 27).unwrap_err();
+        let e = size(FeatureKind::Tiles, 1 << 40, 1, Some(16), 9, 27).unwrap_err();
+        assert!(e.reason.contains("64 bits"), "{}", e.reason);
+        assert_eq!(e.field, "tiles");
+        let e = size(FeatureKind::Rbf, 100, 1, None, 9, 27).unwrap_err();
         assert!(e.reason.contains("RBF"), "{}", e.reason);
-        assert!(learner_size(FeatureKind::Tiles, 4, 4, Some(0), 9, 27).is_err());
-        assert!(learner_size(FeatureKind::Tiles, 0, 4, None, 9, 27).is_err());
-        assert!(learner_size(FeatureKind::Tiles, 4, 4, Some(usize::MAX), 9, 27).is_err());
+        assert!(size(FeatureKind::Tiles, 4, 4, Some(0), 9, 27).is_err());
+        assert!(size(FeatureKind::Tiles, 0, 4, None, 9, 27).is_err());
+        assert!(size(FeatureKind::Tiles, 4, 4, Some(usize::MAX), 9, 27).is_err());
+        // The count is the layout's own: a tiling origin off the grid adds a division.
+        let mut shifted = FeatureLayout {
+            kind: FeatureKind::Tiles,
+            n: crate::learner::Divisions::Uniform(4),
+            tilings: 4,
+            hash_size: None,
+            origin: Some(vec![0.1; 2]),
+            bounds: vec![[0.0, 1.0]; 2],
+        };
+        let features = shifted.num_features().unwrap() as u64;
+        assert_eq!(learner_size(&shifted, 3), Ok(features * 3));
+        assert!(features > 5 * 5 * 4);
+        shifted.origin = None;
+        assert_eq!(learner_size(&shifted, 3), Ok(5 * 5 * 4 * 3));
     }
 
     #[test]

@@ -577,17 +577,10 @@ fn check_epsilon(e: &Epsilon) -> Check {
 /// The learner's feature grid and weight table within [`super::limits`]
 /// ([`learner_size`]: tile index in 64 bits, tilings, RBF centres, 4 GiB of weights).
 fn check_learner_size(s: &Scenario) -> Check {
-    let l = &s.learner;
-    learner_size(
-        l.features,
-        l.tiles,
-        l.tilings,
-        l.hash_size,
-        s.state_dim(),
-        s.action_count(),
-    )
-    .map(|_| ())
-    .map_err(|e| FieldError::new(format!("learner.{}", e.field), e.reason))
+    let layout = s.learner.feature_layout(s.state_bounds());
+    learner_size(&layout, s.action_count())
+        .map(|_| ())
+        .map_err(|e| FieldError::new(format!("learner.{}", e.field), e.reason))
 }
 
 /// Every training episode of a run is kept: passes × episodes per pass within

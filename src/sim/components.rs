@@ -272,6 +272,36 @@ impl Arm {
         let first = usize::from(self.first_link);
         first..first + usize::from(self.links)
     }
+
+    /// Whether row `k` of the env's links belongs to an active arm of `arms`.
+    pub fn drives(arms: &[Arm], k: usize) -> bool {
+        arms.iter().any(|a| a.active && a.link_range().contains(&k))
+    }
+
+    /// The links of one env's active `arms` among its `links`, in row order (right arm
+    /// first): the joints the policy moves.
+    pub fn active_links<'a>(
+        arms: &'a [Arm],
+        links: &'a [Link],
+    ) -> impl Iterator<Item = &'a Link> + 'a {
+        links
+            .iter()
+            .enumerate()
+            .filter(|&(k, _)| Arm::drives(arms, k))
+            .map(|(_, l)| l)
+    }
+
+    /// [`Arm::active_links`], mutable.
+    pub fn active_links_mut<'a>(
+        arms: &'a [Arm],
+        links: &'a mut [Link],
+    ) -> impl Iterator<Item = &'a mut Link> + 'a {
+        links
+            .iter_mut()
+            .enumerate()
+            .filter(|&(k, _)| Arm::drives(arms, k))
+            .map(|(_, l)| l)
+    }
 }
 
 /// A link and the motorised joint at its proximal end.
@@ -281,8 +311,6 @@ pub struct Link {
     pub side: Side,
     /// Index along the arm, 0 = upper arm.
     pub index: u8,
-    /// Whether the policy moves it.
-    pub active: bool,
     /// Rapier body.
     pub body: RigidBodyHandle,
     /// Rapier collider.

@@ -25,7 +25,7 @@ use std::sync::Arc;
 use crate::learner::Sarsa;
 
 use crate::scenario::object_props;
-use crate::scenario::{ActiveArms, FieldError, Scenario};
+use crate::scenario::{FieldError, Scenario};
 use crate::sim::components::*;
 use crate::sim::episode::{EpisodePhysics, TableFriction};
 use crate::sim::hold::GraspCheck;
@@ -630,14 +630,13 @@ impl Engine {
     }
 }
 
-/// The [`Link`]s of one env with handles `h` at its zero pose, right arm first, each
-/// active unless it is on the left arm of a single-arm robot.
+/// The [`Link`]s of one env with handles `h` at its zero pose, right arm first (which of
+/// them the policy drives is its [`Arm`](crate::sim::components::Arm)s' to say).
 pub fn env_links<'a>(
     sc: &'a Scenario,
     h: &'a crate::sim::shard::EnvHandles,
 ) -> impl Iterator<Item = Link> + 'a {
     let n = sc.robot.links.len();
-    let left_active = sc.robot.active_arms == ActiveArms::Both;
     h.links
         .iter()
         .enumerate()
@@ -647,7 +646,6 @@ pub fn env_links<'a>(
             Link {
                 side,
                 index: (k % n) as u8,
-                active: side == Side::Right || left_active,
                 body,
                 collider,
                 joint,

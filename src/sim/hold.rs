@@ -50,7 +50,7 @@ use rapier2d::prelude::{Pose, RigidBodyHandle, Vector};
 use crate::grasp::closure::{ContactPoint, MAX_CLOSURE_CONTACTS};
 use crate::scenario::ObjectProps;
 use crate::scenario::{HoldSpec, Scenario};
-use crate::sim::components::{Contact, Link};
+use crate::sim::components::{Arm, Contact, Link};
 use crate::sim::shard::ShardPhysics;
 
 /// Most links of one env (two arms of at most four).
@@ -250,12 +250,14 @@ pub struct GraspCheck {
 }
 
 /// Starts the squeeze of one env: remembers the goal decision's object pose and centre of
-/// mass in `check`, and moves every active joint's target of `links` to at least its
+/// mass in `check`, and moves the target of every joint of `links` that an active arm of
+/// `arms` drives to at least its
 /// angle plus [`squeeze_lead`] (hugging positive, within its limits; a target already
 /// further ahead, the last action's, stays), marked for the motors.
 pub fn begin_squeeze(
     sc: &Scenario,
     check: &mut GraspCheck,
+    arms: &[Arm],
     links: &mut [Link],
     pose: [f32; 3],
     com: Vec2,
@@ -264,7 +266,7 @@ pub fn begin_squeeze(
     check.goal_com = com;
     check.result = None;
     let spec = &sc.hold;
-    for link in links.iter_mut().filter(|l| l.active) {
+    for link in Arm::active_links_mut(arms, links) {
         let torque_max = sc.robot.links[link.index as usize].torque_max;
         let lead = squeeze_lead(spec, link.kp, torque_max);
         let target = link.target.max(link.angle + lead);

@@ -14,7 +14,7 @@ use rand_chacha::ChaCha8Rng;
 use rand_distr::StandardNormal;
 
 use crate::scenario::Scenario;
-use crate::sim::components::{Link, StateVec};
+use crate::sim::components::{Arm, Link, StateVec};
 use crate::sim::episode::EpisodePhysics;
 
 /// Gaussian draws are truncated at this many σ (redrawn beyond): no start leaves the box
@@ -66,14 +66,14 @@ pub fn draw_episode(
     (pose, physics)
 }
 
-/// Adds the actuator noise to the targets of the driven `links` (then clamped to their
-/// limits), as set for an action.
-pub fn perturb_targets(sc: &Scenario, rng: &mut ChaCha8Rng, links: &mut [Link]) {
+/// Adds the actuator noise to the targets of the `links` that the active `arms` drive
+/// (then clamped to their limits), as set for an action.
+pub fn perturb_targets(sc: &Scenario, rng: &mut ChaCha8Rng, arms: &[Arm], links: &mut [Link]) {
     let sigma = sc.noise.actuator;
     if sigma <= 0.0 {
         return;
     }
-    for link in links.iter_mut().filter(|l| l.active) {
+    for link in Arm::active_links_mut(arms, links) {
         let z: f32 = rng.sample(StandardNormal);
         link.target = (link.target + sigma * z).clamp(link.limits[0], link.limits[1]);
     }

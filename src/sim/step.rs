@@ -151,13 +151,10 @@ impl StepParams {
         }
     }
 
-    /// True when every active joint of one env's `links` is within the joint tolerance
-    /// of its target (the action has settled).
-    pub fn settled(&self, links: &[Link]) -> bool {
-        links
-            .iter()
-            .filter(|l| l.active)
-            .all(|l| (l.angle - l.target).abs() <= self.joint_tolerance)
+    /// True when every joint of one env's `links` that its active `arms` drive is within
+    /// the joint tolerance of its target (the action has settled).
+    pub fn settled(&self, arms: &[Arm], links: &[Link]) -> bool {
+        Arm::active_links(arms, links).all(|l| (l.angle - l.target).abs() <= self.joint_tolerance)
     }
 }
 
@@ -308,7 +305,6 @@ mod tests {
                 .map(|k| Link {
                     side: if k < n { Side::Right } else { Side::Left },
                     index: (k % n) as u8,
-                    active: k < n || sc.robot.active_arms == ActiveArms::Both,
                     body: RigidBodyHandle::invalid(),
                     collider: rapier2d::prelude::ColliderHandle::invalid(),
                     joint: rapier2d::prelude::ImpulseJointHandle::invalid(),
@@ -328,7 +324,8 @@ mod tests {
                 p.set_arm_targets(&arms, &mut by_arm, a);
                 for (k, (before, after)) in links.iter().zip(&by_arm).enumerate() {
                     // Link by link: an active joint moves by its digit, an idle one not.
-                    let expected = if before.active {
+                    let driven = k < n || sc.robot.active_arms == ActiveArms::Both;
+                    let expected = if driven {
                         let t = before.angle + p.joint_delta(a, k);
                         (t.clamp(before.limits[0], before.limits[1]), true)
                     } else {

@@ -171,13 +171,13 @@ impl BareShard {
             .zip(self.links.chunks_mut(lpe))
             .enumerate()
         {
-            for l in links.iter_mut().filter(|l| l.active) {
+            for l in Arm::active_links_mut(&p.arms, links) {
                 if let Some((angle, _)) = phys.joint_angle(l.joint) {
                     l.angle = l.side.sign() * angle;
                 }
             }
             env.steps_in_action += 1;
-            if !(p.step.settled(links) || env.steps_in_action >= p.step.step_cap) {
+            if !(p.step.settled(&p.arms, links) || env.steps_in_action >= p.step.step_cap) {
                 continue;
             }
             self.decisions += 1;

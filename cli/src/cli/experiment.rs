@@ -87,15 +87,17 @@ pub fn experiment(a: ExperimentArgs) -> anyhow::Result<()> {
         for path in [&a.dual, &a.single, &a.long_rectangle] {
             let sc = load(path)?;
             for &n in g {
-                learner_size(
-                    FeatureKind::Tiles,
-                    n,
-                    1,
-                    None,
-                    sc.state_dim(),
-                    sc.action_count(),
-                )
-                .map_err(|e| anyhow::anyhow!("--grids {n} on {}: {}", path.display(), e.reason))?;
+                let thesis = wholearm::learner::FeatureLayout {
+                    kind: FeatureKind::Tiles,
+                    n: wholearm::learner::Divisions::Uniform(n),
+                    tilings: 1,
+                    hash_size: None,
+                    origin: None,
+                    bounds: sc.state_bounds(),
+                };
+                learner_size(&thesis, sc.action_count()).map_err(|e| {
+                    anyhow::anyhow!("--grids {n} on {}: {}", path.display(), e.reason)
+                })?;
             }
         }
     }
