@@ -33,10 +33,17 @@ pub fn apply_actions(
     table_ref!(arms, arms);
     let command = std::mem::take(command.bypass_change_detection());
     if command != BatchCommand::None {
-        for env in envs.iter_mut() {
+        for (slot, env) in envs.iter_mut().enumerate() {
             env.phase = match (command, env.phase) {
                 (_, Phase::Idle) => Phase::Idle,
                 (BatchCommand::ResetAll, _) => Phase::Reset,
+                (BatchCommand::ResetMarked, phase) => {
+                    if buffer.0.get(slot).is_some_and(|&m| m != 0) {
+                        Phase::Reset
+                    } else {
+                        phase
+                    }
+                }
                 (_, Phase::Waiting) => Phase::Decide,
                 (_, Phase::Ended(_)) => Phase::Reset,
                 (_, phase) => phase,

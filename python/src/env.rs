@@ -37,6 +37,8 @@ pub struct PyBatchEnv {
     envs_per_world: usize,
     seed: u64,
     actions: Vec<u16>,
+    /// `reset_envs`' mask, kept between calls.
+    marks: Vec<bool>,
     buf: Buffers,
 }
 
@@ -138,6 +140,7 @@ impl PyBatchEnv {
             envs_per_world,
             seed,
             actions: vec![0; num_envs],
+            marks: vec![false; num_envs],
             buf,
         })
     }
@@ -163,6 +166,33 @@ impl PyBatchEnv {
         }
         let env = &mut self.env;
         let obs: &[f32] = py.detach(move || env.reset());
+        copy_obs(py, &self.buf, obs)?;
+        Ok(self.buf.obs.bind(py).clone())
+    }
+
+    /// Sends the envs marked in `mask` (a bool array of length `num_envs`) to their next
+    /// episode at their next start, ended or not, and returns the observation buffer:
+    /// the marked rows are the new episodes' first observations, the others unchanged.
+    /// No env is stepped; the reward, flag and info buffers keep the last step's values.
+    /// The next `step` takes every env's action. Raises `ValueError` for a wrong length.
+    fn reset_envs<'py>(
+        &mut self,
+        py: Python<'py>,
+        mask: PyReadonlyArray1<'_, bool>,
+    ) -> PyResult<Bound<'py, PyArray2<f32>>> {
+        let n = self.env.num_envs();
+        let m = mask.as_array();
+        if m.len() != n {
+            return Err(PyValueError::new_err(format!(
+                "reset_mask: expected shape ({n},), got ({},)",
+                m.len()
+            )));
+        }
+        for (slot, &x) in self.marks.iter_mut().zip(m.iter()) {
+            *slot = x;
+        }
+        let (env, marks) = (&mut self.env, &self.marks);
+        let obs: &[f32] = py.detach(move || env.reset_envs(marks));
         copy_obs(py, &self.buf, obs)?;
         Ok(self.buf.obs.bind(py).clone())
     }

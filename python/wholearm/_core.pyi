@@ -28,6 +28,10 @@ class BatchEnv:
     ) -> None: ...
     def reset(self, seed: int | None = None) -> npt.NDArray[np.float32]:
         """Resets every env (with `seed`: rebuilds with it); returns the `obs` buffer."""
+    def reset_envs(self, mask: npt.NDArray[np.bool_]) -> npt.NDArray[np.float32]:
+        """Sends the marked envs to their next episode (ended or not) without stepping
+        any env; returns the `obs` buffer (other rows, and every other buffer, keep the
+        last step's values). `ValueError` for a wrong length."""
     def step(self, actions: npt.NDArray[np.int64]) -> None:
         """One decision per env; releases the GIL; fills the buffers. `ValueError` for a
         wrong length or an action out of range, before anything is stepped."""

@@ -34,6 +34,30 @@ RENDER_SIZE = 400
 RENDER_FPS = 4
 
 
+def _autoreset_mode(mode: str | AutoresetMode) -> AutoresetMode:
+    try:
+        return mode if isinstance(mode, AutoresetMode) else AutoresetMode(mode)
+    except ValueError:
+        names = ", ".join(repr(m.value) for m in AutoresetMode)
+        raise ValueError(f"autoreset_mode {mode!r}: one of {names}") from None
+
+
+def _reset_mask(mask: Any, n: int) -> np.ndarray:
+    """Checks ``options["reset_mask"]`` as Gymnasium's own vector envs do."""
+    if not isinstance(mask, np.ndarray):
+        raise TypeError(f"`options['reset_mask']` must be a numpy array, got {type(mask)}")
+    if mask.shape != (n,):
+        raise ValueError(f"`options['reset_mask']` must have shape `({n},)`, got {mask.shape}")
+    if mask.dtype != np.bool_:
+        raise TypeError(f"`options['reset_mask']` must have `dtype=np.bool_`, got {mask.dtype}")
+    if not mask.any():
+        raise ValueError(
+            "`options['reset_mask']` must contain a boolean array with at least one True "
+            f"value, got reset_mask={mask}"
+        )
+    return mask
+
+
 def _render_mode(mode: str | None) -> str | None:
     if mode not in (None, "rgb_array"):
         raise ValueError(f"render_mode {mode!r}: wholearm renders \"rgb_array\" (or None)")
@@ -55,6 +79,17 @@ class VectorEnv(gym.vector.VectorEnv):
             extension's buffers themselves, overwritten by the next call (no copy).
         render_mode: ``"rgb_array"`` makes :meth:`render` return one
             ``(400, 400, 3)`` uint8 image per env (``None``: no rendering).
+        autoreset_mode: Gymnasium's autoreset mode (an ``AutoresetMode`` or its value),
+            declared in ``metadata["autoreset_mode"]``. ``"NextStep"`` (default): an env
+            whose episode ended is reset at the next ``step``, its action ignored, and
+            returns the new first observation with reward 0. ``"SameStep"``: it is reset
+            within the step that ended it; ``step`` returns the new first observation,
+            and ``infos["final_obs"]`` (an object array, ``None`` elsewhere) and
+            ``infos["final_info"]`` (``outcome``, ``contacts``, ``closure``) the ended
+            episode's last. ``"Disabled"``: nothing is reset by ``step``; reset ended envs
+            with ``reset(options={"reset_mask": mask})`` before the next ``step`` (which
+            refuses otherwise). In every mode a reset env's first action is the next
+            ``step``'s, and ``reset_mask`` resets just the envs it marks.
         noise: the world's uncertainty: ``"off"``, a noise file (e.g.
             ``scenarios/noise/moderate.ron``) or a dict of the scenario's ``noise``
             section (``{"start": [0.01, 0.01, 0.05], "actuator": 0.01}``); ``None``
@@ -66,12 +101,16 @@ class VectorEnv(gym.vector.VectorEnv):
     ``MultiDiscrete([27] * num_envs)``. ``step`` takes any integer array of shape
     ``(num_envs,)``.
 
+    With one env per world an env's trajectory under a given action sequence is the same
+    in every autoreset mode (the reset is the same, and the resetting step of next-step
+    mode moves nothing).
+
     ``step`` returns ``(obs, rewards, terminations, truncations, infos)``; ``infos`` is
     a dict of arrays (each with its ``_key`` mask, as Gymnasium's vector envs do):
     ``outcome`` (int8, -1 or an index into :data:`OUTCOMES`; mask: the envs whose
     episode ended), ``contacts`` (uint16, robot–object contact points at the decision)
     and ``closure`` (bool, whether they are in force closure). ``reset`` returns
-    ``(obs, {})``. Autoreset is next-step (see the module documentation).
+    ``(obs, {})``. Autoreset is next-step unless ``autoreset_mode`` says otherwise.
     """
 
     metadata: dict[str, Any] = {
@@ -90,8 +129,11 @@ class VectorEnv(gym.vector.VectorEnv):
         copy: bool = True,
         render_mode: str | None = None,
         noise: str | os.PathLike[str] | dict[str, Any] | None = None,
+        autoreset_mode: str | AutoresetMode = AutoresetMode.NEXT_STEP,
     ) -> None:
         self.render_mode = _render_mode(render_mode)
+        self.autoreset_mode = _autoreset_mode(autoreset_mode)
+        self.metadata = {**type(self).metadata, "autoreset_mode": self.autoreset_mode}
         self._core = _core.BatchEnv(scenario, num_envs, seed, envs_per_world, timeout, noise)
         self.num_envs = self._core.num_envs
         self.copy = copy
@@ -104,6 +146,10 @@ class VectorEnv(gym.vector.VectorEnv):
         )
         self._all = np.ones(self.num_envs, dtype=bool)
         self._all.flags.writeable = False
+        self._none = np.zeros(self.num_envs, dtype=bool)
+        self._none.flags.writeable = False
+        # Disabled autoreset: the envs that ended and have not been reset since.
+        self._ended = np.zeros(self.num_envs, dtype=bool)
 
     @property
     def scenario_name(self) -> str:
@@ -120,27 +166,89 @@ class VectorEnv(gym.vector.VectorEnv):
     ) -> tuple[np.ndarray, dict[str, Any]]:
         """Resets every env: with ``seed``, rebuilds the batch with that seed (every env
         at its first start); without, each env moves on to its next start (the first
-        starts right after construction). ``options`` takes no keys."""
+        starts right after construction). ``options={"reset_mask": mask}`` (a bool array
+        of shape ``(num_envs,)``, at least one set) resets only the marked envs, ended or
+        not, each to its next start, and moves no other env: their rows of the returned
+        observations are their current ones. ``reset_mask`` takes no ``seed`` (a seed
+        rebuilds every env). No other option is known."""
+        options = dict(options or {})
+        mask = options.pop("reset_mask", None)
         if options:
-            raise ValueError(f"reset options: none are supported, got {sorted(options)}")
+            raise ValueError(
+                f"reset options: only 'reset_mask' is supported, got {sorted(options)}"
+            )
+        if mask is not None:
+            mask = _reset_mask(mask, self.num_envs)
+            if seed is not None:
+                raise ValueError(
+                    "reset(seed=…) rebuilds every env; it cannot be combined with "
+                    "options['reset_mask']"
+                )
+            obs = self._core.reset_envs(mask)
+            self._ended[mask] = False
+            return (obs.copy() if self.copy else obs), {}
         super().reset(seed=seed)
         obs = self._core.reset(seed)
+        self._ended[:] = False
         return (obs.copy() if self.copy else obs), {}
 
     def step(
         self, actions: Any
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
         """One decision for every env: see the class documentation."""
-        self._core.step(_as_actions(actions, self.num_envs))
+        a = _as_actions(actions, self.num_envs)
+        mode = self.autoreset_mode
+        if mode == AutoresetMode.DISABLED and self._ended.any():
+            waiting = np.flatnonzero(self._ended).tolist()
+            raise RuntimeError(
+                f"envs {waiting} ended and were not reset: with autoreset_mode "
+                "Disabled, call reset(options={'reset_mask': mask}) before the next step"
+            )
+        self._core.step(a)
         c = self._core
         obs, rew, term, trunc = c.obs, c.rewards, c.terminated, c.truncated
         outcome, contacts, closure = c.outcome, c.contacts, c.closure
+        ended = term | trunc
+        if mode == AutoresetMode.SAME_STEP and ended.any():
+            rows = np.flatnonzero(ended)
+            final_obs = np.full(self.num_envs, None, dtype=object)
+            for i in rows:
+                final_obs[i] = obs[i].copy()
+            final_info = {
+                "outcome": outcome.copy(),
+                "_outcome": ended,
+                "contacts": contacts.copy(),
+                "_contacts": ended,
+                "closure": closure.copy(),
+                "_closure": ended,
+            }
+            # The reset writes the observation buffer only.
+            obs = self._core.reset_envs(ended)
+            stepped = ~ended
+            if self.copy:
+                obs, rew, term, trunc = obs.copy(), rew.copy(), term.copy(), trunc.copy()
+                outcome, contacts, closure = outcome.copy(), contacts.copy(), closure.copy()
+            infos = {
+                "final_obs": final_obs,
+                "_final_obs": ended,
+                "final_info": final_info,
+                "_final_info": ended,
+                "outcome": outcome,
+                "_outcome": self._none,
+                "contacts": contacts,
+                "_contacts": stepped,
+                "closure": closure,
+                "_closure": stepped,
+            }
+            return obs, rew, term, trunc, infos
+        if mode == AutoresetMode.DISABLED:
+            self._ended |= ended
         if self.copy:
             obs, rew, term, trunc = obs.copy(), rew.copy(), term.copy(), trunc.copy()
             outcome, contacts, closure = outcome.copy(), contacts.copy(), closure.copy()
         infos = {
             "outcome": outcome,
-            "_outcome": term | trunc,
+            "_outcome": ended,
             "contacts": contacts,
             "_contacts": self._all,
             "closure": closure,

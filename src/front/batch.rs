@@ -31,6 +31,9 @@
 //!   observation with `terminated`/`truncated` set; at the following `step` its action
 //!   is ignored, it is reset to its next start, and it returns the new episode's first
 //!   observation with reward 0 and both flags clear (Gymnasium's `NEXT_STEP` mode).
+//!   [`BatchEnv::reset_envs`] resets chosen envs at once, without stepping any: right
+//!   after a step, the envs it ended (`SAME_STEP`), or any the caller marks (`DISABLED`
+//!   with `reset_mask`); the Python `VectorEnv` offers all three modes over it.
 //! * **Starts**: env i starts at test point i mod 100, then cycles through the test
 //!   points.
 //! * **Rendering**: `scene(i)` is env i's current state as plain data (a
@@ -233,6 +236,44 @@ impl BatchEnv {
         }
         self.engine.tick();
         self.gather();
+        &self.obs
+    }
+
+    /// Sends the envs marked in `mask` to their next episode, at their next start, ended
+    /// or not, and returns the observations: a marked env's is its new episode's first,
+    /// every other entry is unchanged. No env is stepped (no world moves), and the last
+    /// step's rewards, flags and infos stay as they were, so a caller can read a final
+    /// step and reset the envs it ended (Gymnasium's same-step autoreset) or reset the
+    /// envs it chooses (`reset_mask`). The next [`BatchEnv::step`] takes every env's
+    /// action, a reset env's first included. A marked env goes through the same reset as
+    /// next-step autoreset gives it, so with one env per world its trajectory under a
+    /// given action sequence is the same either way.
+    ///
+    /// # Panics
+    /// If `mask.len()` differs from [`BatchEnv::num_envs`].
+    pub fn reset_envs(&mut self, mask: &[bool]) -> &[f32] {
+        assert_eq!(mask.len(), self.num_envs(), "one mask entry per env");
+        self.fresh = false;
+        for shard in &mut self.engine.shards {
+            let first = shard.world.resource::<ShardInfo>().first_env as usize;
+            let len = shard.world.resource::<ShardInfo>().len as usize;
+            shard.world.resource_mut::<ActionBuffer>().0[..len]
+                .iter_mut()
+                .zip(&mask[first..first + len])
+                .for_each(|(b, &m)| *b = u16::from(m));
+            *shard.world.resource_mut::<BatchCommand>() = BatchCommand::ResetMarked;
+        }
+        self.engine.tick();
+        let d = self.obs_dim;
+        for (shard, q) in self.engine.shards.iter_mut().zip(&mut self.queries) {
+            for e in q.iter(&shard.world) {
+                let i = e.index as usize;
+                if mask[i] {
+                    self.obs[i * d..(i + 1) * d].copy_from_slice(&e.obs[..d]);
+                    self.episode_steps[i] = 0;
+                }
+            }
+        }
         &self.obs
     }
 

@@ -72,6 +72,10 @@ pub enum BatchCommand {
     Release,
     /// `reset`: every env that is not idle begins its next episode (→ `Reset`).
     ResetAll,
+    /// `reset_envs`: the envs whose [`ActionBuffer`] entry is not 0 and that are not idle
+    /// begin their next episode (→ `Reset`), ended or not; the others keep their phase.
+    /// No env acts in that tick, so no world is stepped.
+    ResetMarked,
 }
 
 /// The start plan as a resource.

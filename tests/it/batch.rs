@@ -372,3 +372,92 @@ fn orientation_is_wrapped_into_the_period_and_dropped_for_a_circle() {
     assert_eq!(env.obs_dim(), 5);
     assert_eq!(env.reset().len(), 10);
 }
+
+#[test]
+fn reset_envs_moves_only_the_marked_envs_and_matches_the_next_step_reset() {
+    // One env per world: env i's trajectory under a given action sequence is the same
+    // whether its episodes are restarted by next-step autoreset or by `reset_envs` right
+    // after they end (same-step), the resetting step of next-step mode moving nothing.
+    let sc = load(SINGLE);
+    let n = 4;
+    let d = sc.state_dim();
+    let bits = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<u32>>();
+    let run = |same_step: bool| {
+        let mut env = BatchEnv::new(&sc, n, 11, 1).unwrap();
+        let mut rngs: Vec<ChaCha8Rng> = (0..n as u64).map(ChaCha8Rng::seed_from_u64).collect();
+        let mut streams: Vec<Vec<u32>> = vec![Vec::new(); n];
+        let mut pending = vec![false; n];
+        let mut ended_total = 0;
+        let obs = env.reset().to_vec();
+        for i in 0..n {
+            streams[i].extend(bits(&obs[i * d..(i + 1) * d]));
+        }
+        for _ in 0..120 {
+            // An env draws its next action only when the action is used.
+            let actions: Vec<u16> = (0..n)
+                .map(|i| {
+                    if pending[i] {
+                        0
+                    } else {
+                        rngs[i].random_range(0..27u16)
+                    }
+                })
+                .collect();
+            let s = env.step(&actions);
+            let mut ended = vec![false; n];
+            for i in 0..n {
+                let o = &s.obs[i * d..(i + 1) * d];
+                if pending[i] {
+                    // Next-step mode's resetting step: the new first observation.
+                    streams[i].extend(bits(o));
+                    continue;
+                }
+                ended[i] = s.terminated[i] || s.truncated[i];
+                streams[i].extend(bits(o));
+                streams[i].push(s.rewards[i].to_bits());
+                streams[i].push(ended[i] as u32);
+            }
+            ended_total += ended.iter().filter(|&&e| e).count();
+            if same_step && ended.iter().any(|&e| e) {
+                let before = env.engine().stats().env_steps;
+                let obs = env.reset_envs(&ended).to_vec();
+                assert_eq!(
+                    env.engine().stats().env_steps,
+                    before,
+                    "a reset steps no env"
+                );
+                for i in (0..n).filter(|&i| ended[i]) {
+                    streams[i].extend(bits(&obs[i * d..(i + 1) * d]));
+                }
+            } else {
+                pending = ended;
+            }
+        }
+        assert!(ended_total >= n, "only {ended_total} episodes ended");
+        streams
+    };
+    let next = run(false);
+    let same = run(true);
+    for i in 0..n {
+        let k = next[i].len().min(same[i].len());
+        assert!(k > 200, "env {i}: {k} values");
+        assert_eq!(next[i][..k], same[i][..k], "env {i}");
+    }
+
+    // Mid-episode: only the marked envs move on to their next start; every other row
+    // stays. The next step takes the reset env's action.
+    let mut env = BatchEnv::new(&sc, n, 0, 1).unwrap();
+    env.reset();
+    env.step(&[0; 4]);
+    let obs = env.step(&[0; 4]).obs.to_vec();
+    let new = env.reset_envs(&[false, true, false, false]).to_vec();
+    assert_eq!(new[..d], obs[..d]);
+    assert_eq!(new[2 * d..], obs[2 * d..]);
+    assert_eq!(
+        new[d..2 * d],
+        start_obs(&sc, 2)[..],
+        "env 1's second start: test point 2"
+    );
+    let s = env.step(&[0; 4]);
+    assert_ne!(s.obs[d..2 * d], new[d..2 * d]);
+}
