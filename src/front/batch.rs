@@ -309,20 +309,10 @@ impl BatchEnv {
             })
         };
         // The first tick releases the envs (the act stage); then every env runs to its
-        // next decision.
-        self.engine.run_ticks(1);
-        loop {
-            let any = self
-                .engine
-                .shards
-                .iter()
-                .zip(&self.queries)
-                .any(|(s, q)| busy(&s.world, q));
-            if !any {
-                break;
-            }
-            self.engine.run_ticks(1);
-        }
+        // next decision, each shard on its own.
+        let queries = &self.queries;
+        self.engine
+            .run_each_until(1, |i, world| !busy(world, &queries[i]));
         self.gather();
         Step {
             obs: &self.obs,

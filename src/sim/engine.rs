@@ -490,6 +490,43 @@ impl Engine {
         run_ticks_in(pool, &mut self.shards, &mut self.shared, n);
     }
 
+    /// Runs every shard on its own, `first` ticks and then one at a time until
+    /// `done(shard index, its world)` holds: shards in parallel, each visited once for all
+    /// its ticks while its data is hot, none ticked further than it needs. With no
+    /// shared learner shards are independent, so this gives every shard the state that
+    /// ticking all of them in lockstep until `done` holds for every one gives (a shard's
+    /// tick changes nothing once `done` holds for it, as the batch API's waiting envs),
+    /// and every shard's tick count is then set to the longest shard's, as lockstep
+    /// would have counted. With shared learners, whose updates must come in env order
+    /// tick by tick, it ticks in lockstep.
+    pub fn run_each_until(&mut self, first: u64, done: impl Fn(usize, &World) -> bool + Sync) {
+        use rayon::prelude::*;
+        if !self.shared.is_empty() {
+            self.run_ticks(first);
+            while !self
+                .shards
+                .iter()
+                .enumerate()
+                .all(|(i, s)| done(i, &s.world))
+            {
+                self.run_ticks(1);
+            }
+            return;
+        }
+        self.pool.install(|| {
+            self.shards.par_iter_mut().enumerate().for_each(|(i, s)| {
+                s.run(first);
+                while !done(i, &s.world) && s.world.resource::<Live>().0 > 0 {
+                    s.run(1);
+                }
+            })
+        });
+        let ticks = self.stats().ticks;
+        for s in &mut self.shards {
+            s.world.resource_mut::<RunStats>().ticks = ticks;
+        }
+    }
+
     /// Ticks until every env is idle, `every` ticks per shard visit; `progress` is
     /// called after each visit.
     pub fn run_until_idle(&mut self, every: u64, mut progress: impl FnMut(&Engine)) {
