@@ -2,10 +2,27 @@
 
 use bevy_ecs::prelude::*;
 
-use super::tables::table_mut;
+use super::tables::{table_mut, table_ref};
 use crate::sim::components::{Eligibility, EnvRng, EnvState, Outcome, Phase};
 use crate::sim::plan::{LearnerRef, PolicyKind};
-use crate::sim::resources::{Learners, SimConfig};
+use crate::sim::resources::{LearnSegment, Learners, SimConfig};
+
+/// Sets where this run of a tick's learner part ends ([`LearnSegment`]): after the first
+/// env from `start` on whose episode ended at this decision (the reset stage begins its
+/// next episode and its first action is chosen now) if a later env of the shard decides
+/// at this tick too, else after the shard's last env. With one env per world every
+/// learner sees the updates and first actions in env order, one env at a time (the
+/// update of env i, its first action, then env i + 1's update); cut so, a world of K
+/// envs gives its learners the same sequence whatever K, and with it the same ε = 1/t
+/// and the same weights at each choice.
+pub fn next_learn_segment(mut seg: ResMut<LearnSegment>, envs: Query<&EnvState>) {
+    table_ref!(envs, envs);
+    let start = seg.start.min(envs.len());
+    let deciding = |e: &EnvState| matches!(e.phase, Phase::Deciding { .. });
+    let ended = |e: &EnvState| matches!(e.phase, Phase::Deciding { outcome: Some(_) });
+    let cut = (start..envs.len()).find(|&i| ended(&envs[i]) && envs[i + 1..].iter().any(deciding));
+    seg.end = cut.map_or(envs.len(), |i| i + 1);
+}
 
 /// For every deciding, learner-driven env, in env order: the SARSA(λ) update of the
 /// transition (s, a, r, s′) just completed and, unless the episode ended, the next
@@ -20,6 +37,7 @@ pub fn update_learners(
     mut envs: Query<&mut EnvState>,
     mut rngs: Query<&mut EnvRng>,
     mut traces: Query<&mut Eligibility>,
+    seg: Res<LearnSegment>,
 ) {
     if learners.0.is_empty() {
         return;
@@ -27,6 +45,8 @@ pub fn update_learners(
     table_mut!(envs, envs);
     table_mut!(rngs, rngs);
     table_mut!(traces, traces);
+    let r = seg.range(envs.len());
+    let (envs, rngs, traces) = (&mut envs[r.clone()], &mut rngs[r.clone()], &mut traces[r]);
     let learners = learners.bypass_change_detection();
     let train = matches!(cfg.policy, PolicyKind::Learner { train: true });
     let d = cfg.state_dim;
@@ -78,6 +98,7 @@ pub fn choose_pending_first_actions(
     mut envs: Query<&mut EnvState>,
     mut rngs: Query<&mut EnvRng>,
     mut traces: Query<&mut Eligibility>,
+    seg: Res<LearnSegment>,
 ) {
     if learners.0.is_empty() {
         return;
@@ -85,6 +106,8 @@ pub fn choose_pending_first_actions(
     table_mut!(envs, envs);
     table_mut!(rngs, rngs);
     table_mut!(traces, traces);
+    let r = seg.range(envs.len());
+    let (envs, rngs, traces) = (&mut envs[r.clone()], &mut rngs[r.clone()], &mut traces[r]);
     choose_first_actions(&cfg, learners.bypass_change_detection(), envs, rngs, traces);
 }
 

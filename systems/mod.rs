@@ -33,7 +33,7 @@ pub use action_done::finish_actions;
 pub use closure::check_force_closure;
 pub use collect_contacts::{collect_object_contacts, fill_contacts, robot_part};
 pub use judge_grasp::judge_grasps;
-pub use learn::update_learners;
+pub use learn::{next_learn_segment, update_learners};
 pub use pd_control::drive_joint_motors;
 pub use physics_step::step_physics_worlds;
 pub use reset::{begin_episode, reset_finished_envs};
@@ -172,9 +172,16 @@ pub fn build_collect_schedule() -> Schedule {
 /// The tick's [`Stage::Learn`] and [`Stage::Reset`], then the first action of every
 /// learner-driven env that starts an episode (charged to [`Stage::Act`], whose work it
 /// does ahead of the next tick): the part of a tick that reads and updates shared
-/// learners, run shard by shard in env order with the learners moved in.
+/// learners, run shard by shard in env order with the learners moved in, once per
+/// [`crate::sim::resources::LearnSegment`] of the shard ([`learn::next_learn_segment`] sets
+/// each segment's end first).
 pub fn build_learn_schedule() -> Schedule {
     let mut s = tick_schedule(|st| (st as usize) >= Stage::Learn as usize);
+    s.add_systems(
+        learn::next_learn_segment
+            .after(start_clock)
+            .before(Stage::Learn),
+    );
     s.add_systems(
         (learn::choose_pending_first_actions, lap(Stage::Act))
             .chain()

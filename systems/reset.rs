@@ -8,10 +8,13 @@ use crate::sim::components::{Arm, Contact, EnvRng, EnvState, Link, Object, Outco
 use crate::sim::episode::TableFriction;
 use crate::sim::hold::{begin_squeeze, GraspCheck, GraspState};
 use crate::sim::noise::{draw_episode, perturb_state};
-use crate::sim::resources::{EpisodeLog, EpisodeRecord, Live, RunStats, SimConfig, Starts};
+use crate::sim::resources::{
+    EpisodeLog, EpisodeRecord, LearnSegment, Live, RunStats, SimConfig, Starts,
+};
 use crate::sim::shard::ShardPhysics;
 
-/// Moves every deciding env on, in env order: a goal to be judged starts its squeeze
+/// Moves every deciding env of the current [`LearnSegment`] (all envs, except in the
+/// learner part of a tick of shared learners) on, in env order: a goal to be judged starts its squeeze
 /// ([`begin_squeeze`]); an ended episode is logged and its env reset at its next start (batch API: parked in `Ended` until the next `step`), a
 /// continuing one goes to its next decision (batch API: `Waiting`). Every env in
 /// `Reset` is reset in place — or, when its episodes are used up, retired: `Idle`, its
@@ -31,6 +34,7 @@ pub fn reset_finished_envs(
     contacts: Query<&Contact>,
     mut rngs: Query<&mut EnvRng>,
     mut checks: Query<&mut GraspCheck>,
+    seg: Res<LearnSegment>,
 ) {
     table_mut!(envs, envs);
     table_mut!(links, links);
@@ -43,6 +47,7 @@ pub fn reset_finished_envs(
     let sc = &cfg.scenario;
     let plan = &starts.0;
     let l = cfg.links_per_env;
+    let r = seg.range(envs.len());
     for (slot, ((((((env, links), arms), obj), pool), rng), check)) in envs
         .iter_mut()
         .zip(links.chunks_mut(l))
@@ -52,6 +57,8 @@ pub fn reset_finished_envs(
         .zip(rngs.iter_mut())
         .zip(checks.iter_mut())
         .enumerate()
+        .skip(r.start)
+        .take(r.len())
     {
         if env.phase == Phase::Squeeze {
             begin_squeeze(sc, check, arms, links, obj.pose, obj.com);

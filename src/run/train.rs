@@ -24,8 +24,10 @@ use crate::sim::engine::{
 };
 
 /// Training batches are split into at least this many worlds when they have the envs
-/// (`train_seeds`), whatever the thread count, so that the packing, and with it every
-/// result, is the same on every machine.
+/// (`train_seeds`), whatever the thread count: two threads get a world each, and the
+/// packing is the same on every machine (every packing up to
+/// [`crate::sim::shard::EXACT_ENVS_PER_WORLD`] gives the same results, and a fixed one
+/// keeps that from resting on the guarantee alone).
 pub const TRAINING_WORLDS: usize = 2;
 
 /// Policy file format version.
@@ -383,9 +385,7 @@ pub fn train_seeds(
     ensure!(opts.envs_per_world > 0, "envs per world must be at least 1");
     let envs = n * sc.learner.envs.max(1);
     // Training worlds small enough that two threads get one each — two, not the thread
-    // count: packed worlds are not always exact (a long shared-learner run at K = 16 can
-    // differ from K = 8 in its last bits, ARCHITECTURE.md "Packed worlds that stay
-    // exact"), so K must not follow the machine.
+    // count, so that K does not follow the machine.
     let k_train = opts
         .envs_per_world
         .min(envs.div_ceil(TRAINING_WORLDS))

@@ -55,7 +55,9 @@ pub struct ShardWorld {
 
 impl ShardWorld {
     /// The learner part of a tick ([`crate::sim::systems::build_learn_schedule`]) with the
-    /// engine's shared learners `shared` moved into the shard's [`Learners`] for it.
+    /// engine's shared learners `shared` moved into the shard's [`Learners`] for it: once
+    /// per [`LearnSegment`], so that the learners see the updates and first actions of
+    /// the tick in the order a world of one env each gives them, whatever K.
     fn learn_with(&mut self, shared: &mut Vec<LearnerSlot>) {
         let Some(learn) = self.learn.as_mut() else {
             return;
@@ -63,9 +65,18 @@ impl ShardWorld {
         if self.world.resource::<Live>().0 == 0 {
             return;
         }
+        let len = self.world.resource::<ShardInfo>().len as usize;
         let mut slots = self.world.resource_mut::<Learners>();
         std::mem::swap(&mut slots.bypass_change_detection().0, shared);
-        learn.run(&mut self.world);
+        loop {
+            learn.run(&mut self.world);
+            let mut seg = self.world.resource_mut::<LearnSegment>();
+            if seg.end >= len {
+                *seg = LearnSegment::ALL;
+                break;
+            }
+            seg.start = seg.end;
+        }
         let mut slots = self.world.resource_mut::<Learners>();
         std::mem::swap(&mut slots.bypass_change_detection().0, shared);
     }
@@ -438,6 +449,7 @@ impl Engine {
             world.insert_resource(StageTimes::default());
             world.insert_resource(StageClock::default());
             world.insert_resource(Live(count));
+            world.insert_resource(LearnSegment::ALL);
             world.insert_resource(Learners(slots));
             world.insert_resource(ShardInfo {
                 index: sh as u32,

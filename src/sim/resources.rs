@@ -173,6 +173,34 @@ impl RunStats {
     }
 }
 
+/// The env slots that the learner part of a tick (learn, reset, first actions;
+/// [`crate::sim::systems::build_learn_schedule`]) works on in its current run. A tick of
+/// shared learners runs that part once per segment, cut after each env whose episode
+/// ended while a later env of the shard decides too, so that the learners see the
+/// updates and first actions in env order one env at a time, as they do with one env per
+/// world: the new episode's first action before the later envs' updates of the tick
+/// ([`crate::sim::systems::next_learn_segment`]). [`LearnSegment::ALL`] everywhere else.
+#[derive(Resource, Debug, Clone, Copy, PartialEq, Eq)]
+pub struct LearnSegment {
+    /// First slot.
+    pub start: usize,
+    /// One past the last slot.
+    pub end: usize,
+}
+
+impl LearnSegment {
+    /// Every slot.
+    pub const ALL: LearnSegment = LearnSegment {
+        start: 0,
+        end: usize::MAX,
+    };
+
+    /// The slots of the segment among `len`.
+    pub fn range(self, len: usize) -> std::ops::Range<usize> {
+        self.start.min(len)..self.end.min(len)
+    }
+}
+
 /// Number of the shard's envs not idle.
 #[derive(Resource, Debug, Clone, Default)]
 pub struct Live(pub usize);

@@ -168,6 +168,35 @@ fn train_with_many_envs_is_identical_at_any_thread_count_and_packing() {
 }
 
 #[test]
+fn a_new_episodes_first_action_waits_for_no_later_envs_update_at_any_packing() {
+    // Seed 3 of the dual box, 16 envs training one learner: in pass 2 an env's episode
+    // ends at a tick at which a later env of its world of 8 decides too. With one env per
+    // world the learner sees that env's update, its next episode's first action, then the
+    // later env's update; a world of 8 once ran the learner part of the tick for all its
+    // envs at once (every update, then the first actions), so the first action was chosen
+    // from other weights and another t of ε = 1/t, and the run took another course.
+    let mut sc = scenario("dual_arm_large_box.ron");
+    sc.learner.episodes = 3;
+    let at = |k: usize| {
+        let mut opts = TrainOptions::new(0, 2);
+        opts.envs_per_world = k;
+        train_seeds(&sc, &[3], &opts, &|_| {}).unwrap().remove(0)
+    };
+    let (a, b) = (at(1), at(8));
+    let records = |r: &wholearm::train::TrainRun| -> Vec<EpisodeRecord> {
+        r.episodes.iter().map(|(_, e)| e.clone()).collect()
+    };
+    assert!(
+        same_records(&records(&a), &records(&b)),
+        "K = 8: the training episodes differ from K = 1"
+    );
+    assert!(
+        same_weights(a.learner.as_ref().unwrap(), b.learner.as_ref().unwrap()),
+        "K = 8: the learner differs from K = 1"
+    );
+}
+
+#[test]
 fn the_envs_of_a_learner_are_checked() {
     for (envs, why) in [(0, "must be ≥ 1"), (1_000_000, "at most")] {
         let mut sc = scenario("dual_arm_large_box.ron");
