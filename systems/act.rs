@@ -37,6 +37,16 @@ pub fn apply_actions(
             env.phase = match (command, env.phase) {
                 (_, Phase::Idle) => Phase::Idle,
                 (BatchCommand::ResetAll, _) => Phase::Reset,
+                (BatchCommand::ReleaseMarked, phase) => {
+                    match (
+                        buffer.0.get(slot).is_some_and(|&a| a != ActionBuffer::HOLD),
+                        phase,
+                    ) {
+                        (true, Phase::Waiting) => Phase::Decide,
+                        (true, Phase::Ended(_)) => Phase::Reset,
+                        (_, phase) => phase,
+                    }
+                }
                 (BatchCommand::ResetMarked, phase) => {
                     if buffer.0.get(slot).is_some_and(|&m| m != 0) {
                         Phase::Reset

@@ -39,6 +39,9 @@ pub struct PyBatchEnv {
     actions: Vec<u16>,
     /// `reset_envs`' mask, kept between calls.
     marks: Vec<bool>,
+    /// `send`'s ids and actions, kept between calls.
+    send_ids: Vec<usize>,
+    send_actions: Vec<u16>,
     buf: Buffers,
 }
 
@@ -141,6 +144,8 @@ impl PyBatchEnv {
             seed,
             actions: vec![0; num_envs],
             marks: vec![false; num_envs],
+            send_ids: Vec::with_capacity(num_envs),
+            send_actions: Vec::with_capacity(num_envs),
             buf,
         })
     }
@@ -168,6 +173,72 @@ impl PyBatchEnv {
         let obs: &[f32] = py.detach(move || env.reset());
         copy_obs(py, &self.buf, obs)?;
         Ok(self.buf.obs.bind(py).clone())
+    }
+
+    /// Asynchronous mode: resets every env and makes all of them ready at simulated time
+    /// 0 (the next `recv` returns the first `batch_size`). Only the observation buffer is
+    /// written.
+    fn async_reset(&mut self, py: Python<'_>) -> PyResult<()> {
+        let env = &mut self.env;
+        py.detach(move || env.async_reset());
+        copy_obs(py, &self.buf, &self.env.obs_of_all())
+    }
+
+    /// Asynchronous mode: gives `actions[j]` (int64, each in `0..num_actions`) to env
+    /// `env_ids[j]` (int64); each must have been handed back by `recv` since it last
+    /// acted. Nothing runs until `recv`. `ValueError` for wrong lengths, bad ids or
+    /// actions, an env in flight or with a result not received, before anything is sent.
+    fn send(
+        &mut self,
+        actions: PyReadonlyArray1<'_, i64>,
+        env_ids: PyReadonlyArray1<'_, i64>,
+    ) -> PyResult<()> {
+        let n = self.env.num_envs() as i64;
+        let k = self.env.num_actions() as i64;
+        let (a, ids) = (actions.as_array(), env_ids.as_array());
+        self.send_ids.clear();
+        self.send_actions.clear();
+        for (j, (&x, &i)) in a.iter().zip(ids.iter()).enumerate() {
+            if !(0..k).contains(&x) {
+                return Err(PyValueError::new_err(format!(
+                    "actions[{j}] = {x}: an action is an integer in 0..{k}"
+                )));
+            }
+            if !(0..n).contains(&i) {
+                return Err(PyValueError::new_err(format!(
+                    "env_ids[{j}] = {i}: out of range (num_envs {n})"
+                )));
+            }
+            self.send_actions.push(x as u16);
+            self.send_ids.push(i as usize);
+        }
+        if a.len() != ids.len() {
+            return Err(PyValueError::new_err(format!(
+                "send: {} actions for {} env ids",
+                a.len(),
+                ids.len()
+            )));
+        }
+        self.env
+            .send(&self.send_actions, &self.send_ids)
+            .map_err(value_error)
+    }
+
+    /// Asynchronous mode: runs the sent envs to their next decisions and returns the ids
+    /// (int64) of up to `batch_size` ready envs, earliest simulated time first (ties by
+    /// id); fills the buffers (read them at those ids). The GIL is released meanwhile.
+    fn recv<'py>(
+        &mut self,
+        py: Python<'py>,
+        batch_size: usize,
+    ) -> PyResult<Bound<'py, PyArray1<i64>>> {
+        let env = &mut self.env;
+        let ids: Vec<i64> = py.detach(move || {
+            let got = env.recv(batch_size);
+            got.ids.iter().map(|&i| i as i64).collect()
+        });
+        copy_step(py, &self.buf, &self.env.last_step())?;
+        Ok(PyArray1::from_vec(py, ids))
     }
 
     /// Sends the envs marked in `mask` (a bool array of length `num_envs`) to their next

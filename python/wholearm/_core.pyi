@@ -28,6 +28,13 @@ class BatchEnv:
     ) -> None: ...
     def reset(self, seed: int | None = None) -> npt.NDArray[np.float32]:
         """Resets every env (with `seed`: rebuilds with it); returns the `obs` buffer."""
+    def async_reset(self) -> None:
+        """Resets every env and makes all of them ready (asynchronous mode)."""
+    def send(self, actions: npt.NDArray[np.int64], env_ids: npt.NDArray[np.int64]) -> None:
+        """Gives each listed env its action; nothing runs until `recv`."""
+    def recv(self, batch_size: int) -> npt.NDArray[np.int64]:
+        """Runs the sent envs to their decisions; returns up to `batch_size` ready ids,
+        earliest first; fills the buffers (read at those ids)."""
     def reset_envs(self, mask: npt.NDArray[np.bool_]) -> npt.NDArray[np.float32]:
         """Sends the marked envs to their next episode (ended or not) without stepping
         any env; returns the `obs` buffer (other rows, and every other buffer, keep the

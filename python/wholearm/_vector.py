@@ -90,6 +90,8 @@ class VectorEnv(gym.vector.VectorEnv):
             with ``reset(options={"reset_mask": mask})`` before the next ``step`` (which
             refuses otherwise). In every mode a reset env's first action is the next
             ``step``'s, and ``reset_mask`` resets just the envs it marks.
+        batch_size: the asynchronous mode's batch (:meth:`recv` returns at most this
+            many envs; default ``num_envs``).
         noise: the world's uncertainty: ``"off"``, a noise file (e.g.
             ``scenarios/noise/moderate.ron``) or a dict of the scenario's ``noise``
             section (``{"start": [0.01, 0.01, 0.05], "actuator": 0.01}``); ``None``
@@ -130,12 +132,16 @@ class VectorEnv(gym.vector.VectorEnv):
         render_mode: str | None = None,
         noise: str | os.PathLike[str] | dict[str, Any] | None = None,
         autoreset_mode: str | AutoresetMode = AutoresetMode.NEXT_STEP,
+        batch_size: int | None = None,
     ) -> None:
         self.render_mode = _render_mode(render_mode)
         self.autoreset_mode = _autoreset_mode(autoreset_mode)
         self.metadata = {**type(self).metadata, "autoreset_mode": self.autoreset_mode}
         self._core = _core.BatchEnv(scenario, num_envs, seed, envs_per_world, timeout, noise)
         self.num_envs = self._core.num_envs
+        self.batch_size = self.num_envs if batch_size is None else int(batch_size)
+        if not 1 <= self.batch_size <= self.num_envs:
+            raise ValueError(f"batch_size {batch_size}: 1 to num_envs ({self.num_envs})")
         self.copy = copy
         low, high = self._core.bounds()
         self.single_observation_space = spaces.Box(low, high, dtype=np.float32)
@@ -255,6 +261,49 @@ class VectorEnv(gym.vector.VectorEnv):
             "_closure": self._all,
         }
         return obs, rew, term, trunc, infos
+
+    def async_reset(self) -> None:
+        """Starts the asynchronous mode (as EnvPool's ``async_reset``): resets every env
+        (each to its next start, the first ones right after construction) and makes all
+        of them ready; :meth:`recv` then returns them, ``batch_size`` at a time."""
+        self._core.async_reset()
+        self._ended[:] = False
+
+    def send(self, actions: Any, env_ids: Any) -> None:
+        """Asynchronous mode: gives ``actions[j]`` to env ``env_ids[j]``; each must be an
+        env :meth:`recv` handed back since it last acted. Nothing runs until
+        :meth:`recv`. An env whose episode ended is reset by its action instead (the
+        action ignored, next-step autoreset). ``ValueError`` for bad ids, actions or
+        lengths, an env in flight or with a result not received, before anything is
+        sent."""
+        ids = np.asarray(env_ids)
+        if ids.dtype.kind not in "iu":
+            raise TypeError(f"env_ids: expected integer ids, got dtype {ids.dtype}")
+        ids = ids.astype(np.int64, copy=False).reshape(-1)
+        self._core.send(_as_actions(actions, ids.shape[0]), ids)
+
+    def recv(
+        self,
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
+        """Asynchronous mode: runs the envs sent actions to their next decision points and
+        returns up to ``batch_size`` ready envs, those whose simulated time is earliest
+        (ties by id), as ``(obs, rewards, terminations, truncations, infos)`` rows of
+        those envs, ``infos["env_id"]`` their ids (and ``outcome``, ``contacts``,
+        ``closure`` as in :meth:`step`). Every env keeps its own clock (physics steps),
+        so the order is the one a pool of envs running side by side would report, and it
+        depends only on the calls made; with one env per world an env's results are
+        those :meth:`step` gives it for the same actions."""
+        ids = self._core.recv(self.batch_size)
+        c = self._core
+        term, trunc = c.terminated[ids], c.truncated[ids]
+        infos = {
+            "env_id": ids,
+            "outcome": c.outcome[ids],
+            "_outcome": term | trunc,
+            "contacts": c.contacts[ids],
+            "closure": c.closure[ids],
+        }
+        return c.obs[ids], c.rewards[ids], term, trunc, infos
 
     def render(self) -> tuple[np.ndarray, ...] | None:
         """With ``render_mode="rgb_array"``, every env's current state as a

@@ -87,6 +87,22 @@ pub struct Step<'a> {
     pub infos: &'a [StepInfo],
 }
 
+/// Whether an env of the shard whose world is `w` still has to reach its decision point.
+fn busy(w: &World, q: &QueryState<&'static mut EnvState>) -> bool {
+    q.iter_manual(w).any(|e| {
+        matches!(
+            e.phase,
+            Phase::Decide
+                | Phase::Acting
+                | Phase::Deciding { .. }
+                | Phase::Reset
+                | Phase::Squeeze
+                | Phase::Judging { .. }
+                | Phase::Judged { .. }
+        )
+    })
+}
+
 /// A batch of grasping environments stepped together.
 pub struct BatchEnv {
     engine: Engine,
@@ -105,6 +121,35 @@ pub struct BatchEnv {
     episode_steps: Vec<u32>,
     /// The scenario's fixed scene.
     geometry: SceneGeometry,
+    /// Asynchronous mode ([`BatchEnv::send`], [`BatchEnv::recv`]).
+    pool: AsyncPool,
+}
+
+/// The asynchronous mode's book-keeping, per env.
+#[derive(Debug, Default)]
+struct AsyncPool {
+    /// The action sent and not yet run ([`ActionBuffer::HOLD`]: none).
+    sent: Vec<u16>,
+    /// Reached its decision point and not yet returned by `recv`.
+    ready: Vec<bool>,
+    /// The env's own simulated time, in physics steps: when its last action ended.
+    clock: Vec<u64>,
+    /// Its episode's physics steps when its action was released.
+    steps_at_release: Vec<u32>,
+    /// Whether its episode had ended when the action was sent (the action resets it).
+    resetting: Vec<bool>,
+    /// The ids `recv` returns.
+    out: Vec<usize>,
+}
+
+/// What [`BatchEnv::recv`] returns: the ids of the envs it hands back, and the batch's
+/// buffers, indexed by env (read them at `ids`).
+#[derive(Debug)]
+pub struct Received<'a> {
+    /// The envs whose results these are, earliest first.
+    pub ids: &'a [usize],
+    /// Every env's latest results; the rows of `ids` are this call's.
+    pub step: Step<'a>,
 }
 
 impl BatchEnv {
@@ -169,6 +214,14 @@ impl BatchEnv {
             timeout: scenario.control.timeout,
             episode_steps: vec![0; num_envs],
             geometry: SceneGeometry::new(scenario)?,
+            pool: AsyncPool {
+                sent: vec![ActionBuffer::HOLD; num_envs],
+                ready: vec![false; num_envs],
+                clock: vec![0; num_envs],
+                steps_at_release: vec![0; num_envs],
+                resetting: vec![false; num_envs],
+                out: Vec::with_capacity(num_envs),
+            },
         };
         env.gather();
         Ok(env)
@@ -227,6 +280,8 @@ impl BatchEnv {
     /// envs are at their first starts (env i at test point i); later, each env moves on to
     /// its next start.
     pub fn reset(&mut self) -> &[f32] {
+        self.pool.sent.fill(ActionBuffer::HOLD);
+        self.pool.ready.fill(false);
         if self.fresh {
             self.gather();
             return &self.obs;
@@ -237,6 +292,135 @@ impl BatchEnv {
         self.engine.tick();
         self.gather();
         &self.obs
+    }
+
+    /// Every env's observation (`num_envs × obs_dim`), as of the last call.
+    pub fn obs_of_all(&self) -> &[f32] {
+        &self.obs
+    }
+
+    /// Every env's latest results: the last `step`'s, or those `recv` has gathered.
+    pub fn last_step(&self) -> Step<'_> {
+        Step {
+            obs: &self.obs,
+            rewards: &self.rewards,
+            terminated: &self.terminated,
+            truncated: &self.truncated,
+            infos: &self.infos,
+        }
+    }
+
+    /// Starts the asynchronous mode (in the manner of EnvPool): resets every env
+    /// ([`BatchEnv::reset`]) and makes all of them ready, at simulated time 0, so that
+    /// the next [`BatchEnv::recv`] returns the first of them.
+    pub fn async_reset(&mut self) {
+        self.reset();
+        let p = &mut self.pool;
+        p.sent.fill(ActionBuffer::HOLD);
+        p.ready.fill(true);
+        p.clock.fill(0);
+    }
+
+    /// Gives `actions[j]` to env `env_ids[j]` (asynchronous mode): each must be an env
+    /// that [`BatchEnv::recv`] (or [`BatchEnv::async_reset`]) has handed back since it
+    /// last acted. Nothing runs until the next `recv`. An env whose episode ended is
+    /// reset by its action instead (next-step autoreset, the action ignored). Refuses,
+    /// before anything is sent, ids out of range or repeated, an env in flight or with a
+    /// result not yet received, and lengths that differ.
+    pub fn send(&mut self, actions: &[u16], env_ids: &[usize]) -> anyhow::Result<()> {
+        let n = self.num_envs();
+        anyhow::ensure!(
+            actions.len() == env_ids.len(),
+            "send: {} actions for {} env ids",
+            actions.len(),
+            env_ids.len()
+        );
+        for (j, &i) in env_ids.iter().enumerate() {
+            anyhow::ensure!(i < n, "send: env id {i} out of range (num_envs {n})");
+            anyhow::ensure!(!env_ids[..j].contains(&i), "send: env id {i} given twice");
+            anyhow::ensure!(
+                self.pool.sent[i] == ActionBuffer::HOLD,
+                "send: env {i} is in flight (its action was sent and not yet received)"
+            );
+            anyhow::ensure!(
+                !self.pool.ready[i],
+                "send: env {i} has a result waiting: recv it first"
+            );
+        }
+        let top = self.num_actions() as u16 - 1;
+        for (&a, &i) in actions.iter().zip(env_ids) {
+            self.pool.sent[i] = a.min(top);
+        }
+        Ok(())
+    }
+
+    /// Runs the envs sent actions to their next decision points and hands back up to
+    /// `batch_size` ready envs (asynchronous mode), those whose simulated time is
+    /// earliest first (ties by env id): every env keeps its own clock, advanced by the
+    /// physics steps of each of its actions, so the order is the one a pool of envs
+    /// running side by side in real time would report, and it depends only on the calls
+    /// made. Envs ready but beyond `batch_size` are handed back by later calls. With one
+    /// env per world each env's trajectory depends on its own actions alone, so a
+    /// sequence of `send`/`recv` calls gives the same results as the same actions
+    /// through `step`. Returns no ids when no env is ready or in flight.
+    pub fn recv(&mut self, batch_size: usize) -> Received<'_> {
+        self.fresh = false;
+        if self.pool.sent.iter().any(|&a| a != ActionBuffer::HOLD) {
+            // Release the sent envs; note where each starts.
+            for (shard, q) in self.engine.shards.iter_mut().zip(&mut self.queries) {
+                for e in q.iter(&shard.world) {
+                    let i = e.index as usize;
+                    if self.pool.sent[i] != ActionBuffer::HOLD {
+                        self.pool.steps_at_release[i] = e.env_steps;
+                        self.pool.resetting[i] = matches!(e.phase, Phase::Ended(_));
+                    }
+                }
+                let first = shard.world.resource::<ShardInfo>().first_env as usize;
+                let len = shard.world.resource::<ShardInfo>().len as usize;
+                shard.world.resource_mut::<ActionBuffer>().0[..len]
+                    .copy_from_slice(&self.pool.sent[first..first + len]);
+                *shard.world.resource_mut::<BatchCommand>() = BatchCommand::ReleaseMarked;
+            }
+            let queries = &self.queries;
+            self.engine
+                .run_each_until(1, |i, world| !busy(world, &queries[i]));
+            for (shard, q) in self.engine.shards.iter_mut().zip(&mut self.queries) {
+                for e in q.iter(&shard.world) {
+                    let i = e.index as usize;
+                    if self.pool.sent[i] == ActionBuffer::HOLD {
+                        continue;
+                    }
+                    let took = if self.pool.resetting[i] {
+                        0
+                    } else {
+                        e.env_steps.saturating_sub(self.pool.steps_at_release[i])
+                    };
+                    self.pool.clock[i] += u64::from(took);
+                    self.pool.ready[i] = true;
+                }
+            }
+            self.pool.sent.fill(ActionBuffer::HOLD);
+            self.gather();
+        }
+        let p = &mut self.pool;
+        p.out.clear();
+        p.out.extend((0..p.ready.len()).filter(|&i| p.ready[i]));
+        let clock = &p.clock;
+        p.out.sort_by_key(|&i| (clock[i], i));
+        p.out.truncate(batch_size);
+        for &i in &p.out {
+            p.ready[i] = false;
+        }
+        Received {
+            ids: &self.pool.out,
+            step: Step {
+                obs: &self.obs,
+                rewards: &self.rewards,
+                terminated: &self.terminated,
+                truncated: &self.truncated,
+                infos: &self.infos,
+            },
+        }
     }
 
     /// Sends the envs marked in `mask` to their next episode, at their next start, ended
@@ -294,20 +478,6 @@ impl BatchEnv {
                 .for_each(|(b, &a)| *b = a.min(n_actions - 1));
             *shard.world.resource_mut::<BatchCommand>() = BatchCommand::Release;
         }
-        let busy = |w: &World, q: &QueryState<&'static mut EnvState>| {
-            q.iter_manual(w).any(|e| {
-                matches!(
-                    e.phase,
-                    Phase::Decide
-                        | Phase::Acting
-                        | Phase::Deciding { .. }
-                        | Phase::Reset
-                        | Phase::Squeeze
-                        | Phase::Judging { .. }
-                        | Phase::Judged { .. }
-                )
-            })
-        };
         // The first tick releases the envs (the act stage); then every env runs to its
         // next decision, each shard on its own.
         let queries = &self.queries;

@@ -59,6 +59,11 @@ pub struct SimConfig {
 #[derive(Resource, Debug, Clone, Default)]
 pub struct ActionBuffer(pub Vec<u16>);
 
+impl ActionBuffer {
+    /// An entry that releases no env ([`BatchCommand::ReleaseMarked`]).
+    pub const HOLD: u16 = u16::MAX;
+}
+
 /// What the batch API asks of a shard's envs at the next tick; the act stage carries it
 /// out first thing, and it is then spent. The phase machine is the stages' alone: the
 /// batch API says what it wants, it does not set phases.
@@ -72,6 +77,9 @@ pub enum BatchCommand {
     Release,
     /// `reset`: every env that is not idle begins its next episode (→ `Reset`).
     ResetAll,
+    /// `recv` of the asynchronous batch: the envs whose [`ActionBuffer`] entry is not
+    /// [`ActionBuffer::HOLD`] are released as by `Release`; the others keep their phase.
+    ReleaseMarked,
     /// `reset_envs`: the envs whose [`ActionBuffer`] entry is not 0 and that are not idle
     /// begin their next episode (→ `Reset`), ended or not; the others keep their phase.
     /// No env acts in that tick, so no world is stepped.

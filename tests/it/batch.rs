@@ -461,3 +461,125 @@ fn reset_envs_moves_only_the_marked_envs_and_matches_the_next_step_reset() {
     let s = env.step(&[0; 4]);
     assert_ne!(s.obs[d..2 * d], new[d..2 * d]);
 }
+
+/// Each env's stream of (observation, reward, ended) at its decisions, driven by its own
+/// action sequence (drawn from `ChaCha8(1000 + env)`, one action per decision, the
+/// ignored action of a resetting decision included), through `step` (`batch_size`
+/// None) or through `send`/`recv` with `batch_size`; and the ids in the order `recv`
+/// returned them.
+fn per_env_streams(
+    sc: &Scenario,
+    n: usize,
+    decisions: usize,
+    batch_size: Option<usize>,
+) -> (Vec<Vec<u32>>, Vec<usize>) {
+    let d = sc.state_dim();
+    let mut env = BatchEnv::new(sc, n, 21, 1).unwrap();
+    let mut rngs: Vec<ChaCha8Rng> = (0..n as u64)
+        .map(|i| ChaCha8Rng::seed_from_u64(1000 + i))
+        .collect();
+    let mut streams = vec![Vec::new(); n];
+    let mut order = Vec::new();
+    let mut push = |s: &mut Vec<u32>, obs: &[f32], r: f32, ended: bool| {
+        s.extend(obs.iter().map(|v| v.to_bits()));
+        s.push(r.to_bits());
+        s.push(ended as u32);
+    };
+    match batch_size {
+        None => {
+            let obs = env.reset().to_vec();
+            for i in 0..n {
+                push(&mut streams[i], &obs[i * d..(i + 1) * d], 0.0, false);
+            }
+            for _ in 0..decisions {
+                let acts: Vec<u16> = rngs.iter_mut().map(|r| r.random_range(0..27u16)).collect();
+                let s = env.step(&acts);
+                for i in 0..n {
+                    let ended = s.terminated[i] || s.truncated[i];
+                    push(
+                        &mut streams[i],
+                        &s.obs[i * d..(i + 1) * d],
+                        s.rewards[i],
+                        ended,
+                    );
+                }
+            }
+        }
+        Some(b) => {
+            env.async_reset();
+            let mut left = vec![decisions + 1; n];
+            while left.iter().any(|&l| l > 0) {
+                let got = env.recv(b);
+                assert!(!got.ids.is_empty(), "nothing to receive");
+                let ids = got.ids.to_vec();
+                for &i in &ids {
+                    let s = &got.step;
+                    let ended = s.terminated[i] || s.truncated[i];
+                    push(
+                        &mut streams[i],
+                        &s.obs[i * d..(i + 1) * d],
+                        s.rewards[i],
+                        ended,
+                    );
+                }
+                order.extend(&ids);
+                let mut send_ids = Vec::new();
+                let mut acts = Vec::new();
+                for &i in &ids {
+                    left[i] -= 1;
+                    if left[i] > 0 {
+                        send_ids.push(i);
+                        acts.push(rngs[i].random_range(0..27u16));
+                    }
+                }
+                env.send(&acts, &send_ids).unwrap();
+            }
+        }
+    }
+    (streams, order)
+}
+
+#[test]
+fn the_asynchronous_mode_gives_each_env_its_step_trajectory_and_repeats() {
+    let sc = load(SINGLE);
+    let n = 8;
+    let (sync, _) = per_env_streams(&sc, n, 60, None);
+    let (a, order_a) = per_env_streams(&sc, n, 60, Some(3));
+    let (b, order_b) = per_env_streams(&sc, n, 60, Some(3));
+    assert_eq!(a, b, "the same calls, other results");
+    assert_eq!(order_a, order_b, "the same calls, another order");
+    for i in 0..n {
+        assert_eq!(a[i], sync[i], "env {i}: async and step differ");
+    }
+    // Smaller batches than the envs in flight: the order is not env order.
+    assert_ne!(
+        order_a[..24],
+        (0..24).map(|k| k % n).collect::<Vec<_>>()[..]
+    );
+    let (all, _) = per_env_streams(&sc, n, 60, Some(n));
+    assert_eq!(all, sync);
+}
+
+#[test]
+fn send_refuses_envs_in_flight_or_unreceived_and_bad_ids() {
+    let sc = load(SINGLE);
+    let mut env = BatchEnv::new(&sc, 4, 0, 1).unwrap();
+    env.async_reset();
+    let ids = env.recv(2).ids.to_vec();
+    assert_eq!(ids, [0, 1], "all ready at time 0: env order");
+    let err = |r: anyhow::Result<()>| r.unwrap_err().to_string();
+    assert!(err(env.send(&[0], &[2])).contains("result waiting"));
+    assert!(err(env.send(&[0], &[7])).contains("out of range"));
+    assert!(err(env.send(&[0, 0], &[0, 0])).contains("twice"));
+    assert!(err(env.send(&[0], &[0, 1])).contains("2 env ids"));
+    env.send(&[0, 13], &[0, 1]).unwrap();
+    assert!(err(env.send(&[0], &[0])).contains("in flight"));
+    // Envs 2 and 3 were ready first (time 0); then 1 (a hold settles at once), then 0.
+    assert_eq!(env.recv(2).ids, [2, 3]);
+    assert_eq!(env.recv(1).ids, [1]);
+    assert_eq!(env.recv(4).ids, [0]);
+    assert!(
+        env.recv(4).ids.is_empty(),
+        "nothing in flight, nothing ready"
+    );
+}
