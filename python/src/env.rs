@@ -181,7 +181,7 @@ impl PyBatchEnv {
     fn async_reset(&mut self, py: Python<'_>) -> PyResult<()> {
         let env = &mut self.env;
         py.detach(move || env.async_reset());
-        copy_obs(py, &self.buf, &self.env.obs_of_all())
+        copy_obs(py, &self.buf, self.env.obs_of_all())
     }
 
     /// Asynchronous mode: gives `actions[j]` (int64, each in `0..num_actions`) to env

@@ -480,7 +480,7 @@ fn per_env_streams(
         .collect();
     let mut streams = vec![Vec::new(); n];
     let mut order = Vec::new();
-    let mut push = |s: &mut Vec<u32>, obs: &[f32], r: f32, ended: bool| {
+    let push = |s: &mut Vec<u32>, obs: &[f32], r: f32, ended: bool| {
         s.extend(obs.iter().map(|v| v.to_bits()));
         s.push(r.to_bits());
         s.push(ended as u32);
@@ -494,14 +494,9 @@ fn per_env_streams(
             for _ in 0..decisions {
                 let acts: Vec<u16> = rngs.iter_mut().map(|r| r.random_range(0..27u16)).collect();
                 let s = env.step(&acts);
-                for i in 0..n {
+                for (i, stream) in streams.iter_mut().enumerate() {
                     let ended = s.terminated[i] || s.truncated[i];
-                    push(
-                        &mut streams[i],
-                        &s.obs[i * d..(i + 1) * d],
-                        s.rewards[i],
-                        ended,
-                    );
+                    push(stream, &s.obs[i * d..(i + 1) * d], s.rewards[i], ended);
                 }
             }
         }
