@@ -8,7 +8,9 @@ timing: the **Rust** side in a Rust loop over `wholearm::batch::BatchEnv::step`
 (`BatchEnv.step_rows`, GIL released, no Python in the loop), the **Python** side through
 `wholearm.VectorEnv.step` (one call per step for the whole batch, results copied into
 fresh numpy arrays, Gymnasium's default). A third line draws the actions inside the
-loop (`action_space.sample()`, as an agent would). The runs alternate (Rust, Python,
+loop (`action_space.sample()`, as an agent would), and a fourth runs the asynchronous
+mode (`batch_size` = envs / 4, `send`/`recv`, each env taking its own column of the same
+actions). The runs alternate (Rust, Python,
 Python with sampling, Rust, …) so that load from other processes hits every side
 alike; the best repeat of each is reported, with its wall rate, the CPU the process used
 (`cores`: CPU time / wall time) and its rate per CPU-second, and the engine's counters
@@ -37,9 +39,27 @@ def timed(f) -> tuple[float, float]:
 
 
 def one_run(kind: str, scenario: str, n: int, k: int, seed: int, actions: np.ndarray) -> dict:
-    env = wholearm.VectorEnv(scenario, num_envs=n, seed=seed, envs_per_world=k)
+    batch = max(1, n // 4) if kind == "async" else None
+    env = wholearm.VectorEnv(scenario, num_envs=n, seed=seed, envs_per_world=k, batch_size=batch)
     env.reset()
-    if kind == "rust":
+    if kind == "async":
+        steps = len(actions)
+
+        def loop():
+            env.async_reset()
+            used = np.zeros(n, dtype=np.int64)
+            while True:
+                *_, info = env.recv()
+                ids = info["env_id"]
+                if ids.size == 0:
+                    break
+                go = ids[used[ids] < steps]
+                if go.size:
+                    env.send(actions[used[go], go], go)
+                    used[go] += 1
+
+        wall, cpu = timed(loop)
+    elif kind == "rust":
         wall, cpu = timed(lambda: env._core.step_rows(actions))
     elif kind == "python":
 
@@ -80,15 +100,18 @@ def main() -> None:
     name = probe.scenario_name
     probe.close()
 
-    kinds = ("rust", "python", "python+sampling")
+    kinds = ("rust", "python", "python+sampling", "async")
     load0 = os.getloadavg()
     runs: dict[str, list[dict]] = {kind: [] for kind in kinds}
     for _ in range(args.repeats):
         for kind in kinds:
             runs[kind].append(one_run(kind, args.scenario, n, k, args.seed, actions))
     load1 = os.getloadavg()
-    r, p = runs["rust"][0], runs["python"][0]
+    r, p, a = runs["rust"][0], runs["python"][0], runs["async"][0]
     assert (r["decisions"], r["env_steps"]) == (p["decisions"], p["env_steps"]), (r, p)
+    # The same actions per env: at one env per world, the same work in the async mode.
+    if k == 1:
+        assert (a["decisions"], a["env_steps"]) == (r["decisions"], r["env_steps"]), (r, a)
 
     threads = os.environ.get("RAYON_NUM_THREADS", str(os.cpu_count()))
     print(
@@ -106,6 +129,7 @@ def main() -> None:
         "rust": "rust BatchEnv::step loop",
         "python": "python VectorEnv.step",
         "python+sampling": "python + action_space.sample",
+        "async": "python send/recv, batch n/4",
     }
     figures = {}
     for kind, b in best.items():

@@ -140,6 +140,8 @@ struct AsyncPool {
     resetting: Vec<bool>,
     /// The ids `recv` returns.
     out: Vec<usize>,
+    /// Per shard: whether `recv` releases one of its envs.
+    shard_sent: Vec<bool>,
 }
 
 /// What [`BatchEnv::recv`] returns: the ids of the envs it hands back, and the batch's
@@ -221,6 +223,7 @@ impl BatchEnv {
                 steps_at_release: vec![0; num_envs],
                 resetting: vec![false; num_envs],
                 out: Vec::with_capacity(num_envs),
+                shard_sent: Vec::new(),
             },
         };
         env.gather();
@@ -367,6 +370,7 @@ impl BatchEnv {
         self.fresh = false;
         if self.pool.sent.iter().any(|&a| a != ActionBuffer::HOLD) {
             // Release the sent envs; note where each starts.
+            self.pool.shard_sent.clear();
             for (shard, q) in self.engine.shards.iter_mut().zip(&mut self.queries) {
                 for e in q.iter(&shard.world) {
                     let i = e.index as usize;
@@ -377,13 +381,19 @@ impl BatchEnv {
                 }
                 let first = shard.world.resource::<ShardInfo>().first_env as usize;
                 let len = shard.world.resource::<ShardInfo>().len as usize;
-                shard.world.resource_mut::<ActionBuffer>().0[..len]
-                    .copy_from_slice(&self.pool.sent[first..first + len]);
-                *shard.world.resource_mut::<BatchCommand>() = BatchCommand::ReleaseMarked;
+                let mine = &self.pool.sent[first..first + len];
+                let any = mine.iter().any(|&a| a != ActionBuffer::HOLD);
+                self.pool.shard_sent.push(any);
+                if any {
+                    shard.world.resource_mut::<ActionBuffer>().0[..len].copy_from_slice(mine);
+                    *shard.world.resource_mut::<BatchCommand>() = BatchCommand::ReleaseMarked;
+                }
             }
+            // Only the shards with an env sent an action need a tick.
             let queries = &self.queries;
+            let sent = &self.pool.shard_sent;
             self.engine
-                .run_each_until(1, |i, world| !busy(world, &queries[i]));
+                .run_each_until(|i| u64::from(sent[i]), |i, world| !busy(world, &queries[i]));
             for (shard, q) in self.engine.shards.iter_mut().zip(&mut self.queries) {
                 for e in q.iter(&shard.world) {
                     let i = e.index as usize;
@@ -482,7 +492,7 @@ impl BatchEnv {
         // next decision, each shard on its own.
         let queries = &self.queries;
         self.engine
-            .run_each_until(1, |i, world| !busy(world, &queries[i]));
+            .run_each_until(|_| 1, |i, world| !busy(world, &queries[i]));
         self.gather();
         Step {
             obs: &self.obs,

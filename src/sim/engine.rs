@@ -502,7 +502,7 @@ impl Engine {
         run_ticks_in(pool, &mut self.shards, &mut self.shared, n);
     }
 
-    /// Runs every shard on its own, `first` ticks and then one at a time until
+    /// Runs every shard on its own, `first(shard index)` ticks and then one at a time until
     /// `done(shard index, its world)` holds: shards in parallel, each visited once for all
     /// its ticks while its data is hot, none ticked further than it needs. With no
     /// shared learner shards are independent, so this gives every shard the state that
@@ -511,10 +511,15 @@ impl Engine {
     /// and every shard's tick count is then set to the longest shard's, as lockstep
     /// would have counted. With shared learners, whose updates must come in env order
     /// tick by tick, it ticks in lockstep.
-    pub fn run_each_until(&mut self, first: u64, done: impl Fn(usize, &World) -> bool + Sync) {
+    pub fn run_each_until(
+        &mut self,
+        first: impl Fn(usize) -> u64 + Sync,
+        done: impl Fn(usize, &World) -> bool + Sync,
+    ) {
         use rayon::prelude::*;
         if !self.shared.is_empty() {
-            self.run_ticks(first);
+            let most = (0..self.shards.len()).map(&first).max().unwrap_or(0);
+            self.run_ticks(most);
             while !self
                 .shards
                 .iter()
@@ -527,7 +532,7 @@ impl Engine {
         }
         self.pool.install(|| {
             self.shards.par_iter_mut().enumerate().for_each(|(i, s)| {
-                s.run(first);
+                s.run(first(i));
                 while !done(i, &s.world) && s.world.resource::<Live>().0 > 0 {
                     s.run(1);
                 }
