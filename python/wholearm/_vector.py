@@ -58,6 +58,25 @@ def _reset_mask(mask: Any, n: int) -> np.ndarray:
     return mask
 
 
+def _infos(
+    outcome: np.ndarray,
+    contacts: np.ndarray,
+    closure: np.ndarray,
+    ended: np.ndarray,
+    shown: np.ndarray,
+) -> dict[str, np.ndarray]:
+    """A step's infos in Gymnasium's vector form: ``outcome`` masked by ``ended``,
+    ``contacts`` and ``closure`` by ``shown``."""
+    return {
+        "outcome": outcome,
+        "_outcome": ended,
+        "contacts": contacts,
+        "_contacts": shown,
+        "closure": closure,
+        "_closure": shown,
+    }
+
+
 def _render_mode(mode: str | None) -> str | None:
     if mode not in (None, "rgb_array"):
         raise ValueError(f"render_mode {mode!r}: wholearm renders \"rgb_array\" (or None)")
@@ -220,47 +239,31 @@ class VectorEnv(gym.vector.VectorEnv):
             final_obs = np.full(self.num_envs, None, dtype=object)
             for i in rows:
                 final_obs[i] = obs[i].copy()
-            final_info = {
-                "outcome": outcome.copy(),
-                "_outcome": ended,
-                "contacts": contacts.copy(),
-                "_contacts": ended,
-                "closure": closure.copy(),
-                "_closure": ended,
-            }
+            final_info = _infos(outcome.copy(), contacts.copy(), closure.copy(), ended, ended)
             # The reset writes the observation buffer only.
             obs = self._core.reset_envs(ended)
             stepped = ~ended
-            if self.copy:
-                obs, rew, term, trunc = obs.copy(), rew.copy(), term.copy(), trunc.copy()
-                outcome, contacts, closure = outcome.copy(), contacts.copy(), closure.copy()
+            obs, rew, term, trunc, outcome, contacts, closure = self._fresh(
+                obs, rew, term, trunc, outcome, contacts, closure
+            )
             infos = {
                 "final_obs": final_obs,
                 "_final_obs": ended,
                 "final_info": final_info,
                 "_final_info": ended,
-                "outcome": outcome,
-                "_outcome": self._none,
-                "contacts": contacts,
-                "_contacts": stepped,
-                "closure": closure,
-                "_closure": stepped,
+                **_infos(outcome, contacts, closure, self._none, stepped),
             }
             return obs, rew, term, trunc, infos
         if mode == AutoresetMode.DISABLED:
             self._ended |= ended
-        if self.copy:
-            obs, rew, term, trunc = obs.copy(), rew.copy(), term.copy(), trunc.copy()
-            outcome, contacts, closure = outcome.copy(), contacts.copy(), closure.copy()
-        infos = {
-            "outcome": outcome,
-            "_outcome": ended,
-            "contacts": contacts,
-            "_contacts": self._all,
-            "closure": closure,
-            "_closure": self._all,
-        }
-        return obs, rew, term, trunc, infos
+        obs, rew, term, trunc, outcome, contacts, closure = self._fresh(
+            obs, rew, term, trunc, outcome, contacts, closure
+        )
+        return obs, rew, term, trunc, _infos(outcome, contacts, closure, ended, self._all)
+
+    def _fresh(self, *arrays: np.ndarray) -> tuple[np.ndarray, ...]:
+        """The extension's buffers, copied unless ``copy=False``."""
+        return tuple(a.copy() for a in arrays) if self.copy else arrays
 
     def async_reset(self) -> None:
         """Starts the asynchronous mode (as EnvPool's ``async_reset``): resets every env

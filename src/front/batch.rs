@@ -423,13 +423,7 @@ impl BatchEnv {
         }
         Received {
             ids: &self.pool.out,
-            step: Step {
-                obs: &self.obs,
-                rewards: &self.rewards,
-                terminated: &self.terminated,
-                truncated: &self.truncated,
-                infos: &self.infos,
-            },
+            step: self.last_step(),
         }
     }
 
@@ -494,13 +488,7 @@ impl BatchEnv {
         self.engine
             .run_each_until(|_| 1, |i, world| !busy(world, &queries[i]));
         self.gather();
-        Step {
-            obs: &self.obs,
-            rewards: &self.rewards,
-            terminated: &self.terminated,
-            truncated: &self.truncated,
-            infos: &self.infos,
-        }
+        self.last_step()
     }
 
     /// Sets env `env` to a given state and begins an episode there: the robot at
@@ -558,13 +546,7 @@ impl BatchEnv {
             obj.speed = 0.0;
         }
         let active: Vec<f32> = {
-            let arms: Vec<Arm> = world
-                .query::<&Arm>()
-                .iter(world)
-                .skip(2 * slot)
-                .take(2)
-                .cloned()
-                .collect();
+            let arms = Arm::of_env(world, slot);
             let mut links = world.query::<&Link>();
             links
                 .iter(world)

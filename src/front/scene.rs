@@ -265,13 +265,7 @@ pub fn capture(world: &mut World, slot: usize, step: u32) -> SceneFrame {
         .take(per_env)
         .cloned()
         .collect();
-    let arms: Vec<Arm> = world
-        .query::<&Arm>()
-        .iter(world)
-        .skip(2 * slot)
-        .take(2)
-        .cloned()
-        .collect();
+    let arms = Arm::of_env(world, slot);
     let cfg = world.resource::<SimConfig>();
     let step_params = world.resource::<StepParams>();
     let shard = world.resource::<ShardPhysics>();

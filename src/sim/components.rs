@@ -273,6 +273,18 @@ impl Arm {
         first..first + usize::from(self.links)
     }
 
+    /// The two arms of env `slot` of a shard's `world`, right then left (outside the
+    /// tick: a query over the world).
+    pub fn of_env(world: &mut bevy_ecs::world::World, slot: usize) -> Vec<Arm> {
+        world
+            .query::<&Arm>()
+            .iter(world)
+            .skip(2 * slot)
+            .take(2)
+            .copied()
+            .collect()
+    }
+
     /// Whether row `k` of the env's links belongs to an active arm of `arms`.
     pub fn drives(arms: &[Arm], k: usize) -> bool {
         arms.iter().any(|a| a.active && a.link_range().contains(&k))
